@@ -8,18 +8,18 @@ This file is both the Blender extension's entry point and the top of the Python 
 ``import urushi.core`` works in any Python without bpy.
 """
 
-__version__ = "0.1.0"
+from .core.version import __version__  # noqa: F401  (one place: core/version.py)
 
 
 def register() -> None:
     """Register properties, operators, panels and the ``urushi`` CLI command with Blender."""
-    from .addon import registration
+    from . import registration
 
     registration.register()
 
 
 def unregister() -> None:
     """Undo :func:`register` in reverse order, leaving nothing behind."""
-    from .addon import registration
+    from . import registration
 
     registration.unregister()

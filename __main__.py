@@ -1,7 +1,7 @@
-"""``python -m urushi COMMAND ...``: the command line (see ``addon/cli``)."""
+"""``python -m urushi COMMAND ...``: the command line (see ``cli``)."""
 
 import sys
 
-from .addon.cli import main
+from .cli import main
 
 sys.exit(main())

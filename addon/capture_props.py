@@ -60,8 +60,8 @@ classes: tuple[type, ...] = (UrushiCaptureProperties,)
 
 
 def capture_of(props):
-    """The :class:`urushi.core.capture.Capture` of the panel settings."""
-    from ..core import capture
+    """The :class:`urushi.core.capture.description.Capture` of the panel settings."""
+    from ..core.capture import description as capture
 
     if props.preset != "CUSTOM":
         return capture.preset(props.preset, width=props.width, height=props.height, deg_per_px=props.deg_per_px,

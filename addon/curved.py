@@ -1,6 +1,6 @@
 """Fitting m to a photo of a curved object with Cycles (paper §6.2): the Blender side.
 
-:func:`fit_curved` runs either method of :mod:`urushi.core.curved` on a capture scene
+:func:`fit_curved` runs either method of :mod:`urushi.core.fit.curved` on a capture scene
 built by :func:`urushi.addon.scenes.build_capture_scene` (in Blender and on the command line
 the dedicated scene of :func:`urushi.addon.scenes.capture_scene`, so nothing of the user's
 scene renders):
@@ -8,7 +8,7 @@ scene renders):
 * ``analytic``: one geometry render (white Lambertian material, ``supersample``² point
   samples per pixel, Normal/Position/Diffuse Direct passes; a second one with more samples
   when the highlight is narrower than the first resolves) → numpy model for any m
-  (:class:`urushi.core.curved.SpecularModel`) → fit → one verification render at the final
+  (:class:`urushi.core.fit.curved.SpecularModel`) → fit → one verification render at the final
   m with the simulation plan.
 * ``render``: one render per search evaluation (specular-only material with the trial m).
 
@@ -25,10 +25,10 @@ from typing import Any, Callable, Optional
 import bpy
 import numpy as np
 
-from ..core import curved
-from ..core import simulation_plan as sp
-from ..core.errors import UrushiInputError
-from ..core.progress import ProgressCallback, report
+from ..core.fit import curved
+from ..core.capture import simulation_plan as sp
+from ..core.util.errors import UrushiInputError
+from ..core.util.progress import ProgressCallback, report
 from . import materials, render, scenes
 
 #: Name of the temporary white Lambertian material of the geometry render.
@@ -126,7 +126,7 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     method
         ``analytic`` or ``render`` (see the module docstring).
     amplitude, background, profile, register, bounds
-        See :func:`urushi.core.curved.fit_profile`.
+        See :func:`urushi.core.fit.curved.fit_profile`.
     mesh, concave
         For the plan's concavity decision (one is needed unless ``plan`` is given).
     noise_target
@@ -138,13 +138,13 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
         result (the modal operator runs the fit in a worker thread and serves these from its
         timer); None calls them directly.
     border_px
-        Fit region ``(x0, y0, x1, y1)`` (else found around the highlight, :func:`urushi.core.curved.prepare`);
+        Fit region ``(x0, y0, x1, y1)`` (else found around the highlight, :func:`urushi.core.fit.curved.prepare`);
         a given ``plan`` must render the same region.
     supersample
         Analytic: point samples per pixel along each axis of the geometry render; None
         (default) starts at ``FIRST_SUPERSAMPLE`` and re-renders once with more where the
         fitted highlight is too narrow for a quadrature bias of m below ``QUADRATURE_BIAS``
-        (:func:`urushi.core.curved.supersample_for`).
+        (:func:`urushi.core.fit.curved.supersample_for`).
     verify
         Analytic: end with the verification render at the plan's samples (its time is
         reported as ``seconds_verify``); False skips it (``verify_rmse_rel`` is then None).

@@ -24,11 +24,14 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core import capture as capture_mod
-from ..core import curved as core_curved
-from ..core import hdr, mesh_io, regression, spectra
-from ..core import simulation_plan as sp
-from ..core.atomic import atomic_path, write_text_atomic
+from ..core.capture import description as capture_mod
+from ..core.fit import curved as core_curved
+from ..core import hdr
+from ..core.capture import mesh_io
+from ..core.calibration import regression
+from ..core.optics import spectra
+from ..core.capture import simulation_plan as sp
+from ..core.util.atomic import atomic_path, write_text_atomic
 from ..core.demo import plots
 from ..core.demo.pipeline import DemoRun
 from ..core.demo.samples import SAKE_CUP_R_TRUE

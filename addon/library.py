@@ -1,7 +1,7 @@
 """The sample library on a Blender scene: the API other workflows call to store results.
 
 The scene keeps the library in ``scene.urushi.library`` (saved with the .blend). Records
-are exchanged with :mod:`urushi.core.library` as plain dicts (the JSON objects of the
+are exchanged with :mod:`urushi.core.calibration.library` as plain dicts (the JSON objects of the
 library file): :func:`sample_to_record` and :func:`record_to_sample`.
 
     from urushi.addon import library
@@ -19,9 +19,9 @@ from typing import Any
 
 import bpy
 
-from ..core import library as core_library
-from ..core import regression
-from ..core.errors import UrushiInputError
+from ..core.calibration import library as core_library
+from ..core.calibration import regression
+from ..core.util.errors import UrushiInputError
 
 # Record key → item property, where the names differ.
 _SETTINGS = {"R_settings": "R_settings", "m_settings": "fit_settings"}
@@ -30,7 +30,7 @@ _STDERR = ("R_stderr", "m_stderr")           # None ↔ 0
 
 
 def sample_to_record(item: bpy.types.PropertyGroup) -> dict[str, Any]:
-    """The core.library record (a plain dict) of one scene sample item."""
+    """The core.calibration.library record (a plain dict) of one scene sample item."""
     rec: dict[str, Any] = {"name": item.name, "kind": item.kind, "source": item.source,
                            "notes": item.notes, "created": item.created, "modified": item.modified,
                            "use_in_calibration": bool(item.use_in_calibration),
@@ -52,7 +52,7 @@ def sample_to_record(item: bpy.types.PropertyGroup) -> dict[str, Any]:
 
 
 def _write_fields(item: bpy.types.PropertyGroup, fields: dict[str, Any]) -> None:
-    """Set item properties from record-style fields (already validated by core.library)."""
+    """Set item properties from record-style fields (already validated by core.calibration.library)."""
     for key, value in fields.items():
         if key == "name":
             item.name = value
@@ -87,7 +87,7 @@ def active_sample(scene: bpy.types.Scene) -> bpy.types.PropertyGroup | None:
 
 
 def record_to_sample(scene: bpy.types.Scene, record: dict[str, Any]) -> bpy.types.PropertyGroup:
-    """Store a core.library record on the scene: replace the sample of that name, or add it.
+    """Store a core.calibration.library record on the scene: replace the sample of that name, or add it.
 
     The record is validated first (UrushiInputError naming the field), so a bad record
     leaves the scene unchanged.
@@ -114,7 +114,7 @@ def add_or_update_sample(scene: bpy.types.Scene, name: str, **fields: Any) -> bp
     name
         Sample name (unique in the library).
     **fields
-        Any field of :class:`urushi.core.library.Sample` — ``R``, ``R_stderr``,
+        Any field of :class:`urushi.core.calibration.library.Sample` — ``R``, ``R_stderr``,
         ``R_settings`` (dict), ``R_input_sha256``, ``m``, ``m_stderr``, ``m_settings`` or
         ``fit_settings`` (dict), ``m_input_sha256``, ``kind``, ``ior``, ``F0``, ``color``
         (``(r, g, b)`` or a core colour dict), ``notes``, ``source``, ``use_in_calibration``.
@@ -134,14 +134,14 @@ def add_or_update_sample(scene: bpy.types.Scene, name: str, **fields: Any) -> bp
 
 
 def library_from_scene(scene: bpy.types.Scene) -> core_library.Library:
-    """The scene's samples as a validated :class:`urushi.core.library.Library`."""
+    """The scene's samples as a validated :class:`urushi.core.calibration.library.Library`."""
     return core_library.Library(samples=tuple(
         core_library.sample_from_dict(sample_to_record(item), "scene library", f"sample {i}")
         for i, item in enumerate(scene.urushi.library)))
 
 
 def merge_into_scene(scene: bpy.types.Scene, other: core_library.Library) -> core_library.MergeResult:
-    """Merge ``other`` into the scene's library (core.library.merge: nothing is lost)."""
+    """Merge ``other`` into the scene's library (core.calibration.library.merge: nothing is lost)."""
     result = core_library.merge(library_from_scene(scene), other)
     existing = {item.name for item in scene.urushi.library}
     for sample in result.library.samples:
@@ -181,7 +181,7 @@ def calibration_to_scene(scene: bpy.types.Scene, cal: regression.Calibration,
 
 
 def calibration_from_scene(scene: bpy.types.Scene) -> regression.Calibration:
-    """The scene's calibration, or :data:`urushi.core.regression.PAPER` when there is none."""
+    """The scene's calibration, or :data:`urushi.core.calibration.regression.PAPER` when there is none."""
     props = scene.urushi.calibration
     if not props.valid or not props.data:
         return regression.PAPER

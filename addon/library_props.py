@@ -1,7 +1,7 @@
 """Property groups of the sample library and the R–m calibration, saved with the .blend.
 
 ``scene.urushi.library`` is a collection of :class:`UrushiSampleItem` (one per sample of
-``core.library``), ``scene.urushi.library_index`` the active row of the panel's list and
+``core.calibration.library``), ``scene.urushi.library_index`` the active row of the panel's list and
 ``scene.urushi.calibration`` the last calibration (:class:`UrushiCalibrationProperties`).
 Blender properties cannot be ``None``, so every optional number has a ``has_…`` flag;
 dictionaries (settings, spectra) are JSON text. Convert with :mod:`urushi.addon.library`.

@@ -13,7 +13,7 @@ Two builders (``docs/materials.md`` has the node graphs and the measurements beh
     1 − F (3 % measured), which eq. 14 does not have.
 ``"principled"`` (Cycles and EEVEE)
     Principled BSDF with GGX (Principled has no Beckmann): Roughness = √(k·m), k from
-    :func:`urushi.core.ggx_match.ggx_alpha_for_beckmann` (shape match, k ≈ 1.20),
+    :func:`urushi.core.optics.ggx_match.ggx_alpha_for_beckmann` (shape match, k ≈ 1.20),
     IOR as given, Specular IOR Level 0.5 (exact Fresnel of that IOR).
 
 Materials carry their provenance as a custom-property group ``material["urushi"]``
@@ -33,11 +33,11 @@ from typing import Any, Mapping, Sequence
 import bpy
 import numpy as np
 
-from .. import __version__
-from ..core import ggx_match
-from ..core.errors import UrushiInputError
-from ..core.microfacet import f0_from_ior
-from ..core.spectra import URUSHI_IOR
+from ..core.version import __version__
+from ..core.optics import ggx_match
+from ..core.util.errors import UrushiInputError
+from ..core.optics.microfacet import f0_from_ior
+from ..core.optics.spectra import URUSHI_IOR
 from . import node_compat
 
 BUILDERS: tuple[str, ...] = ("cook-torrance", "principled")
@@ -45,7 +45,7 @@ BUILDERS: tuple[str, ...] = ("cook-torrance", "principled")
 #: Key of the custom-property group that marks a material as made by Urushi.
 PROVENANCE_KEY = "urushi"
 
-#: Valid Beckmann m (DESIGN.md: at least 1e-5 … 1).
+#: Valid Beckmann m (docs/design.md: at least 1e-5 … 1).
 M_RANGE = (1e-5, 1.0)
 
 #: Below this α, Cycles' float32 evaluation of the lobe is visibly wrong (5 % of the peak at
@@ -215,10 +215,10 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         ``"cook-torrance"`` (Cycles, Beckmann, eq. 14) or ``"principled"`` (GGX-matched,
         Cycles and EEVEE); see the module docstring.
     ior
-        Refractive index of the lacquer (default :data:`urushi.core.spectra.URUSHI_IOR`).
+        Refractive index of the lacquer (default :data:`urushi.core.optics.spectra.URUSHI_IOR`).
     base_color
         Diffuse colour S_d, scene-linear Rec.709 (e.g. from
-        :func:`urushi.core.spectra.reflectance_to_rgb`).
+        :func:`urushi.core.optics.spectra.reflectance_to_rgb`).
     specular_color
         Specular colour S_p (the paper uses 1).
     provenance
@@ -342,21 +342,22 @@ def resolve_inputs(*, m: float | None = None, R: float | None = None, sample: st
     ----------
     m, R, sample
         Beckmann m; laser roughness R; or a sample name of the library (``library_path``,
-        default the paper's presets, :func:`urushi.core.library.presets`). A sample uses its
+        default the paper's presets, :func:`urushi.core.calibration.library.presets`). A sample uses its
         m, else its R through the calibration, and its IOR/F0 and colour when present.
     calibration_path
         Calibration JSON, or a sample library to calibrate from, for R → m (as
-        ``urushi predict --calibration``); default :data:`urushi.core.regression.PAPER`.
+        ``urushi predict --calibration``); default :data:`urushi.core.calibration.regression.PAPER`.
     ior
-        Overrides the sample's IOR; default :data:`urushi.core.spectra.URUSHI_IOR`.
+        Overrides the sample's IOR; default :data:`urushi.core.optics.spectra.URUSHI_IOR`.
     spectrum_path, illuminant
         Base colour from a reflectance CSV under an illuminant (name or CSV), via
-        :func:`urushi.core.spectra.reflectance_to_rgb` (Bradford-adapted to D65).
+        :func:`urushi.core.optics.spectra.reflectance_to_rgb` (Bradford-adapted to D65).
     base_color
         Linear RGB base colour (used when there is no spectrum).
     """
-    from ..core import library, spectra
-    from ..core.microfacet import ior_from_f0
+    from ..core.calibration import library
+    from ..core.optics import spectra
+    from ..core.optics.microfacet import ior_from_f0
 
     if sum(v is not None for v in (m, R, sample)) != 1:
         raise UrushiInputError("give exactly one of m, R or a library sample")
@@ -389,7 +390,7 @@ def resolve_inputs(*, m: float | None = None, R: float | None = None, sample: st
             color_spectrum = spectra.Spectrum(np.asarray(s["wavelength_nm"], float),
                                               np.asarray(s["reflectance"], float), entry.name)
     if m is None:
-        from .cli.predict import load_calibration
+        from ..core.calibration.load import load_calibration
 
         calib = load_calibration(calibration_path)
         if calibration_path:

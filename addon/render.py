@@ -57,7 +57,7 @@ def render_to_array(scene: bpy.types.Scene) -> np.ndarray:
     -------
     numpy.ndarray
         Shape (height, width, 4), float32, scene-linear Rec.709 RGB and alpha;
-        row 0 is the top of the image (DESIGN.md).
+        row 0 is the top of the image (docs/design.md).
     """
     with _still_exr(scene, multilayer=False) as path:
         image = bpy.data.images.load(str(path), check_existing=False)
@@ -73,7 +73,7 @@ def render_to_array(scene: bpy.types.Scene) -> np.ndarray:
 
 # --------------------------------------------------------------------------- simulation plans
 
-#: Pass name (core.simulation_plan) → (view-layer switch, EXR layer names on 4.2 / 5.x, channels).
+#: Pass name (core.capture.simulation_plan) → (view-layer switch, EXR layer names on 4.2 / 5.x, channels).
 _PASSES: dict[str, tuple[str | None, tuple[str, ...], int]] = {
     "combined": (None, ("Combined",), 4),
     "normal": ("use_pass_normal", ("Normal",), 3),
@@ -83,7 +83,7 @@ _PASSES: dict[str, tuple[str | None, tuple[str, ...], int]] = {
 
 
 def apply_plan(scene: bpy.types.Scene, plan, *, filter_width_px: float | None = None) -> None:
-    """Configure Cycles (CPU) from a :class:`urushi.core.simulation_plan.SimulationPlan`.
+    """Configure Cycles (CPU) from a :class:`urushi.core.capture.simulation_plan.SimulationPlan`.
 
     Sets bounces, caustics, pixel filter, samples, denoiser and motion blur off, the
     passes, the render border (cropped, so the output is the border's size) and the light
@@ -146,7 +146,7 @@ def set_border(scene: bpy.types.Scene, border_px: tuple[int, int, int, int] | No
 
 
 def _read_multilayer(path: Path, passes: tuple[str, ...]) -> dict[str, np.ndarray]:
-    from ..core.oiio import openimageio
+    from ..core.util.oiio import openimageio
 
     oiio = openimageio()
     found: dict[str, np.ndarray] = {}

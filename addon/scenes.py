@@ -1,4 +1,4 @@
-"""Cycles scenes that reproduce the capture geometry (DESIGN.md, "Capture geometry convention").
+"""Cycles scenes that reproduce the capture geometry (docs/design.md, "Capture geometry convention").
 
 :func:`build_flat_capture` builds the flat capture of the paper's Fig. 9: a camera and a point
 light co-located at +Z above a flat sample at the origin, rendered with direct light only
@@ -189,10 +189,10 @@ class CaptureScene:
 
 def look_at_matrix(position, target=(0.0, 0.0, 0.0)):
     """World matrix of a Blender camera at ``position`` looking at ``target`` with image up =
-    world +Y projected (DESIGN.md): local X = right, Y = up, −Z = forward."""
+    world +Y projected (docs/design.md): local X = right, Y = up, −Z = forward."""
     from mathutils import Matrix
 
-    from ..core.geometry import camera_basis
+    from ..core.capture.geometry import camera_basis
 
     right, up, fwd = camera_basis(position, target)
     m = Matrix.Identity(4)
@@ -202,7 +202,7 @@ def look_at_matrix(position, target=(0.0, 0.0, 0.0)):
 
 
 def mesh_object(name: str, mesh) -> bpy.types.Object:
-    """A smooth-shaded Blender object from a :class:`urushi.core.mesh_io.Mesh` (metres)."""
+    """A smooth-shaded Blender object from a :class:`urushi.core.capture.mesh_io.Mesh` (metres)."""
     data = bpy.data.meshes.new(name)
     data.from_pydata(mesh.vertices.tolist(), [], mesh.faces.tolist())
     data.update()
@@ -211,7 +211,7 @@ def mesh_object(name: str, mesh) -> bpy.types.Object:
 
 
 def configure_camera(scene: bpy.types.Scene, camera: bpy.types.Object, capture) -> None:
-    """Place the camera and set the intrinsics of ``capture`` (a :class:`urushi.core.capture.Capture`).
+    """Place the camera and set the intrinsics of ``capture`` (a :class:`urushi.core.capture.description.Capture`).
 
     Square pixels, principal point at the centre, ``lens / sensor_width = f_px / width``
     with the sensor fitted horizontally (so ``f_px`` holds for any aspect ratio).
@@ -246,9 +246,9 @@ def build_capture_scene(scene: bpy.types.Scene, capture, *, mesh=None, obj: bpy.
         a dedicated one from :func:`capture_scene`, never the user's, since every object of
         the scene renders.
     capture
-        :class:`urushi.core.capture.Capture`: camera and light placement, intrinsics.
+        :class:`urushi.core.capture.description.Capture`: camera and light placement, intrinsics.
     mesh
-        :class:`urushi.core.mesh_io.Mesh` of the object (metres), or None.
+        :class:`urushi.core.capture.mesh_io.Mesh` of the object (metres), or None.
     obj
         An existing object to use instead: linked into ``scene``, not copied (it keeps its
         transform and data: put it at the origin).

@@ -9,7 +9,7 @@ method cannot reuse the photo's noise), zero outside a box around the highlight.
   limited by Monte-Carlo noise.
 * ``analytic``: geometry render with s² point samples per pixel (fixed s = 2, 4, 8, or the
   default ``auto``: s = 4, then one re-render with the s that the fitted highlight width asks
-  for), numpy model (:class:`urushi.core.curved.SpecularModel`) and fit; the verification
+  for), numpy model (:class:`urushi.core.fit.curved.SpecularModel`) and fit; the verification
   render at the plan's samples is timed separately.
 
 Equal accuracy: the cheapest render-method row whose |m error| is at most the analytic
@@ -54,7 +54,7 @@ def _plot(rows, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from urushi.core.atomic import atomic_path
+    from urushi.core.util.atomic import atomic_path
 
     cases = sorted({(r["shape"], r["m"]) for r in rows})
     fig, axes = plt.subplots(1, len(cases), figsize=(3.4 * len(cases), 3.4), sharey=True)
@@ -87,7 +87,8 @@ def run(plot_dir: Path, repeats: int) -> str:
     import numpy as np
 
     from urushi.addon import curved as fit, render, scenes
-    from urushi.core import capture, curved, simulation_plan as sp
+    from urushi.core.capture import description as capture, simulation_plan as sp
+    from urushi.core.fit import curved
     from urushi.core.synthetic import shapes
 
     cap = capture.preset("sake-cup", width=SIZE, height=SIZE)

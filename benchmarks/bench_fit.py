@@ -78,7 +78,7 @@ def _plot(path: Path, errs, times) -> None:
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
 
-    from urushi.core.atomic import atomic_path
+    from urushi.core.util.atomic import atomic_path
 
     fig = Figure(figsize=(6.4, 4.4), dpi=110)
     FigureCanvasAgg(fig)

@@ -119,7 +119,7 @@ def _plot(rows: list[dict], plot_dir: Path) -> Path:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from urushi.core.atomic import atomic_path
+    from urushi.core.util.atomic import atomic_path
 
     fig, axes = plt.subplots(1, 2, figsize=(9, 3.6))
     for estimator in sorted({r["estimator"] for r in rows}):

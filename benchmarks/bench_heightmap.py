@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from urushi.core import heightmap
-from urushi.core.atomic import atomic_path
+from urushi.core.util.atomic import atomic_path
 from urushi.core.heightmap import normals as N
 from urushi.core.synthetic import surfaces as S
 

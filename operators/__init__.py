@@ -11,8 +11,7 @@ from . import measure_roughness
 from . import merge_hdr
 from . import fit_flat
 from . import build_capture_scene, fit_curved
-from . import (calibrate, library_add, library_apply, library_duplicate, library_export, library_import,
-               library_load_presets, library_remove)
+from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,

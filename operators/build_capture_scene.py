@@ -22,8 +22,8 @@ class URUSHI_OT_build_capture_scene(bpy.types.Operator):
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import render, scenes
         from ..addon.capture_props import capture_of, copy_settings
-        from ..core import mesh_io, simulation_plan
-        from ..core.errors import UrushiError
+        from ..core.capture import mesh_io, simulation_plan
+        from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.capture
         try:

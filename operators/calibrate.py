@@ -19,9 +19,9 @@ class URUSHI_OT_calibrate(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
-        from ..core import library as core_library
-        from ..core.errors import UrushiInputError
-        from ..core.plots_calibration import plot_calibration
+        from ..core.calibration import library as core_library
+        from ..core.util.errors import UrushiInputError
+        from ..core.calibration.plots import plot_calibration
 
         scene = context.scene
         props = scene.urushi.calibration

@@ -21,7 +21,7 @@ class URUSHI_OT_create_material(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import materials
-        from ..core.errors import UrushiError
+        from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.material
         try:
@@ -67,7 +67,7 @@ class URUSHI_OT_rebuild_material(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import materials
-        from ..core.errors import UrushiError
+        from ..core.util.errors import UrushiError
 
         mat = context.material
         try:

@@ -13,7 +13,7 @@ class URUSHI_OT_doctor(bpy.types.Operator):
     bl_options = {'REGISTER'}
 
     def execute(self, context: bpy.types.Context) -> set[str]:
-        from ..core import environment
+        from ..core.util import environment
 
         report = environment.dependency_report()
         missing = [name for name, entry in report.items() if not entry["importable"]]

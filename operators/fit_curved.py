@@ -29,8 +29,9 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
         """
         from ..addon import scenes
         from ..addon.capture_props import capture_of
-        from ..core import hdr, mesh_io
-        from ..core.errors import UrushiInputError
+        from ..core import hdr
+        from ..core.capture import mesh_io
+        from ..core.util.errors import UrushiInputError
 
         props = context.scene.urushi.capture
         image = hdr.read(bpy.path.abspath(props.hdr_path))
@@ -55,7 +56,7 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
         import tempfile
         from pathlib import Path
 
-        from ..core import curved
+        from ..core.fit import curved
 
         props.has_result = True
         props.m, props.m_stderr = res.m, res.m_stderr if res.m_stderr == res.m_stderr else 0.0
@@ -75,7 +76,7 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
 
     def execute(self, context):
         from ..addon import curved as fit
-        from ..core.errors import UrushiError
+        from ..core.util.errors import UrushiError
 
         try:
             props, cap, target, obj, image, kwargs = self._prepare(context)
@@ -91,8 +92,8 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
         if bpy.app.background:
             return self.execute(context)
         from ..addon import curved as fit
-        from ..core.errors import UrushiError
-        from ..core.progress import Cancelled
+        from ..core.util.errors import UrushiError
+        from ..core.util.progress import Cancelled
 
         try:
             props, cap, target, obj, image, kwargs = self._prepare(context)
@@ -145,7 +146,7 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
             except queue.Empty:
                 break
             if self._cancel.is_set():
-                from ..core.progress import Cancelled
+                from ..core.util.progress import Cancelled
                 reply.put((False, Cancelled()))
                 continue
             try:
@@ -162,8 +163,8 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
         return self._finish(context)
 
     def _finish(self, context):
-        from ..core.errors import UrushiError
-        from ..core.progress import Cancelled
+        from ..core.util.errors import UrushiError
+        from ..core.util.progress import Cancelled
 
         wm = context.window_manager
         wm.event_timer_remove(self._timer)

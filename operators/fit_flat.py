@@ -9,7 +9,7 @@ from pathlib import Path
 import bpy
 import numpy as np
 
-from ..core.errors import UrushiError, UrushiInputError
+from ..core.util.errors import UrushiError, UrushiInputError
 
 
 def image_rgba(image: bpy.types.Image) -> np.ndarray:
@@ -89,7 +89,7 @@ class URUSHI_OT_fit_flat(bpy.types.Operator):
 
     def _store_in_library(self, context, name: str, path, res) -> None:
         from ..addon import library
-        from ..core.library import sha256_file
+        from ..core.calibration.library import sha256_file
 
         props = context.scene.urushi.fit_flat
         sample = props.sample_name or name

@@ -16,7 +16,7 @@ class URUSHI_OT_library_add(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
-        from ..core.errors import UrushiInputError
+        from ..core.util.errors import UrushiInputError
 
         scene = context.scene
         try:

@@ -25,7 +25,7 @@ class URUSHI_OT_library_apply(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library, materials
-        from ..core.errors import UrushiInputError
+        from ..core.util.errors import UrushiInputError
 
         scene = context.scene
         item = library.active_sample(scene)

@@ -24,8 +24,8 @@ class URUSHI_OT_library_export(bpy.types.Operator, ExportHelper):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
-        from ..core import library as core_library
-        from ..core.errors import UrushiInputError
+        from ..core.calibration import library as core_library
+        from ..core.util.errors import UrushiInputError
 
         try:
             lib = library.library_from_scene(context.scene)

@@ -18,8 +18,8 @@ class URUSHI_OT_library_import(bpy.types.Operator, ImportHelper):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
-        from ..core import library as core_library
-        from ..core.errors import UrushiInputError
+        from ..core.calibration import library as core_library
+        from ..core.util.errors import UrushiInputError
 
         try:
             other = core_library.read_any(self.filepath)

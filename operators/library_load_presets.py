@@ -14,7 +14,7 @@ class URUSHI_OT_library_load_presets(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
-        from ..core import library as core_library
+        from ..core.calibration import library as core_library
 
         result = library.merge_into_scene(context.scene, core_library.presets())
         self.report({'INFO'}, f"Added {len(result.added)} paper samples ({len(result.identical)} already present"

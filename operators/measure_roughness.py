@@ -10,7 +10,7 @@ from pathlib import Path
 
 import bpy
 
-from ..core.errors import UrushiError
+from ..core.util.errors import UrushiError
 
 _PREVIEWS = ("deviation", "normals", "shaded")
 
@@ -58,7 +58,7 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..core import heightmap
         from ..core.heightmap import plots
-        from ..core.results import to_jsonable
+        from ..core.util.results import to_jsonable
 
         props = context.scene.urushi.roughness
         path = Path(bpy.path.abspath(self.filepath or props.filepath))

@@ -82,7 +82,7 @@ class URUSHI_OT_merge_hdr(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..core import hdr
-        from ..core.errors import UrushiError
+        from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.hdr
         paths = [bpy.path.abspath(item.filepath) for item in props.frames]

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from .. import __version__
+from ..core.version import __version__
 
 
 class URUSHI_PT_main(bpy.types.Panel):

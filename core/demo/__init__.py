@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 from typing import Callable, Optional
 
-from ..progress import ProgressCallback
+from ..util.progress import ProgressCallback
 from .pipeline import STEPS, DemoRun, SampleRun, run_measurements
 from .report import write_report
 

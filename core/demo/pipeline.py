@@ -12,8 +12,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Optional
 
-from .. import fit, hdr, heightmap, library, regression
-from ..progress import ProgressCallback, report
+from .. import fit, hdr, heightmap
+from ..calibration import library, regression
+from ..util.progress import ProgressCallback, report
 from . import data
 from .samples import DemoSample, DemoSettings, samples, settings
 

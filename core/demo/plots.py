@@ -13,8 +13,9 @@ from typing import Sequence
 
 import numpy as np
 
-from .. import hdr, regression
-from ..atomic import atomic_path
+from .. import hdr
+from ..calibration import regression
+from ..util.atomic import atomic_path
 from ..heightmap.plots import equal_area
 
 _COLS = 4

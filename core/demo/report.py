@@ -12,11 +12,11 @@ import time
 from pathlib import Path
 from typing import Any
 
-from ... import __version__
-from .. import regression
-from ..atomic import write_text_atomic
-from ..report import Section, write_html
-from ..results import to_jsonable
+from ..version import __version__
+from ..calibration import regression
+from ..util.atomic import write_text_atomic
+from ..util.report import Section, write_html
+from ..util.results import to_jsonable
 from . import plots
 from .pipeline import FIT_OPTIONS, ROUGHNESS_OPTIONS, DemoRun
 

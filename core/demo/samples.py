@@ -11,7 +11,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..results import ResultMixin
+from ..util.results import ResultMixin
 
 
 @dataclass(frozen=True)
@@ -45,7 +45,7 @@ class DemoSample(ResultMixin):
 
 
 #: Black lacquer plates A–E in the paper's gloss order A > C > E > D > B (its §2), the two
-#: plastic boards. R of C, D, acrylic and PVC are the paper's laser values (DESIGN.md).
+#: plastic boards. R of C, D, acrylic and PVC are the paper's laser values (docs/design.md).
 SAMPLES: tuple[DemoSample, ...] = (
     DemoSample("lacquer A", "lacquer", "roiro finish, highest gloss", 0.036, +0.04, 20e-6, (0.010, 0.009, 0.008), 11),
     DemoSample("lacquer C", "lacquer", "glossy painted finish", 0.0554, -0.03, 20e-6, (0.010, 0.009, 0.008), 12),
@@ -59,7 +59,7 @@ SAMPLES: tuple[DemoSample, ...] = (
 #: ``--quick``: the samples whose highlight the coarser quick camera still resolves.
 QUICK_NAMES: tuple[str, ...] = ("lacquer C", "lacquer D", "lacquer B", "PVC")
 
-#: The sake cup's true R: the paper's value for its sake cup (DESIGN.md), m from eq. 13.
+#: The sake cup's true R: the paper's value for its sake cup (docs/design.md), m from eq. 13.
 SAKE_CUP_R_TRUE = 0.2560
 
 
@@ -114,6 +114,6 @@ def samples(quick: bool) -> tuple[DemoSample, ...]:
 
 def true_m(sample: DemoSample) -> float:
     """True m of a sample: the paper's calibration at its true R, times ``1 + m_scatter``."""
-    from ..regression import PAPER
+    from ..calibration.regression import PAPER
 
     return float(PAPER.c0 + PAPER.c1 * sample.R_true) * (1.0 + sample.m_scatter)

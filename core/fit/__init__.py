@@ -1,7 +1,7 @@
 """Roughness fitting: the flat-sample Beckmann fit of the paper's §4.2 (:func:`fit_flat`).
 
 ``from urushi.core import fit; fit.fit_flat(image, deg_per_px, **opts) -> FlatFit``
-(DESIGN.md). The forward model of the capture is :mod:`.model`, the plots :mod:`.plots`.
+(docs/design.md). The forward model of the capture is :mod:`.model`, the plots :mod:`.plots`.
 """
 
 from .flat import AMPLITUDE_MODES, CHANNELS, METHODS, FlatFit, fit_flat, load_intensity

@@ -4,8 +4,8 @@ The method, step by step (docs/fit.md has the details and the measured accuracy)
 
 1. Intensity from the image (Rec. 709 luminance by default), valid mask (A = 0 excluded),
    per-pixel variance when the HDR merge provides it.
-2. Sub-pixel specular peak (:func:`core.profile.find_peak`) or a manual position; the
-   sample normal is the half-vector at the peak (:func:`core.geometry.normal_from_peak`).
+2. Sub-pixel specular peak (:func:`core.fit.profile.find_peak`) or a manual position; the
+   sample normal is the half-vector at the peak (:func:`core.capture.geometry.normal_from_peak`).
 3. Radial profile around the peak (the paper fits 1-D, relying on isotropy), or all the
    pixels for the direct 2-D fit.
 4. The paper's grid m = 1/i (eq. 12): E(i) = Σ w (I − f)², the minimizing integer i.
@@ -26,12 +26,12 @@ from typing import Any, Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from .. import geometry as geo
-from .. import microfacet as mf
-from ..errors import UrushiInputError
-from ..profile import Peak, RadialProfile, find_peak, radial_profile
-from ..progress import ProgressCallback, report
-from ..results import ResultMixin
+from ..capture import geometry as geo
+from ..optics import microfacet as mf
+from ..util.errors import UrushiInputError
+from .profile import Peak, RadialProfile, find_peak, radial_profile
+from ..util.progress import ProgressCallback, report
+from ..util.results import ResultMixin
 from . import model as fm
 from . import varpro
 
@@ -229,7 +229,7 @@ def _minimize_log(problem: "_WidthProblem", lo: float, hi: float, xatol: float =
     return varpro.minimize_log(lambda m: problem.energy(math.log(m)), lo, hi, xatol)
 
 
-#: Where the width search may go: a factor 2 beyond the valid range 1e-5 … 1 (DESIGN.md) on both
+#: Where the width search may go: a factor 2 beyond the valid range 1e-5 … 1 (docs/design.md) on both
 #: sides, so that an m at either end of that range is an interior minimum, not "ran to the bound".
 M_SEARCH = (5e-6, 2.0)
 

@@ -8,7 +8,7 @@ the sample, point on the light) pair, times an amplitude, plus an optional const
 ``I(x, y) = A · ∬ g(tan²φ_h(p, l)) dp dl + c``
 
 with ``g`` one of the lobes below. Both integrals are Gauss-type quadratures
-(:func:`core.geometry.footprint_offsets`, :func:`core.geometry.disk_rule`) whose order
+(:func:`core.capture.geometry.footprint_offsets`, :func:`core.capture.geometry.disk_rule`) whose order
 is picked from the ratio of each blur to the lobe width (:func:`quadrature_orders`).
 The tables of tan² (which do not depend on m) are built once per fit; each evaluation of
 the model for a new m is then one vectorized pass over them.
@@ -33,8 +33,8 @@ from typing import Optional, Tuple
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .. import geometry as geo
-from .. import microfacet as mf
+from ..capture import geometry as geo
+from ..optics import microfacet as mf
 
 MODELS = ("beckmann", "ggx", "phong", "gaussian")
 
@@ -44,7 +44,7 @@ _CHUNK_ENTRIES = 1_500_000
 
 @dataclasses.dataclass(frozen=True)
 class Capture:
-    """The flat capture (DESIGN.md): pinhole camera straight above the sample.
+    """The flat capture (docs/design.md): pinhole camera straight above the sample.
 
     Attributes
     ----------

@@ -13,8 +13,8 @@ from typing import List
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..errors import UrushiDependencyError
+from ..util.atomic import atomic_path
+from ..util.errors import UrushiDependencyError
 from .flat import FlatFit
 
 

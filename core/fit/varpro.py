@@ -7,7 +7,7 @@ closed form (weighted linear least squares, :func:`solve_linear`), so the fit re
 ln m than in m, and m spans decades): :func:`minimize_log`.
 
 Used by the flat fit (:mod:`urushi.core.fit.flat`, paper §4.2, eq. 10–12) and by the
-curved-object fit (:mod:`urushi.core.curved`, §6.2).
+curved-object fit (:mod:`urushi.core.fit.curved`, §6.2).
 """
 
 from __future__ import annotations
@@ -19,7 +19,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 from scipy import optimize
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 
 
 @dataclass(frozen=True)

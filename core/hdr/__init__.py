@@ -18,8 +18,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
-from ..errors import UrushiInputError
-from ..progress import ProgressCallback, report
+from ..util.errors import UrushiInputError
+from ..util.progress import ProgressCallback, report
 from .estimators import ESTIMATORS, NoiseModel
 from .io import HDRImage, read, variance_path
 from .merge import DEFAULT_CLIP_FRACTION, WarnCallback, merge_bracket, to_half_res
@@ -84,7 +84,7 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
         non-positive override, a bracket clipped everywhere, a white reference clipped in its region,
         frames too large for the memory limit (:mod:`..limits`).
     """
-    from ... import __version__
+    from ..version import __version__
 
     if (read_noise_dn is None) != (dn_per_electron is None):
         raise UrushiInputError("give both read_noise_dn and dn_per_electron, or neither (then they are estimated)")

@@ -57,7 +57,7 @@ class Accumulator:
 
     def __post_init__(self) -> None:
         if self.estimator not in ESTIMATORS:
-            from ..errors import UrushiInputError
+            from ..util.errors import UrushiInputError
 
             raise UrushiInputError(f"estimator {self.estimator!r}; choose one of {', '.join(ESTIMATORS)}")
         self.sum_y = np.zeros(self.shape)

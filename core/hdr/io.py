@@ -1,4 +1,4 @@
-"""The HDR image type and its EXR files (OpenImageIO via ``core.oiio``, written atomically).
+"""The HDR image type and its EXR files (OpenImageIO via ``core.util.oiio``, written atomically).
 
 File layout: ``OUT.exr`` holds float32 channels R, G, B, A (A = 1 valid, 0 clipped in every frame:
 RGB is then a lower bound) and the metadata: ``Software`` and ``urushi:meta`` (the JSON of
@@ -19,9 +19,9 @@ from typing import Any
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..errors import UrushiInputError
-from ..results import ResultMixin, to_jsonable
+from ..util.atomic import atomic_path
+from ..util.errors import UrushiInputError
+from ..util.results import ResultMixin, to_jsonable
 
 META_ATTRIBUTE = "urushi:meta"
 
@@ -88,7 +88,7 @@ class HDRImage(ResultMixin):
 
 
 def _write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attributes: dict[str, Any]) -> None:
-    from ..oiio import openimageio
+    from ..util.oiio import openimageio
 
     oiio = openimageio()
     height, width, nchannels = pixels.shape
@@ -108,7 +108,7 @@ def _write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attrib
 
 
 def _read_pixels(path: Path) -> tuple[np.ndarray, list[str], Any]:
-    from ..oiio import openimageio
+    from ..util.oiio import openimageio
 
     oiio = openimageio()
     if not path.is_file():

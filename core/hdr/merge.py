@@ -23,9 +23,9 @@ from typing import Callable, Mapping, Sequence
 
 import numpy as np
 
-from ..errors import UrushiInputError
-from ..limits import check_memory
-from ..progress import ProgressCallback, report
+from ..util.errors import UrushiInputError
+from ..util.limits import check_memory
+from ..util.progress import ProgressCallback, report
 from . import pairs
 from .estimators import Accumulator, NoiseModel
 from .metadata import Exposure, override_for, parse_overrides

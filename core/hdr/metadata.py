@@ -15,7 +15,7 @@ from fractions import Fraction
 from pathlib import Path
 from typing import Iterable, Mapping
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 
 
 @dataclass(frozen=True)

@@ -21,7 +21,7 @@ from typing import Iterator
 
 import numpy as np
 
-from ..errors import UrushiInputError, UrushiWarning
+from ..util.errors import UrushiInputError, UrushiWarning
 from .metadata import Exposure, read_exposure
 
 #: Histogram pile-up test: the top PILEUP_BINS DN values hold this many times the counts per DN

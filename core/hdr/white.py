@@ -13,7 +13,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 
 DEFAULT_FRACTION = 0.5
 OUTLIER_SIGMAS = 3.0

@@ -39,7 +39,7 @@ import numpy as np
 from numpy.polynomial import legendre
 from scipy import ndimage
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 from .model import UNITS
 
 BORDERS = ("drop", "keep")

@@ -2,7 +2,7 @@
 
 Everything is SI inside (metres); a unit only appears where a number enters or leaves
 (file readers, the command line, plots). Height maps are rows of heights: row ``j`` is
-``y = j·dy``, column ``i`` is ``x = i·dx`` (DESIGN.md: x runs along a row).
+``y = j·dy``, column ``i`` is ``x = i·dx`` (docs/design.md: x runs along a row).
 """
 
 from __future__ import annotations
@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import UrushiInputError
-from ..results import ResultMixin
+from ..util.errors import UrushiInputError
+from ..util.results import ResultMixin
 
 #: Metres per unit, for heights and lateral lengths.
 UNITS: dict[str, float] = {"nm": 1e-9, "um": 1e-6, "µm": 1e-6, "mm": 1e-3, "m": 1.0}

@@ -30,8 +30,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ..errors import UrushiInputError
-from ..progress import ProgressCallback, report
+from ..util.errors import UrushiInputError
+from ..util.progress import ProgressCallback, report
 
 ESTIMATORS = ("pca", "gradient", "plane3x3")
 #: Rows processed at once by the local fits: bounds memory to a few hundred MB at 2001².

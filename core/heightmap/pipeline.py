@@ -7,10 +7,10 @@ from typing import Any, Optional, Sequence, Union
 
 import numpy as np
 
-from ... import __version__
-from ..errors import UrushiInputError
-from ..limits import check_memory
-from ..progress import ProgressCallback, report
+from ..version import __version__
+from ..util.errors import UrushiInputError
+from ..util.limits import check_memory
+from ..util.progress import ProgressCallback, report
 from . import detrend as _detrend
 from . import normals as _normals
 from . import statistics as _stats

@@ -15,8 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..errors import UrushiInputError
+from ..util.atomic import atomic_path
+from ..util.errors import UrushiInputError
 from .model import RoughnessResult
 
 PLOTS = ("deviation", "normals", "shaded")

@@ -14,7 +14,7 @@ Text rules (grid and XYZ)
       else runs of spaces. With ``;`` a decimal comma is accepted (``1,5;2,25``).
     * Invalid-value markers: an empty field, ``nan``, ``na``, ``n/a``, ``-``, ``*``, ``--``
       (any case). Every row of a grid must have the same number of fields.
-    * Grid: line j is row j (y = j·dy), field i is column i (x = i·dx) (DESIGN.md).
+    * Grid: line j is row j (y = j·dy), field i is column i (x = i·dx) (docs/design.md).
     * XYZ: three fields x, y, z per line (a header such as ``x y z`` is skipped by the
       rule above). The points must lie on a regular grid (any order); row j is
       y = y_min + j·dy. Grid nodes without a point are invalid; duplicates are errors.
@@ -34,7 +34,7 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 from . import x3p
 from .model import HeightMap, make_heightmap, unit_factor
 
@@ -159,7 +159,7 @@ def _grid_from_xyz(path: Path, xyz: np.ndarray, xy_scale: float) -> tuple[np.nda
 
 
 def _read_image(path: Path) -> tuple[np.ndarray, Optional[np.ndarray], dict]:
-    from ..oiio import openimageio
+    from ..util.oiio import openimageio
 
     oiio = openimageio()
     inp = oiio.ImageInput.open(str(path))
@@ -257,7 +257,7 @@ def load(path: str | os.PathLike, *, height_unit: Optional[str] = None, pitch: A
 
 def save_grid(path: str | os.PathLike, z: np.ndarray, height_unit: str = "um", delimiter: str = ",") -> Path:
     """Write heights (metres) as a text grid in ``height_unit`` (NaN written as ``nan``), atomically."""
-    from ..atomic import write_text_atomic
+    from ..util.atomic import write_text_atomic
 
     buf = io.StringIO()
     buf.write(f"# heights in {height_unit}; rows are y, columns are x\n")

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy import ndimage
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 
 
 @dataclass(frozen=True)

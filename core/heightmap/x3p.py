@@ -24,8 +24,8 @@ from typing import Optional
 
 import numpy as np
 
-from ..atomic import atomic_path
-from ..errors import UrushiInputError
+from ..util.atomic import atomic_path
+from ..util.errors import UrushiInputError
 from .model import HeightMap, make_heightmap
 
 #: Largest total of inflated bytes read from one file.

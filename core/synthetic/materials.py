@@ -1,13 +1,13 @@
 """The analytic image of the flat capture for a material of eq. 14 (known truth for renders).
 
-Co-located camera and point light at (0, 0, d) over the plane z = 0 (DESIGN.md, Fig. 9),
+Co-located camera and point light at (0, 0, d) over the plane z = 0 (docs/design.md, Fig. 9),
 radiant intensity I (W/sr). A pixel sees the point p with the unit direction l̂ = v̂ towards
 the lamp, irradiance E = I (n·l̂) / |p − lamp|², and radiance
 
     L = (ρ_d / π + f_s(l̂, v̂)) · E,
 
 with ρ_d the diffuse colour and f_s the Cook–Torrance specular BRDF of
-:func:`urushi.core.microfacet.cook_torrance_specular` (Beckmann or GGX, Smith G2, exact
+:func:`urushi.core.optics.microfacet.cook_torrance_specular` (Beckmann or GGX, Smith G2, exact
 dielectric Fresnel; eq. 14 with c = 1/(4π)). The pixel value is the mean of L over the
 pixel's footprint (Cycles' 1-pixel box filter), estimated on an s × s grid of sub-pixel
 positions.
@@ -19,8 +19,8 @@ from typing import Sequence
 
 import numpy as np
 
-from .. import geometry
-from ..microfacet import cook_torrance_specular
+from ..capture import geometry
+from ..optics.microfacet import cook_torrance_specular
 
 
 def flat_capture_image(alpha: float, *, ior: float = 1.5, base_color: Sequence[float] = (0.0, 0.0, 0.0),
@@ -38,7 +38,7 @@ def flat_capture_image(alpha: float, *, ior: float = 1.5, base_color: Sequence[f
     base_color
         Diffuse reflectance ρ_d per channel (linear RGB).
     width, height, deg_per_px, distance_m
-        The capture (DESIGN.md geometry convention).
+        The capture (docs/design.md geometry convention).
     intensity_w_sr
         Radiant intensity of the point light, W/sr.
     distribution

@@ -22,7 +22,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ..errors import UrushiInputError
+from ..util.errors import UrushiInputError
 
 BLACK_DN = 512
 WHITE_DN = 16383

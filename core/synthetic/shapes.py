@@ -1,7 +1,7 @@
 """Synthetic curved objects with known geometry, for the curved-object fit (paper §6.2).
 
-All shapes are :class:`~urushi.core.mesh_io.Mesh` objects in metres with outward
-(counter-clockwise) faces, centred on the origin of the capture geometry (DESIGN.md):
+All shapes are :class:`~urushi.core.capture.mesh_io.Mesh` objects in metres with outward
+(counter-clockwise) faces, centred on the origin of the capture geometry (docs/design.md):
 
 - :func:`sphere` and :func:`cylinder` (axis along +Y, so the highlight line runs along the
   image's vertical axis) are convex: a mirror ray leaving them never hits them again.
@@ -21,8 +21,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import UrushiInputError
-from ..mesh_io import Mesh, make_mesh, write_obj, write_ply
+from ..util.errors import UrushiInputError
+from ..capture.mesh_io import Mesh, make_mesh, write_obj, write_ply
 
 
 def _grid_faces(n_rows: int, n_cols: int, wrap_cols: bool) -> np.ndarray:
@@ -215,10 +215,10 @@ def exact_geometry(capture, shape: str = "sphere", radius: float = 0.02, supersa
 
     Returns
     -------
-    urushi.core.curved.Geometry
+    urushi.core.fit.curved.Geometry
     """
-    from .. import geometry as geo
-    from ..curved import Geometry
+    from ..capture import geometry as geo
+    from ..fit.curved import Geometry
 
     if shape not in ("sphere", "cylinder"):
         raise UrushiInputError(f"shape {shape!r}: use 'sphere' or 'cylinder'")

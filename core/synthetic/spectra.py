@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..spectra import Spectrum
+from ..optics.spectra import Spectrum
 
 
 def red_urushi(step_nm: float = 10.0, *, low: float = 0.04, high: float = 0.45,
@@ -25,6 +25,6 @@ def red_urushi(step_nm: float = 10.0, *, low: float = 0.04, high: float = 0.45,
 
 
 def to_csv_text(spectrum: Spectrum) -> str:
-    """The spectrum as a two-column CSV with a header (the format :mod:`urushi.core.spectra` reads)."""
+    """The spectrum as a two-column CSV with a header (the format :mod:`urushi.core.optics.spectra` reads)."""
     rows = "\n".join(f"{w:g},{v:.6f}" for w, v in zip(spectrum.wavelength_nm, spectrum.values))
     return "wavelength_nm,reflectance\n" + rows + "\n"

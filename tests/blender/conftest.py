@@ -222,7 +222,8 @@ CURVED_RADIUS_M, CURVED_M, CURVED_PRESET, CURVED_SIZE_PX = 0.02, 0.02, "sake-cup
 def _curved_photo(path: Path) -> Path:
     """An HDR photo of a glossy sphere with Beckmann m = CURVED_M (the highlight of the exact
     sphere geometry, 4× supersampled; no render needed), for ``fit-curved``."""
-    from urushi.core import capture, hdr
+    from urushi.core.capture import description as capture
+    from urushi.core import hdr
     from urushi.core.synthetic import shapes
 
     cap = capture.preset(CURVED_PRESET, width=CURVED_SIZE_PX, height=CURVED_SIZE_PX)

@@ -3,7 +3,7 @@
 
 One row of :data:`CASES` per command. ``{name}`` in an argument is a sample from the
 ``samples`` fixture (a list expands to several arguments); ``{out}`` is a folder of its own
-for each of the two runs. ``keys`` are the JSON keys compared (DESIGN.md's contract keys);
+for each of the two runs. ``keys`` are the JSON keys compared (docs/design.md's contract keys);
 numbers must agree to ``rtol`` (the two runs use different numpy/scipy builds: Debian's
 numpy 2.4/scipy 1.17 against the venv's numpy 2.5/scipy 1.18; fit-curved also renders with
 two Cycles builds, Debian's 5.2.2 against bpy 5.2.3). Commands that can plot do (``--plot``),
@@ -21,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from urushi.addon.cli import COMMANDS
+from urushi.cli import COMMANDS
 
 from .conftest import CURVED_M, CURVED_PRESET, ROOT, RealBlender, bad_log_lines, parse_json_stdout
 

@@ -10,7 +10,8 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from urushi.addon import curved as fit, render, scenes  # noqa: E402
-from urushi.core import capture, curved, simulation_plan as sp  # noqa: E402
+from urushi.core.capture import description as capture, simulation_plan as sp
+from urushi.core.fit import curved  # noqa: E402
 from urushi.core.synthetic import shapes  # noqa: E402
 
 CAP = capture.preset("sake-cup", width=96, height=96)

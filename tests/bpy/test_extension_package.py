@@ -67,7 +67,7 @@ def test_built_zip_is_valid_and_holds_only_the_extension(built_zip: Path) -> Non
     with zipfile.ZipFile(built_zip) as zf:
         names = zf.namelist()
         manifest = tomllib.loads(zf.read("blender_manifest.toml").decode("utf-8"))
-    assert {"__init__.py", "blender_manifest.toml", "addon/registration.py", "core/errors.py"} <= set(names)
+    assert {"__init__.py", "blender_manifest.toml", "registration.py", "core/util/errors.py"} <= set(names)
     tops = {n.split("/", 1)[0] for n in names}
     assert not tops & {"tests", "docs", "benchmarks", "tools", "requirements", "dist", "build", "out",
                        "wheels", "Makefile", "pyproject.toml"}, tops

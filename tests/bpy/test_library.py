@@ -7,8 +7,8 @@ import json
 import bpy
 import pytest
 
-from urushi.core import library as core_library
-from urushi.core import regression
+from urushi.core.calibration import library as core_library
+from urushi.core.calibration import regression
 
 
 def _lib(scene):
@@ -93,8 +93,7 @@ def test_add_duplicate_remove_operators(registered, empty_scene) -> None:
 
 
 def test_data_changing_operators_push_undo_and_export_does_not() -> None:
-    from urushi.operators import (calibrate, library_add, library_apply, library_duplicate, library_export,
-                                  library_import, library_load_presets, library_remove)
+    from urushi.operators import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
 
     for cls in (library_add.URUSHI_OT_library_add, library_remove.URUSHI_OT_library_remove,
                 library_duplicate.URUSHI_OT_library_duplicate, library_import.URUSHI_OT_library_import,

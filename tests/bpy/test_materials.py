@@ -11,9 +11,9 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from urushi.addon import materials, node_compat, render, scenes  # noqa: E402
-from urushi.core import ggx_match  # noqa: E402
-from urushi.core.errors import UrushiInputError  # noqa: E402
-from urushi.core.microfacet import f0_from_ior  # noqa: E402
+from urushi.core.optics import ggx_match  # noqa: E402
+from urushi.core.util.errors import UrushiInputError  # noqa: E402
+from urushi.core.optics.microfacet import f0_from_ior  # noqa: E402
 from urushi.core.synthetic.materials import flat_capture_image  # noqa: E402
 
 W = 96            # renders stay tiny: 96 × 96, 16 samples, direct light only

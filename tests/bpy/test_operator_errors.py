@@ -185,7 +185,7 @@ def test_successful_material_never_overwrites_a_user_material_of_the_same_name(u
 
 def test_rebuilding_a_user_material_in_place_is_refused(user_data) -> None:
     from urushi.addon import materials
-    from urushi.core.errors import UrushiInputError
+    from urushi.core.util.errors import UrushiInputError
 
     mat, _, _ = user_data
     with pytest.raises(UrushiInputError, match="was not made by Urushi"):

@@ -33,6 +33,6 @@ def test_doctor_operator_reports_all_dependencies(registered) -> None:
 
 
 def test_cli_command_is_registered_with_blender(registered) -> None:
-    from urushi.addon import registration
+    from urushi import registration
 
     assert registration._cli_handle is not None

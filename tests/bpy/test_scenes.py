@@ -1,4 +1,4 @@
-"""addon.scenes / addon.render: the capture scene matches the geometry convention of DESIGN.md."""
+"""addon.scenes / addon.render: the capture scene matches the geometry convention of docs/design.md."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 bpy = pytest.importorskip("bpy")
 
 from urushi.addon import render, scenes  # noqa: E402
-from urushi.core import capture, simulation_plan as sp  # noqa: E402
+from urushi.core.capture import description as capture, simulation_plan as sp  # noqa: E402
 from urushi.core.synthetic import shapes  # noqa: E402
 
 
@@ -191,7 +191,7 @@ def test_a_user_scene_named_like_the_capture_scene_is_not_reused(empty_scene) ->
 
 def test_fit_without_a_capture_object_is_refused(empty_scene) -> None:
     from urushi.addon import curved as fit
-    from urushi.core.errors import UrushiInputError
+    from urushi.core.util.errors import UrushiInputError
 
     cap = capture.preset("sake-cup", width=16, height=16)
     with pytest.raises(UrushiInputError, match="no capture object"):
@@ -202,7 +202,7 @@ def test_cli_file_holds_only_the_capture_scene(tmp_path, capfd) -> None:
     """`urushi scene -o OUT.blend`: the saved file's only scene is the capture, without factory objects."""
     import json
 
-    from urushi.addon.cli import main
+    from urushi.cli import main
 
     out_blend = tmp_path / "c.blend"
     assert main(["scene", "--preset", "flat", "--width", "16", "--height", "16", "-o", str(out_blend), "--json"]) == 0

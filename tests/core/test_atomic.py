@@ -7,8 +7,8 @@ from pathlib import Path
 
 import pytest
 
-from urushi.core.atomic import atomic_path, write_text_atomic
-from urushi.core.errors import UrushiInputError
+from urushi.core.util.atomic import atomic_path, write_text_atomic
+from urushi.core.util.errors import UrushiInputError
 
 
 def test_success_replaces(tmp_path: Path) -> None:

@@ -26,9 +26,9 @@ from typing import Callable
 import numpy as np
 import pytest
 
-from urushi.addon.cli import COMMANDS, main
+from urushi.cli import COMMANDS, main
 from urushi.core.heightmap import readers, x3p
-from urushi.core.oiio import openimageio
+from urushi.core.util.oiio import openimageio
 from urushi.core.synthetic import raw_bracket as rb
 from urushi.core.synthetic import surfaces as S
 from urushi.core.synthetic.highlight import flat_highlight
@@ -580,7 +580,7 @@ def test_two_samples_calibrate_with_a_warning_and_no_intervals(tmp_path: Path, c
 ], ids=["roughness", "merge"])
 def test_inputs_over_the_memory_limit_are_refused_before_allocating(make_argv, kit: Kit, tmp_path: Path, capfd,
                                                                     monkeypatch) -> None:
-    from urushi.core import limits
+    from urushi.core.util import limits
 
     monkeypatch.setenv(limits.ENV_VAR, "0.0001")  # 105 kB: less than either input needs
     run_row(Row(make_argv(tmp_path, kit)[0] + ":limit", make_argv,
@@ -589,8 +589,8 @@ def test_inputs_over_the_memory_limit_are_refused_before_allocating(make_argv, k
 
 
 def test_memory_limit_setting() -> None:
-    from urushi.core import limits
-    from urushi.core.errors import UrushiInputError
+    from urushi.core.util import limits
+    from urushi.core.util.errors import UrushiInputError
 
     env = {limits.ENV_VAR: "0.5"}
     with pytest.MonkeyPatch.context() as mp:

@@ -1,4 +1,4 @@
-"""core.capture: the capture description, presets, intrinsics, JSON round trip, validation."""
+"""core.capture.description: the capture description, presets, intrinsics, JSON round trip, validation."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from urushi.core import capture
-from urushi.core.errors import UrushiInputError
+from urushi.core.capture import description as capture
+from urushi.core.util.errors import UrushiInputError
 
 
 def test_presets_match_the_paper() -> None:

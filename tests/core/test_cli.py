@@ -1,4 +1,4 @@
-"""The command line's conventions: --json, exit status, one-line errors (DESIGN.md)."""
+"""The command line's conventions: --json, exit status, one-line errors (docs/design.md)."""
 
 from __future__ import annotations
 
@@ -61,8 +61,8 @@ def test_core_warnings_become_one_warning_line(capfd) -> None:
     import types
     import warnings
 
-    from urushi.addon.cli._runner import run_command
-    from urushi.core.errors import UrushiWarning
+    from urushi.cli._runner import run_command
+    from urushi.core.util.errors import UrushiWarning
 
     def run(args, ctx):
         warnings.warn("frame_2.dng: LibRaw: odd maker notes", UrushiWarning)

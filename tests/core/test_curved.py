@@ -1,12 +1,13 @@
-"""core.curved: the analytic method on synthetic photos made with the exact model."""
+"""core.fit.curved: the analytic method on synthetic photos made with the exact model."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from urushi.core import capture, curved
-from urushi.core.errors import UrushiInputError
+from urushi.core.capture import description as capture
+from urushi.core.fit import curved
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.synthetic import shapes
 
 CAP = capture.preset("sake-cup", width=128, height=128)
@@ -71,7 +72,7 @@ def test_misalignment_is_reported_and_optionally_corrected() -> None:
 
 
 def test_result_dataclass_plot_and_calibration(tmp_path) -> None:
-    from urushi.core import regression
+    from urushi.core.calibration import regression
 
     _, fit = _fit(_photo("cylinder", 0.02), "cylinder")
     res = curved.make_result(fit, method="analytic", amplitude="free", renders=2, seconds=0.1, plan={})
@@ -108,8 +109,8 @@ def test_prepare_errors() -> None:
 
 
 def _reference_samples(g, m: float) -> np.ndarray:
-    """Per-sample f_s (n·l) V / r² straight from core.microfacet.cook_torrance_specular."""
-    from urushi.core import microfacet as mf
+    """Per-sample f_s (n·l) V / r² straight from core.optics.microfacet.cook_torrance_specular."""
+    from urushi.core.optics import microfacet as mf
 
     l, v, r2, nl = g._directions()
     fs = mf.cook_torrance_specular(g.normal, l, v, m, 1.5)

@@ -12,7 +12,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from urushi.core import fit
-from urushi.core.errors import UrushiInputError
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.fit import model as fm
 from urushi.core.synthetic.highlight import flat_highlight
 

@@ -1,4 +1,4 @@
-"""Capture geometry: DESIGN.md conventions and half-vector tan² of the flat capture."""
+"""Capture geometry: docs/design.md conventions and half-vector tan² of the flat capture."""
 
 from __future__ import annotations
 
@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from urushi.core import geometry as geo
+from urushi.core.capture import geometry as geo
 
 
 def test_focal_px_and_fov():

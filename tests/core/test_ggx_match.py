@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from urushi.core import ggx_match
-from urushi.core.microfacet import beckmann_ndf, ggx_ndf
+from urushi.core.optics import ggx_match
+from urushi.core.optics.microfacet import beckmann_ndf, ggx_ndf
 
 
 def test_shape_match_is_about_1_2_and_independent_of_small_m():

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from urushi.core import hdr
-from urushi.core.errors import UrushiInputError
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.synthetic import raw_bracket as rb
 
 GAIN = 1000.0                                       # DN per second per unit radiance (ISO 100, f/8)

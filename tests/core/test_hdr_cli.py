@@ -11,9 +11,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from urushi.addon.cli import main
+from urushi.cli import main
 from urushi.core import hdr
-from urushi.core.oiio import openimageio
+from urushi.core.util.oiio import openimageio
 from urushi.core.synthetic import raw_bracket as rb
 
 GAIN = 1000.0

@@ -6,8 +6,8 @@ import numpy as np
 import pytest
 
 from urushi.core import hdr
-from urushi.core.errors import UrushiInputError
-from urushi.core.oiio import openimageio
+from urushi.core.util.errors import UrushiInputError
+from urushi.core.util.oiio import openimageio
 from urushi.core.synthetic import raw_bracket as rb
 
 

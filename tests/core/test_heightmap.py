@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from urushi.core import heightmap
-from urushi.core.errors import UrushiInputError
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.heightmap import normals as N
 from urushi.core.heightmap import statistics as St
 from urushi.core.synthetic import surfaces as S

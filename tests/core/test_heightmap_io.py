@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from urushi.core import heightmap
-from urushi.core.errors import UrushiInputError
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.heightmap import x3p
 from urushi.core.synthetic import surfaces as S
 
@@ -91,7 +91,7 @@ def test_xyz_list_in_any_order_with_missing_nodes(tmp_path: Path, surf) -> None:
 
 @pytest.mark.parametrize("ext", ["exr", "tif"])
 def test_float_images(tmp_path: Path, surf, ext: str) -> None:
-    from urushi.core.oiio import openimageio
+    from urushi.core.util.oiio import openimageio
 
     oiio = openimageio()
     p = tmp_path / f"h.{ext}"

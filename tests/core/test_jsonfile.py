@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from urushi.core.errors import UrushiInputError
-from urushi.core.jsonfile import read_json
+from urushi.core.util.errors import UrushiInputError
+from urushi.core.util.jsonfile import read_json
 
 
 def test_reads_json(tmp_path: Path) -> None:

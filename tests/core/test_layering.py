@@ -43,7 +43,7 @@ def test_no_core_source_mentions_a_bpy_import() -> None:
 
 
 def test_package_root_does_not_import_blender_modules_at_import_time() -> None:
-    code = "import sys, urushi, urushi.addon.cli; print('bpy' in sys.modules)"
+    code = "import sys, urushi, urushi.cli; print('bpy' in sys.modules)"
     done = subprocess.run([sys.executable, "-c", code], cwd="/", capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "False"
@@ -63,4 +63,51 @@ def test_package_uses_only_relative_imports_of_itself() -> None:
                      else [node.module or ""] if isinstance(node, ast.ImportFrom) and node.level == 0 else [])
             if any(n == "urushi" or n.startswith("urushi.") for n in names):
                 offenders.append(f"{rel}:{node.lineno}")
+    assert offenders == []
+
+
+# Layers, lowest first. A module may import its own layer and the layers below it; the
+# root (the extension entry point, registration, ``python -m urushi``) wires them all.
+LAYER_RANK = {"core": 0, "addon": 1, "operators": 2, "panels": 2, "cli": 2}
+ROOT_MODULES = {"__init__", "__main__", "registration"}
+
+
+def _layer_of(module: str) -> str:
+    head = module.split(".")[0] if module else "__init__"
+    return head if head in LAYER_RANK else "root"
+
+
+def _imports_of(path: Path) -> list[tuple[int, str]]:
+    """(line, module below ``urushi``) of every relative import in ``path``, lazy ones included."""
+    import ast
+
+    rel = path.relative_to(REPO).with_suffix("")
+    here = list(rel.parts[:-1])  # the package the module is in
+    out = []
+    for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+        if isinstance(node, ast.ImportFrom) and node.level:
+            base = here[: len(here) - (node.level - 1)]
+            target = ".".join(base + ([node.module] if node.module else []))
+            if target:
+                out.append((node.lineno, target))
+            else:  # `from .. import operators`: the names are the modules (dunders are attributes)
+                out += [(node.lineno, a.name) for a in node.names if not a.name.startswith("__")]
+    return out
+
+
+def test_imports_run_only_down_the_layers() -> None:
+    """core → nothing above it; addon → core; operators, panels, cli → addon and core; the root
+    wires them. docs/ARCHITECTURE.md draws the same picture."""
+    offenders = []
+    for p in REPO.rglob("*.py"):
+        rel = p.relative_to(REPO)
+        if rel.parts[0] in ("tests", "benchmarks", "tools", "build", "dist") or rel.parts[0].startswith(".venv"):
+            continue
+        src = _layer_of(".".join(rel.with_suffix("").parts))
+        if src == "root":
+            continue
+        for line, target in _imports_of(p):
+            dst = _layer_of(target)
+            if dst == "root" or (dst != src and LAYER_RANK[dst] >= LAYER_RANK[src]):
+                offenders.append(f"{rel}:{line} ({src}) imports {target or 'urushi'} ({dst})")
     assert offenders == []

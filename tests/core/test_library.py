@@ -1,4 +1,4 @@
-"""core.library: the sample-library format, validation, merge, CSV and calibration."""
+"""core.calibration.library: the sample-library format, validation, merge, CSV and calibration."""
 
 from __future__ import annotations
 
@@ -8,8 +8,8 @@ import sys
 
 import pytest
 
-from urushi.core import library, regression
-from urushi.core.errors import UrushiInputError
+from urushi.core.calibration import library, regression
+from urushi.core.util.errors import UrushiInputError
 
 
 def measured(name: str, R: float, m: float, **kw) -> library.Sample:

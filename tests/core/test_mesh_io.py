@@ -1,12 +1,12 @@
-"""core.mesh_io and core.synthetic.shapes: OBJ/PLY readers and writers, units, errors, shapes."""
+"""core.capture.mesh_io and core.synthetic.shapes: OBJ/PLY readers and writers, units, errors, shapes."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from urushi.core import mesh_io
-from urushi.core.errors import UrushiInputError
+from urushi.core.capture import mesh_io
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.synthetic import shapes
 
 

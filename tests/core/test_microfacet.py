@@ -10,7 +10,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import integrate
 
-from urushi.core import microfacet as mf
+from urushi.core.optics import microfacet as mf
 
 M_VALUES = st.floats(min_value=1e-5, max_value=1.0)
 ANGLES = st.floats(min_value=0.0, max_value=math.pi / 2)

@@ -22,8 +22,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from urushi.core import fit, heightmap
-from urushi.core import microfacet as mf
-from urushi.core.errors import UrushiInputError
+from urushi.core.optics import microfacet as mf
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.synthetic.highlight import flat_highlight
 
 DIGITS = 50

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from urushi.core import profile
-from urushi.core.errors import UrushiInputError
+from urushi.core.fit import profile
+from urushi.core.util.errors import UrushiInputError
 
 
 def gaussian_spot(w, h, cx, cy, sigma, amp=100.0, floor=0.0):

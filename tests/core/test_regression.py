@@ -1,4 +1,4 @@
-"""core.regression: eq. 13 against the paper's numbers, scipy, NIST StRD and analytic truth."""
+"""core.calibration.regression: eq. 13 against the paper's numbers, scipy, NIST StRD and analytic truth."""
 
 from __future__ import annotations
 
@@ -11,9 +11,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy import stats
 
-from urushi.core import regression
-from urushi.core.errors import UrushiInputError
-from urushi.core.regression import M_FLOOR, PAPER
+from urushi.core.calibration import regression
+from urushi.core.util.errors import UrushiInputError
+from urushi.core.calibration.regression import M_FLOOR, PAPER
 
 # NIST/ITL StRD "Norris" (linear least squares, lower difficulty), data and certified values:
 # https://www.itl.nist.gov/div898/strd/lls/data/LINKS/DATA/Norris.dat
@@ -310,7 +310,7 @@ def test_save_and_load_round_trip(tmp_path) -> None:
 
 
 def test_calibration_plot_is_a_png(tmp_path) -> None:
-    from urushi.core.plots_calibration import plot_calibration
+    from urushi.core.calibration.plots import plot_calibration
 
     cal = regression.fit(*synthetic(10, 1), labels=[f"s{i}" for i in range(10)])
     for name, c in (("fit.png", cal), ("paper.png", PAPER)):

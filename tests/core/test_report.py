@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from urushi.core.report import Section, format_value, write_html
+from urushi.core.util.report import Section, format_value, write_html
 
 
 def test_format_value() -> None:

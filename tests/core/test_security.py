@@ -63,7 +63,7 @@ def findings(check) -> list[str]:
 
 def test_the_scan_sees_the_package() -> None:
     names = set(TREES)
-    assert {"__init__.py", "core/heightmap/x3p.py", "addon/cli/_runner.py", "operators/__init__.py"} <= names
+    assert {"__init__.py", "core/heightmap/x3p.py", "cli/_runner.py", "operators/__init__.py"} <= names
     assert not any(n.startswith(("tests/", "tools/")) for n in names) and len(names) > 50
 
 

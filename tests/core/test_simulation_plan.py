@@ -1,4 +1,4 @@
-"""core.simulation_plan: each decision of the plan, from the scene and the measurement."""
+"""core.capture.simulation_plan: each decision of the plan, from the scene and the measurement."""
 
 from __future__ import annotations
 
@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from urushi.core import capture, simulation_plan as sp
-from urushi.core.errors import UrushiInputError
+from urushi.core.capture import description as capture, simulation_plan as sp
+from urushi.core.util.errors import UrushiInputError
 from urushi.core.synthetic import shapes
 
 SAKE = capture.preset("sake-cup")
@@ -92,7 +92,7 @@ def test_all_effects_reference_keeps_the_measurement_filter() -> None:
 def test_scanner_noise_on_a_flat_plate_is_not_concavity() -> None:
     # The concavity tolerance follows the mesh's detail (fine V-grooves above are concave), but
     # height noise of 0.5 % of the 2 mm edge length, as a scanner leaves, is not a groove.
-    from urushi.core.mesh_io import make_mesh
+    from urushi.core.capture.mesh_io import make_mesh
 
     x, y = np.meshgrid(np.linspace(-0.02, 0.02, 21), np.linspace(-0.02, 0.02, 21), indexing="ij")
     z = np.random.default_rng(0).normal(0.0, 1e-5, x.shape)

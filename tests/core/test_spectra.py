@@ -7,8 +7,8 @@ import pytest
 
 colour = pytest.importorskip("colour")
 
-from urushi.core import spectra  # noqa: E402
-from urushi.core.errors import UrushiInputError  # noqa: E402
+from urushi.core.optics import spectra  # noqa: E402
+from urushi.core.util.errors import UrushiInputError  # noqa: E402
 from urushi.core.synthetic import spectra as synthetic  # noqa: E402
 
 # colour-science's README / examples/plotting: ColorChecker N Ohta "dark skin" under D65 → sRGB.
@@ -115,7 +115,7 @@ def test_illuminants_by_name_and_csv(tmp_path):
 
 
 def test_default_urushi_ior():
-    from urushi.core.microfacet import f0_from_ior
+    from urushi.core.optics.microfacet import f0_from_ior
 
     assert spectra.URUSHI_IOR == 1.5
     assert float(f0_from_ior(spectra.URUSHI_IOR)) == pytest.approx(0.04)

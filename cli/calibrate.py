@@ -1,0 +1,48 @@
+"""``urushi calibrate``: fit m = c0 + c1·R (eq. 13) to a PAIRS.csv or a sample library."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+NAME = "calibrate"
+HELP = "fit the R–m calibration line m = c0 + c1·R (paper eq. 13) to a PAIRS.csv or LIBRARY.json"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("input", metavar="PAIRS.csv|LIBRARY.json",
+                        help="CSV with a header row and columns R and m (optional: name, R_stderr, m_stderr, "
+                             "…), or an Urushi sample library (docs/library.md)")
+    parser.add_argument("-o", "--out", metavar="OUT.json", help="write the calibration JSON file here")
+    parser.add_argument("--method", choices=("ols", "weighted", "deming"), default="ols",
+                        help="ols (default, the paper's), weighted (1/m_stderr²), deming (errors in R and m)")
+    parser.add_argument("--ratio", type=float, default=None,
+                        help="deming: var(m error)/var(R error); default from the R_stderr and m_stderr columns")
+    parser.add_argument("--plot", metavar="DIR", help="write the Fig. 14 style plot calibration.png into DIR")
+    parser.add_argument("--level", type=float, default=0.95, help="probability of the plotted bands (0.95)")
+
+
+def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
+    from ..core.calibration import library
+    from ..core.util.errors import UrushiInputError
+
+    src = Path(args.input)
+    if not src.is_file():
+        raise UrushiInputError(f"{src}: no such file; give a PAIRS.csv or a LIBRARY.json")
+    ctx.progress(0.0, f"reading {src.name}")
+    lib = library.read_any(src)
+    cal = library.calibrate(lib, method=args.method, ratio=args.ratio)
+    if not cal.intervals_available:
+        ctx.warn(cal.note)
+    result: dict[str, Any] = {**cal.to_dict(), "input": str(src), "samples": list(cal.labels)}
+    if args.out:
+        result["out"] = str(cal.save(args.out))
+    if args.plot:
+        from ..core.calibration.plots import plot_calibration
+
+        plot_dir = Path(args.plot)
+        plot_dir.mkdir(parents=True, exist_ok=True)
+        result["plot"] = str(plot_calibration(cal, plot_dir / "calibration.png", level=args.level))
+    ctx.progress(1.0, f"m = {cal.c0:.6g} + {cal.c1:.6g}·R, r = {cal.r:.4f}, n = {cal.n}")
+    return result

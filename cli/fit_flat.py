@@ -1,0 +1,76 @@
+"""``urushi fit-flat``: Beckmann roughness m from an HDR image of a flat sample (paper §4.2)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+NAME = "fit-flat"
+HELP = "fit the Beckmann roughness m to the highlight in an HDR image of a flat sample (eq. 10-12)"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("image", metavar="IMAGE", help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present)")
+    parser.add_argument("--deg-per-px", type=float, required=True, metavar="DEG",
+                        help="angle of one pixel at the image centre in degrees (the paper: 0.0246)")
+    parser.add_argument("--distance-mm", type=float, default=1160.0, metavar="D",
+                        help="camera (and co-located light) distance from the sample, mm (default 1160)")
+    parser.add_argument("--light-radius-mm", type=float, default=0.0, metavar="R",
+                        help="radius of the light, mm; > 0 turns the light model on (default 0: point light)")
+    parser.add_argument("--light-shape", choices=("disk", "sphere"), default="disk", help="shape of the light (default disk)")
+    parser.add_argument("--light-position-mm", type=float, nargs=3, metavar=("X", "Y", "Z"),
+                        help="light centre in mm when it is not at the camera (world axes of docs/design.md)")
+    parser.add_argument("--no-light-model", action="store_true",
+                        help="treat the light as a point even with --light-radius-mm (the bias is reported)")
+    parser.add_argument("--no-footprint", action="store_true", help="evaluate the model at pixel centres only")
+    parser.add_argument("--model", choices=("beckmann", "ggx", "phong", "gaussian"), default="beckmann",
+                        help="lobe to fit (default beckmann, eq. 10)")
+    parser.add_argument("--amplitude", choices=("free", "paper", "physical"), default="free",
+                        help="free: fitted scale (default); paper: f absolute as eq. 10; physical: scale = F0")
+    parser.add_argument("--offset", action="store_true", help="fit a constant offset (diffuse floor) too")
+    parser.add_argument("--method", choices=("profile", "2d"), default="profile",
+                        help="radial profile (default) or direct fit to every pixel")
+    parser.add_argument("--grid-only", action="store_true", help="the paper's method only: m = 1/i, no refinement")
+    parser.add_argument("--no-compare", action="store_true", help="skip the model comparison")
+    parser.add_argument("--weights", choices=("auto", "variance", "none"), default="auto",
+                        help="pixel weights: 1/variance when available (auto, default), required, or none")
+    parser.add_argument("--channel", choices=("Y", "R", "G", "B", "mean"), default="Y",
+                        help="intensity channel (default Y, Rec. 709 luminance)")
+    parser.add_argument("--peak", type=float, nargs=2, metavar=("X", "Y"),
+                        help="manual peak position in pixels (x = column, y = row from the top)")
+    parser.add_argument("--fit-radius-px", type=float, metavar="R", help="radius of the fitted disc (default 5 half widths)")
+    parser.add_argument("--ior", type=float, default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
+    parser.add_argument("--white-reflectance", type=float, default=1.0,
+                        help="physical mode: reflectance of the white reference (default 1.0)")
+    parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12)")
+
+
+def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
+    """Fit and optionally plot; the JSON keys are those of ``FlatFit.to_dict()`` (+ ``plots``)."""
+    from ..core import fit
+    from ..core.util.errors import UrushiInputError
+
+    if not Path(args.image).is_file():
+        raise UrushiInputError(f"{args.image}: no such file; give the HDR EXR of the flat sample")
+    if args.distance_mm <= 0 or args.light_radius_mm < 0:
+        raise UrushiInputError("--distance-mm must be > 0 and --light-radius-mm ≥ 0")
+    if args.plot and not Path(args.plot).is_dir():
+        raise UrushiInputError(f"--plot {args.plot}: folder does not exist; create it first")
+    res = fit.fit_flat(
+        args.image, args.deg_per_px, distance_m=args.distance_mm / 1000.0,
+        light_radius_m=args.light_radius_mm / 1000.0, light_shape=args.light_shape,
+        light_position_m=None if args.light_position_mm is None else [v / 1000.0 for v in args.light_position_mm],
+        light_model=not args.no_light_model, footprint=not args.no_footprint, model=args.model,
+        amplitude=args.amplitude, offset=args.offset, method=args.method, refine=not args.grid_only,
+        compare=not args.no_compare, weights=args.weights, channel=args.channel,
+        peak=None if args.peak is None else tuple(args.peak), fit_radius_px=args.fit_radius_px, ior=args.ior,
+        white_reflectance=args.white_reflectance, progress=ctx.progress)
+    for line in res.warnings:
+        ctx.warn(line)
+    out = res.to_dict()
+    if args.plot:
+        from ..core.fit import plots
+
+        out["plots"] = [str(p) for p in plots.write_plots(res, args.plot)]
+    return out

@@ -1,0 +1,70 @@
+"""``urushi material``: a measured material (paper §6.1) written to a .blend file (needs bpy)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+from typing import Any
+
+NAME = "material"
+HELP = "build a measured Blender material from m, R (through eq. 13) or a library sample into a .blend"
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    which = parser.add_mutually_exclusive_group(required=True)
+    which.add_argument("--m", type=float, dest="m", metavar="M", help="Beckmann roughness m (RMS slope)")
+    which.add_argument("--R", type=float, dest="R", metavar="R", help="laser roughness R → m by the calibration")
+    which.add_argument("--sample", metavar="NAME",
+                       help="a sample of --library (default: the paper's presets, e.g. 'sake cup')")
+    parser.add_argument("--library", metavar="FILE", help="sample library JSON/CSV for --sample")
+    parser.add_argument("--calibration", metavar="FILE",
+                        help="calibration JSON or library for R → m (default: the paper's m = -0.0023 + 0.0831·R)")
+    parser.add_argument("--builder", choices=("cook-torrance", "principled"), default="cook-torrance",
+                        help="cook-torrance: Beckmann, eq. 14, Cycles (default); principled: GGX-matched, Cycles and EEVEE")
+    parser.add_argument("--ior", type=float, help="refractive index (default: the sample's, else 1.50 for urushi)")
+    parser.add_argument("--spectrum", metavar="CSV", help="diffuse spectral reflectance CSV (wavelength_nm, value)")
+    parser.add_argument("--illuminant", default="D65", metavar="NAME|CSV",
+                        help="illuminant for --spectrum: D65, A, LED-B1 … (colour-science) or a CSV (default D65)")
+    parser.add_argument("--base-color", type=float, nargs=3, metavar=("R", "G", "B"),
+                        help="linear RGB diffuse colour (when there is no spectrum)")
+    parser.add_argument("--name", help="material name (default from the sample or m)")
+    parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")
+
+
+def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
+    from ..core.util.atomic import atomic_path
+    from ..core.util.errors import UrushiDependencyError, UrushiInputError
+
+    out = Path(args.out)
+    if out.suffix.lower() != ".blend":
+        raise UrushiInputError(f"{out}: the output must be a .blend file; use -o NAME.blend")
+    try:
+        import bpy
+    except ImportError as exc:
+        raise UrushiDependencyError("`material` needs Blender: run it as `blender -b -c urushi material ...` "
+                                    "or in a Python with the bpy module") from exc
+    from ..addon import materials
+
+    ctx.progress(0.1, "resolving roughness and colour")
+    inputs = materials.resolve_inputs(m=args.m, R=args.R, sample=args.sample, library_path=args.library,
+                                      calibration_path=args.calibration, ior=args.ior,
+                                      spectrum_path=args.spectrum, illuminant=args.illuminant,
+                                      base_color=args.base_color)
+    for note in inputs.notes:
+        ctx.progress(0.2, note)
+    for warning in inputs.warnings:
+        ctx.warn(warning)
+    ctx.progress(0.4, f"building the {args.builder} material")
+    mat = materials.build_material(args.name or inputs.name, inputs.m, builder=args.builder, ior=inputs.ior,
+                                   base_color=inputs.base_color, provenance=inputs.provenance())
+    prov = materials.material_provenance(mat)
+    for warning in prov["warnings"]:
+        ctx.warn(warning)
+    warnings = list(inputs.warnings) + prov["warnings"]
+    ctx.progress(0.8, f"writing {out}")
+    with atomic_path(out) as tmp:
+        bpy.data.libraries.write(str(tmp), {mat}, fake_user=True)
+    ctx.progress(1.0, "done")
+    return {"materials": [mat.name], "out": str(out), "builder": args.builder, "m": inputs.m, "R": inputs.R,
+            "ior": inputs.ior, "base_color": list(inputs.base_color), "roughness_input": prov["roughness_input"],
+            "alpha": prov["alpha"], "warnings": warnings, "notes": list(inputs.notes)}
