@@ -6,16 +6,19 @@ import argparse
 import contextlib
 import json
 import os
+import signal
 import sys
-import time
 import traceback
 import warnings
-from dataclasses import dataclass, field
+from pathlib import Path
 from types import ModuleType
 from typing import Any, Iterator, TextIO
 
+from ..core.util import paths
 from ..core.util.errors import UrushiDependencyError, UrushiInputError, UrushiWarning
 from ..core.util.results import to_jsonable
+from ..core.version import __version__
+from ._context import Context, one_line
 
 REPORT_URL = "the Urushi issue tracker"
 
@@ -31,37 +34,34 @@ class _Parser(argparse.ArgumentParser):
         raise UsageError(f"{message} (see `{self.prog} --help`)")
 
 
-@dataclass
-class Context:
-    """What a command gets besides its arguments: progress output and the JSON flag."""
+#: The flags every command takes, before or after the command name: (flag, help).
+SHARED_FLAGS: tuple[tuple[str, str], ...] = (
+    ("--json", "print the result as one JSON object on stdout (errors too)"),
+    ("--quiet", "no progress lines on stderr (warnings and errors still)"),
+    ("--force", "replace an existing output of a different kind (e.g. a library where a calibration goes)"),
+)
 
-    json: bool = False
-    stderr: TextIO = field(default_factory=lambda: sys.stderr)
-    _started: float = field(default_factory=time.perf_counter)
-    _last_step: str = ""
 
-    def progress(self, fraction: float, message: str) -> None:
-        """Print ``[ 42%] message (3.1 s)`` on stderr; usable as a core progress callback."""
-        elapsed = time.perf_counter() - self._started
-        self.stderr.write(f"[{100 * fraction:3.0f}%] {message} ({elapsed:.1f} s)\n")
-        self.stderr.flush()
-
-    def warn(self, message: str) -> None:
-        """Print a warning line on stderr (never on stdout: it is reserved for results)."""
-        self.stderr.write(f"urushi: warning: {message}\n")
-        self.stderr.flush()
+def _shared(default: Any) -> _Parser:
+    parser = _Parser(add_help=False)
+    for flag, text in SHARED_FLAGS:
+        parser.add_argument(flag, action="store_true", default=default, help=text)
+    return parser
 
 
 def build_parser(prog: str, commands: list[ModuleType]) -> argparse.ArgumentParser:
-    """The top-level parser with one sub-parser per command module."""
-    common = _Parser(add_help=False)
-    common.add_argument("--json", action="store_true",
-                        help="print the result as one JSON object on stdout")
+    """The top-level parser with one sub-parser per command module.
+
+    The shared flags may stand before the command (``urushi --json predict``) or after it: the
+    sub-parsers default them to SUPPRESS so that they do not overwrite the top level's value.
+    """
     parser = _Parser(prog=prog, description="Measured gloss: roughness from laser scans and HDR photos.",
-                     parents=[common])
+                     parents=[_shared(False)])
+    parser.add_argument("--version", action="version", version=f"{prog} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for module in commands:
-        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP, parents=[common])
+        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP,
+                           parents=[_shared(argparse.SUPPRESS)])
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser
@@ -92,70 +92,141 @@ def _stdout_reserved() -> Iterator[TextIO]:
         real.close()
 
 
+def _text_value(value: Any) -> str:
+    """A result value as text: JSON for containers and None/bools (``null``, ``false``), never a repr."""
+    if isinstance(value, (dict, list, bool)) or value is None:
+        return json.dumps(value)
+    return str(value)
+
+
 def _format_text(result: dict[str, Any]) -> str:
-    lines = []
-    for key, value in result.items():
-        if isinstance(value, (dict, list)):
-            value = json.dumps(to_jsonable(value))
-        lines.append(f"{key}: {value}")
-    return "\n".join(lines)
+    return "\n".join(f"{key}: {_text_value(value)}" for key, value in result.items())
 
 
-def _one_line(exc: BaseException) -> str:
-    return " ".join(str(exc).split()) or type(exc).__name__
+class Terminated(KeyboardInterrupt):
+    """SIGTERM or SIGHUP: unwinds like Ctrl-C, so every ``finally`` removes its temporaries."""
+
+    def __init__(self, signum: int):
+        super().__init__(signal.Signals(signum).name)
+        self.signum = signum
+
+
+@contextlib.contextmanager
+def _signals_unwind() -> Iterator[None]:
+    """Turn SIGTERM and SIGHUP into :class:`Terminated` while a command runs (main thread only)."""
+    def handler(signum, frame):
+        raise Terminated(signum)
+
+    saved = {}
+    for name in ("SIGTERM", "SIGHUP"):
+        signum = getattr(signal, name, None)
+        if signum is None:
+            continue  # Windows has no SIGHUP
+        try:
+            saved[signum] = signal.signal(signum, handler)
+        except ValueError:  # not the main thread (e.g. called from a Blender worker)
+            break
+    try:
+        yield
+    finally:
+        for signum, old in saved.items():
+            signal.signal(signum, old)
+
+
+def _check_files(module: ModuleType, args: argparse.Namespace) -> None:
+    """Every input a regular file, no output an input, no other kind replaced (before any work)."""
+    if not hasattr(module, "files"):
+        return
+    inputs, outputs = module.files(args)
+    inputs = [(flag, Path(p)) for flag, p in inputs if p is not None]
+    for flag, path in inputs:
+        paths.check_input(flag, path)
+    paths.check_outputs(inputs, outputs, force=args.force)
+
+
+def _run_module(args: argparse.Namespace, ctx: Context) -> dict[str, Any]:
+    """Run the command with warnings routed to ``ctx``; commit its staged outputs on success."""
+    with warnings.catch_warnings():
+        warnings.simplefilter("always", UrushiWarning)
+        # NumPy's floating-point chatter is not for the user: results are checked for finiteness.
+        warnings.simplefilter("ignore", RuntimeWarning)
+
+        def show(message, category, *rest):  # any warning → one `urushi: warning:` line
+            ctx.warn(str(message) if issubclass(category, UrushiWarning) else f"{category.__name__}: {message}")
+
+        warnings.showwarning = show
+        try:
+            _check_files(args._module, args)
+            result = dict(args._module.run(args, ctx))
+            ctx.staging.commit()
+        finally:
+            ctx.staging.abort()
+            ctx.end_progress()
+    return result
+
+
+def _payload(result: dict[str, Any], command: str, ctx: Context) -> dict[str, Any]:
+    """The result with ``urushi_version``, ``command`` and every warning of the run."""
+    payload = {"urushi_version": __version__, "command": command, **to_jsonable(result)}
+    listed = [one_line(w) for w in payload.get("warnings") or []]
+    payload["warnings"] = listed + [w for w in ctx.warnings if w not in listed]
+    return payload
+
+
+def _error_message(exc: BaseException) -> str:
+    message = one_line(str(exc)) or type(exc).__name__
+    if isinstance(exc, OSError) and exc.filename:
+        message = one_line(f"{exc.filename}: {exc.strerror or message}; check the path")
+    return message
 
 
 def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
     """Parse ``argv``, run the command, print the result; return the exit status."""
     want_json = "--json" in argv
     parser = build_parser(prog, commands)
-    with _stdout_reserved() as out:
+    with _stdout_reserved() as out, _signals_unwind():
         try:
             if not argv or argv in (["-h"], ["--help"]):
                 out.write(parser.format_help())
                 return 0 if argv else 2
-            sys.stdout = out  # so that `COMMAND --help` prints on the real stdout
+            sys.stdout = out  # so that `COMMAND --help` and `--version` print on the real stdout
             try:
                 args = parser.parse_args(argv)
-            except SystemExit as exit_:  # --help of a sub-command
+            except SystemExit as exit_:  # --help of a sub-command, --version
                 return int(exit_.code or 0)
             finally:
                 sys.stdout = sys.stderr
             if getattr(args, "_module", None) is None:
                 raise UsageError(f"no command given (see `{prog} --help`)")
-            ctx = Context(json=args.json)
-            with warnings.catch_warnings():
-                warnings.simplefilter("always", UrushiWarning)
-                _show = warnings.showwarning
-
-                def show(message, category, *rest):  # UrushiWarning → one `urushi: warning:` line
-                    if issubclass(category, UrushiWarning):
-                        ctx.warn(str(message))
-                    else:
-                        _show(message, category, *rest)
-
-                warnings.showwarning = show
-                result = args._module.run(args, ctx)
-            payload = to_jsonable(result)
+            ctx = Context(json=args.json, quiet=args.quiet, force=args.force)
+            payload = _payload(_run_module(args, ctx), args._module.NAME, ctx)
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")
             return 0
-        except (UsageError, UrushiInputError, UrushiDependencyError,
-                FileNotFoundError, IsADirectoryError, PermissionError) as exc:
-            message = _one_line(exc)
-            if isinstance(exc, OSError) and exc.filename:
-                message = f"{exc.filename}: {exc.strerror or message}; check the path"
+        except (UsageError, UrushiInputError, UrushiDependencyError, OSError) as exc:
+            if isinstance(exc, OSError) and not isinstance(exc, (FileNotFoundError, IsADirectoryError,
+                                                                 PermissionError, NotADirectoryError,
+                                                                 FileExistsError)):
+                return _internal_error(exc, prog, out, want_json)
+            message = _error_message(exc)
             sys.stderr.write(f"{prog}: error: {message}\n")
             if want_json:
                 out.write(json.dumps({"error": message, "status": 2}) + "\n")
             return 2
+        except Terminated as exc:
+            sys.stderr.write(f"{prog}: terminated by {exc}\n")
+            return 128 + exc.signum
         except KeyboardInterrupt:
             sys.stderr.write(f"{prog}: interrupted\n")
             return 130
         except Exception as exc:  # an internal error: show everything, ask for a report
-            traceback.print_exc()
-            sys.stderr.write(f"{prog}: internal error: {_one_line(exc)}; "
-                             f"please report it with the traceback above to {REPORT_URL}\n")
-            if want_json:
-                out.write(json.dumps({"error": _one_line(exc), "status": 1}) + "\n")
-            return 1
+            return _internal_error(exc, prog, out, want_json)
+
+
+def _internal_error(exc: BaseException, prog: str, out: TextIO, want_json: bool) -> int:
+    traceback.print_exc()
+    sys.stderr.write(f"{prog}: internal error: {_error_message(exc)}; "
+                     f"please report it with the traceback above to {REPORT_URL}\n")
+    if want_json:
+        out.write(json.dumps({"error": _error_message(exc), "status": 1}) + "\n")
+    return 1

@@ -23,13 +23,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--level", type=float, default=0.95, help="probability of the plotted bands (0.95)")
 
 
+def files(args: argparse.Namespace):
+    """Input (pairs or library) and outputs (calibration JSON, plot folder) of the command."""
+    from ..core.calibration.regression import FILE_FORMAT
+    from ..core.util.paths import Output, folder_outputs
+
+    outs = [Output("-o", Path(args.out), json_format=FILE_FORMAT)] if args.out else []
+    return [("PAIRS.csv|LIBRARY.json", args.input)], outs + folder_outputs("--plot", args.plot, ("calibration.png",))
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.calibration import library
-    from ..core.util.errors import UrushiInputError
-
     src = Path(args.input)
-    if not src.is_file():
-        raise UrushiInputError(f"{src}: no such file; give a PAIRS.csv or a LIBRARY.json")
     ctx.progress(0.0, f"reading {src.name}")
     lib = library.read_any(src)
     cal = library.calibrate(lib, method=args.method, ratio=args.ratio)
@@ -37,12 +42,12 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         ctx.warn(cal.note)
     result: dict[str, Any] = {**cal.to_dict(), "input": str(src), "samples": list(cal.labels)}
     if args.out:
-        result["out"] = str(cal.save(args.out))
+        cal.save(ctx.output(args.out))
+        result["out"] = str(args.out)
     if args.plot:
         from ..core.calibration.plots import plot_calibration
 
-        plot_dir = Path(args.plot)
-        plot_dir.mkdir(parents=True, exist_ok=True)
-        result["plot"] = str(plot_calibration(cal, plot_dir / "calibration.png", level=args.level))
+        plot_calibration(cal, ctx.output_folder(args.plot) / "calibration.png", level=args.level)
+        result["plot"] = str(Path(args.plot) / "calibration.png")
     ctx.progress(1.0, f"m = {cal.c0:.6g} + {cal.c1:.6g}·R, r = {cal.r:.4f}, n = {cal.n}")
     return result

@@ -19,13 +19,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="skip the Blender step (materials, sake cup, renders, demo.blend)")
 
 
+def files(args: argparse.Namespace):
+    """No inputs; the output folder."""
+    from ..core.util.paths import Output
+
+    return [], [Output("--out", Path(args.out), folder=True)]
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core import demo
-    from ..core.util.errors import UrushiInputError
-
     out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise UrushiInputError(f"{out} is a file; give --out a folder (it is created if missing)")
     blender = None
     if not args.no_blender:
         try:
@@ -37,7 +40,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
             from ..addon import demo as blender_demo
 
             blender = blender_demo.blender_step
-    result = demo.run(out, quick=args.quick, progress=ctx.progress, blender=blender)
+    result = demo.run(ctx.output_folder(out), quick=args.quick, progress=ctx.progress, blender=blender)
     cup = result.blender.get("cup") or {}
     return {"out": str(out), "report": str(out / "report.html"), "results": str(out / "results.json"),
             "blend": str(out / "demo.blend") if result.blender else None, "synthetic": True,

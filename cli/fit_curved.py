@@ -33,6 +33,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="DIR", help="write the captured vs fitted profile plot here")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (photo, capture, mesh, calibration) and the plot folder of the command."""
+    from ..core.util.paths import folder_outputs
+
+    plot = f"{Path(args.hdr).stem}_fit_curved_{args.method}.png"
+    return ([("--hdr", args.hdr), ("--capture", args.capture), ("--mesh", args.mesh),
+             ("--calibration", args.calibration)], folder_outputs("--plot", args.plot, (plot,)))
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.fit import curved
     from ..core import hdr
@@ -68,9 +77,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         ctx.warn(warning)
     out = result.to_dict()
     if args.plot:
-        folder = Path(args.plot)
-        folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f"{Path(args.hdr).stem}_fit_curved_{args.method}.png"
-        curved.plot_profiles(result, path, title=f"{Path(args.hdr).name}: {args.method} fit")
-        out["plot"] = str(path)
+        name = f"{Path(args.hdr).stem}_fit_curved_{args.method}.png"
+        curved.plot_profiles(result, ctx.output_folder(args.plot) / name, title=f"{Path(args.hdr).name}: {args.method} fit")
+        out["plot"] = str(Path(args.plot) / name)
     return out

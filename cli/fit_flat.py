@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
 
@@ -46,17 +47,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12)")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (the EXR and its variance side file) and outputs (the plot folder) of the command."""
+    from ..core.hdr import variance_path
+    from ..core.util.paths import folder_outputs
+
+    image = Path(args.image)
+    side = variance_path(image)
+    return ([("IMAGE", image), *([("IMAGE (variance)", side)] if os.path.lexists(side) else [])],
+            folder_outputs("--plot", args.plot, ("fit_flat_profile.png", "fit_flat_grid.png")))
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Fit and optionally plot; the JSON keys are those of ``FlatFit.to_dict()`` (+ ``plots``)."""
     from ..core import fit
     from ..core.util.errors import UrushiInputError
 
-    if not Path(args.image).is_file():
-        raise UrushiInputError(f"{args.image}: no such file; give the HDR EXR of the flat sample")
     if args.distance_mm <= 0 or args.light_radius_mm < 0:
         raise UrushiInputError("--distance-mm must be > 0 and --light-radius-mm ≥ 0")
-    if args.plot and not Path(args.plot).is_dir():
-        raise UrushiInputError(f"--plot {args.plot}: folder does not exist; create it first")
     res = fit.fit_flat(
         args.image, args.deg_per_px, distance_m=args.distance_mm / 1000.0,
         light_radius_m=args.light_radius_mm / 1000.0, light_shape=args.light_shape,
@@ -72,5 +80,5 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if args.plot:
         from ..core.fit import plots
 
-        out["plots"] = [str(p) for p in plots.write_plots(res, args.plot)]
+        out["plots"] = [str(Path(args.plot) / p.name) for p in plots.write_plots(res, ctx.output_folder(args.plot))]
     return out

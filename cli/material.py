@@ -31,6 +31,15 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (library, calibration, spectrum, illuminant CSV) and the output .blend."""
+    from ..core.util.paths import Output
+
+    illuminant = args.illuminant if args.illuminant and args.illuminant.lower().endswith(".csv") else None
+    return ([("--library", args.library), ("--calibration", args.calibration), ("--spectrum", args.spectrum),
+             ("--illuminant", illuminant)], [Output("-o", Path(args.out))])
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.util.atomic import atomic_path
     from ..core.util.errors import UrushiDependencyError, UrushiInputError
@@ -62,7 +71,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         ctx.warn(warning)
     warnings = list(inputs.warnings) + prov["warnings"]
     ctx.progress(0.8, f"writing {out}")
-    with atomic_path(out) as tmp:
+    with atomic_path(ctx.output(out)) as tmp:
         bpy.data.libraries.write(str(tmp), {mat}, fake_user=True)
     ctx.progress(1.0, "done")
     return {"materials": [mat.name], "out": str(out), "builder": args.builder, "m": inputs.m, "R": inputs.R,

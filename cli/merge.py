@@ -37,6 +37,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-variance", action="store_true", help="do not write OUT.variance.exr")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (frames, white frames) and outputs (the EXR and its variance side file)."""
+    from ..core.hdr import variance_path
+    from ..core.util.paths import Output
+
+    frames = [("RAW", p) for p in args.raw] + [("--white", p) for p in args.white or ()]
+    side = [] if args.no_variance else [Output("-o", variance_path(args.output))]
+    return frames, [Output("-o", args.output), *side]
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Merge, write the EXR; return ``out``, ``frames``, ``clipped_fraction`` and more."""
     from ..core import hdr
@@ -51,7 +61,10 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                       dn_per_electron=args.dn_per_electron, use_estimated_ratios=args.use_estimated_ratios,
                       white_region=args.white_box if args.white_box is not None else args.white_region,
                       progress=ctx.progress, warn=ctx.warn)
-    out = image.write(args.output, variance=not args.no_variance)
+    if not args.no_variance:
+        ctx.output(hdr.variance_path(args.output))  # written by image.write beside the EXR
+    image.write(ctx.output(args.output), variance=not args.no_variance)
+    out = args.output
     meta = image.meta
     return {"out": str(out), "frames": len(meta["files"]), "clipped_fraction": meta["clipped_fraction"],
             "clipped_pixels": meta["clipped_pixels"], "size": [int(image.rgb.shape[1]), int(image.rgb.shape[0])],

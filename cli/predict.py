@@ -39,6 +39,11 @@ def _check_inputs(args: argparse.Namespace) -> None:
                                "m is the RMS slope of the microfacets (e.g. 0.0193 for the sake cup)")
 
 
+def files(args: argparse.Namespace):
+    """The calibration file, if given; no outputs."""
+    return [("--calibration", args.calibration)], []
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     _check_inputs(args)
     from ..core.calibration.load import load_calibration

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 NAME = "roughness"
@@ -35,6 +36,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--plot", metavar="DIR", help="write deviation.png, normals.png, shaded.png into DIR")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (the height map, the noise reference) and outputs (the plot folder) of the command."""
+    from ..core.util.paths import folder_outputs
+
+    return ([("FILE", args.file), ("--noise-reference", args.noise_reference)],
+            folder_outputs("--plot", args.plot, PLOT_NAMES))
+
+
+#: What ``--plot DIR`` writes (core.heightmap.plots.plot_all).
+PLOT_NAMES = ("deviation.png", "normals.png", "shaded.png")
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Load, compute R, optionally plot; the JSON keys are those of ``RoughnessResult.to_dict()``."""
     from ..core import heightmap
@@ -56,5 +69,6 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if args.plot:
         from ..core.heightmap import plots
 
-        out["plots"] = {k: str(v) for k, v in plots.plot_all(res, args.plot).items()}
+        written = plots.plot_all(res, ctx.output_folder(args.plot))
+        out["plots"] = {k: str(Path(args.plot) / v.name) for k, v in written.items()}
     return out

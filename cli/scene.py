@@ -84,6 +84,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (capture description, mesh) and outputs (.blend, capture JSON) of the command."""
+    from ..core.capture.description import FILE_FORMAT
+    from ..core.util.paths import Output
+
+    outs = [Output("-o", Path(args.out))]
+    if args.capture_out:
+        outs.append(Output("--capture-out", Path(args.capture_out), json_format=FILE_FORMAT))
+    return [("--capture", args.capture), ("--mesh", args.mesh)], outs
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.capture import mesh_io, simulation_plan
     from ..core.util.atomic import atomic_path
@@ -111,10 +122,10 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     built = scenes.build_capture_scene(scene, capture, mesh=mesh, material=material)
     render.apply_plan(scene, plan)
     ctx.progress(0.8, f"writing {out}")
-    with atomic_path(out) as tmp:
-        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False)
     if args.capture_out:
-        capture.write(args.capture_out)
+        capture.write(ctx.output(args.capture_out))
+    with atomic_path(ctx.output(out)) as tmp:  # atomic_path: Blender's .blend1 backups stay out
+        bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False)
     ctx.progress(1.0, "done")
     return {"out": str(out), "scene": scene.name, "capture": capture.to_dict(), "plan": plan.to_dict(),
             "objects": {"camera": built.camera.name, "light": built.light.name, "object": built.object.name},

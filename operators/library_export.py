@@ -25,14 +25,16 @@ class URUSHI_OT_library_export(bpy.types.Operator, ExportHelper):
     def execute(self, context: bpy.types.Context) -> set[str]:
         from ..addon import library
         from ..core.calibration import library as core_library
+        from ..core.calibration.library_file import add_to_file
         from ..core.util.errors import UrushiInputError
 
         try:
             lib = library.library_from_scene(context.scene)
             if self.filepath.lower().endswith(".csv"):
                 path = core_library.to_csv(lib, self.filepath)
-            else:
-                path = core_library.save(lib, self.filepath)
+            else:  # merged under the file's lock: samples another process added are kept
+                add_to_file(self.filepath, lib)
+                path = self.filepath
         except (UrushiInputError, OSError) as exc:
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}

@@ -36,6 +36,8 @@ from ..util.results import ResultMixin
 #: The paper's camera: 0.0246 degrees per pixel on a 512 x 512 crop (§4.2).
 PAPER_DEG_PER_PX = 0.0246
 PAPER_SIZE = 512
+#: The ``format`` key of a capture description file (older files without it are read too).
+FILE_FORMAT = "urushi-capture"
 
 
 @dataclass(frozen=True)
@@ -163,13 +165,18 @@ class Capture(ResultMixin):
         return dataclasses.replace(self, **changes)
 
     def to_json(self) -> str:
-        return json.dumps(self.to_dict(), indent=2)
+        """The description file's text: :meth:`to_dict` with ``format`` first."""
+        return json.dumps({"format": FILE_FORMAT, **self.to_dict()}, indent=2)
 
     @classmethod
     def from_dict(cls, data: dict[str, Any], source: str = "capture") -> "Capture":
         """Build from a ``to_dict()`` dictionary; unknown keys are an error (typos would be silent)."""
         if not isinstance(data, dict):
             raise UrushiInputError(f"{source}: a capture description must be a JSON object")
+        data = dict(data)
+        if data.pop("format", FILE_FORMAT) != FILE_FORMAT:
+            raise UrushiInputError(f"{source}: format is not {FILE_FORMAT!r}; give a capture description "
+                                   "written by `urushi scene --capture-out`")
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:

@@ -386,12 +386,12 @@ ERRORS: tuple[Row, ...] = (
                                                        str(text(d / "cal.json", '{"c0": 0.1, '))],
         r"not valid JSON .*give a file written by `urushi calibrate -o`"),
     Row("predict:calibration-missing", lambda d, k: ["predict", "--R", "0.1", "--calibration", str(d / "gone.json")],
-        r"gone\.json: No such file or directory; check the path"),
+        r"--calibration .*gone\.json: no such file; check the path"),
     Row("predict:level-zero", lambda d, k: ["predict", "--R", "0.1", "--level", "0"],
         r"interval level 0\.0 is not between 0 and 1"),
     # ---- demo
     Row("demo:out-is-a-file", lambda d, k: ["demo", "--quick", "--no-blender", "--out", str(text(d / "out", "x"))],
-        r"out is a file; give --out a folder"),
+        r"--out .*out: is a file, but an output folder goes there; give --out a folder"),
     # ---- Blender commands (rows run in tests/bpy/test_operator_errors.py)
     Row("material:m-above-range", lambda d, k: ["material", "--m", "5", "-o", str(d / "m.blend")],
         r"Beckmann m = 5 is outside 1e-05…1"),

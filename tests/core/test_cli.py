@@ -71,5 +71,6 @@ def test_core_warnings_become_one_warning_line(capfd) -> None:
     command = types.SimpleNamespace(NAME="probe", HELP="test", add_arguments=lambda p: None, run=run)
     assert run_command(["probe", "--json"], "urushi", [command]) == 0
     out, err = capfd.readouterr()
-    assert json.loads(out) == {"ok": True}
+    assert json.loads(out) == {"urushi_version": __import__("urushi").__version__, "command": "probe", "ok": True,
+                               "warnings": ["frame_2.dng: LibRaw: odd maker notes"]}
     assert err.strip() == "urushi: warning: frame_2.dng: LibRaw: odd maker notes"
