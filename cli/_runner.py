@@ -95,7 +95,7 @@ def _stdout_reserved() -> Iterator[TextIO]:
 def _text_value(value: Any) -> str:
     """A result value as text: JSON for containers and None/bools (``null``, ``false``), never a repr."""
     if isinstance(value, (dict, list, bool)) or value is None:
-        return json.dumps(value)
+        return json.dumps(value, ensure_ascii=False)
     return str(value)
 
 
