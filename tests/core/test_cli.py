@@ -74,3 +74,54 @@ def test_core_warnings_become_one_warning_line(capfd) -> None:
     assert json.loads(out) == {"urushi_version": __import__("urushi").__version__, "command": "probe", "ok": True,
                                "warnings": ["frame_2.dng: LibRaw: odd maker notes"]}
     assert err.strip() == "urushi: warning: frame_2.dng: LibRaw: odd maker notes"
+
+
+def test_version_flag() -> None:
+    done = urushi("--version")
+    assert done.returncode == 0 and done.stdout.strip() == f"urushi {__import__('urushi').__version__}"
+
+
+@pytest.mark.parametrize("argv", [["--json", "predict", "--R", "0.256"], ["predict", "--json", "--R", "0.256"]])
+def test_json_before_or_after_the_command_and_every_warning_in_it(argv: list[str]) -> None:
+    done = urushi(*argv)
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["urushi_version"] == __import__("urushi").__version__ and payload["command"] == "predict"
+    stderr_warnings = [line[len("urushi: warning: "):] for line in done.stderr.splitlines()
+                       if line.startswith("urushi: warning: ")]
+    assert stderr_warnings and payload["warnings"] == stderr_warnings  # the "no interval" warning too
+
+
+def test_text_output_has_no_python_reprs() -> None:
+    done = urushi("predict", "--R", "0.256")
+    assert done.returncode == 0, done.stderr
+    assert "interval: null" in done.stdout and "clamped: false" in done.stdout
+    for repr_ in (": None", ": False", ": True", "{'"):
+        assert repr_ not in done.stdout, repr_
+
+
+def test_quiet_and_terminal_progress() -> None:
+    import io
+
+    from urushi.cli._context import Context
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, pipe, quiet = Terminal(), io.StringIO(), io.StringIO()
+    for stream, flags in ((tty, {}), (pipe, {}), (quiet, {"quiet": True})):
+        ctx = Context(stderr=stream, **flags)
+        ctx.progress(0.1, "reading")
+        ctx.progress(0.9, "fitting\nthe lobe")
+        ctx.warn("odd")
+    assert tty.getvalue().count("\r\x1b[K") == 2 and tty.getvalue().count("\n") == 2  # one redrawn line + warning
+    assert pipe.getvalue().splitlines()[1].startswith("[ 90%] fitting the lobe (")
+    assert quiet.getvalue() == "urushi: warning: odd\n"
+
+
+def test_every_command_result_has_version_and_command(tmp_path) -> None:
+    done = urushi("doctor", "--json", "--no-blender", "--quiet")
+    payload = json.loads(done.stdout)
+    assert payload["command"] == "doctor" and "urushi_version" in payload and payload["warnings"] == []
+    assert done.stderr == ""
