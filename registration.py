@@ -11,6 +11,7 @@ import bpy
 
 from . import operators, panels
 from .addon import preferences, properties
+from .core.util import limits
 
 _cli_handle = None
 
@@ -31,6 +32,7 @@ def register() -> None:
     for cls in _classes():
         bpy.utils.register_class(cls)
     properties.register_pointers()
+    preferences.apply_memory_limit()
     operators.register_menus()
     if hasattr(bpy.utils, "register_cli_command"):  # Blender 4.2+
         _cli_handle = bpy.utils.register_cli_command("urushi", _cli_command)
@@ -43,6 +45,7 @@ def unregister() -> None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     operators.unregister_menus()
+    limits.set_session_limit(None)
     properties.unregister_pointers()
     for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)

@@ -5,6 +5,19 @@ from __future__ import annotations
 import bpy
 
 from .. import __package__ as base_package
+from ..core.util import limits
+
+
+def _set_limit(prefs: "UrushiPreferences", context: bpy.types.Context | None = None) -> None:
+    """The preference is the process's memory limit (core.util.limits; the variable still wins)."""
+    limits.set_session_limit(float(prefs.memory_limit_gib))
+
+
+def apply_memory_limit() -> None:
+    """Set the limit from the stored preference (at registration, when Blender starts)."""
+    addon = bpy.context.preferences.addons.get(base_package)
+    if addon is not None and addon.preferences is not None:
+        _set_limit(addon.preferences)
 
 
 class UrushiPreferences(bpy.types.AddonPreferences):
@@ -14,7 +27,7 @@ class UrushiPreferences(bpy.types.AddonPreferences):
 
     memory_limit_gib: bpy.props.FloatProperty(
         name="Memory limit", description="Refuse inputs that would need more memory than this",
-        default=2.0, min=0.25, max=512.0, unit='NONE', subtype='NONE')
+        default=2.0, min=0.25, max=512.0, unit='NONE', subtype='NONE', update=_set_limit)
 
     def draw(self, context: bpy.types.Context) -> None:
         self.layout.prop(self, "memory_limit_gib", text="Memory limit (GiB)")

@@ -22,7 +22,22 @@ from .errors import UrushiInputError
 ENV_VAR = "URUSHI_MAX_MEMORY_GIB"
 #: The limit when the variable is not set: the issue's "works within 2 GiB".
 DEFAULT_MAX_MEMORY_GIB = 2.0
+#: The largest limit that means anything (1 PiB): larger values overflow the byte count.
+MAX_SETTING_GIB = float(1 << 20)
 _GIB = float(1 << 30)
+#: Blender's preference "Memory limit" sets this (GiB) inside Blender; the variable still wins.
+_session_gib: float | None = None
+
+
+def set_session_limit(gib: float | None) -> None:
+    """Set the limit for this process (Blender's preference), or clear it with ``None``.
+
+    ``URUSHI_MAX_MEMORY_GIB``, when set, still takes precedence (a script's explicit choice).
+    """
+    global _session_gib
+    if gib is not None and not (math.isfinite(gib) and 0 < gib <= MAX_SETTING_GIB):
+        raise UrushiInputError(f"memory limit {gib!r} GiB: give a positive number up to {MAX_SETTING_GIB:g}")
+    _session_gib = None if gib is None else float(gib)
 
 
 def max_memory_bytes() -> int:
@@ -35,14 +50,14 @@ def max_memory_bytes() -> int:
     """
     raw = os.environ.get(ENV_VAR, "").strip()
     if not raw:
-        return int(DEFAULT_MAX_MEMORY_GIB * _GIB)
+        return int((_session_gib or DEFAULT_MAX_MEMORY_GIB) * _GIB)
     try:
         gib = float(raw)
     except ValueError:
         gib = float("nan")
-    if not (math.isfinite(gib) and gib > 0):
-        raise UrushiInputError(f"{ENV_VAR}={raw!r} is not a positive number of GiB; set it to e.g. 2 or 8, "
-                               "or unset it for the default of 2 GiB")
+    if not (math.isfinite(gib) and 0 < gib <= MAX_SETTING_GIB):
+        raise UrushiInputError(f"{ENV_VAR}={raw[:40]!r} is not a positive number of GiB up to {MAX_SETTING_GIB:g}; "
+                               "set it to e.g. 2 or 8, or unset it for the default of 2 GiB")
     return int(gib * _GIB)
 
 
@@ -68,3 +83,36 @@ def check_memory(n_bytes_estimate: float, what: str) -> None:
         raise UrushiInputError(f"{what} needs about {need:.2f} GiB of memory, more than the limit of "
                                f"{limit / _GIB:.2f} GiB; crop or subsample the input, or raise the limit with "
                                f"{ENV_VAR}={math.ceil(need * 1.25 * 10) / 10:g}")
+
+
+def check_window(half_width_points: float, shape: tuple[int, ...], what: str) -> None:
+    """Refuse a filter window that reaches past the whole map (its work grows with the window).
+
+    Parameters
+    ----------
+    half_width_points
+        Half width of the filter kernel in grid points along the larger axis (e.g. 4σ of a
+        Gaussian), computed from the option and the pitch before any filtering.
+    shape
+        The map's shape in points.
+    what
+        The option, e.g. ``"--detrend gaussian:1e9"``.
+
+    Raises
+    ------
+    UrushiInputError
+        The half width exceeds the map's larger side: nothing of the map would survive the
+        border, and the kernel alone could need more memory and time than the map.
+
+    Example
+    -------
+    >>> check_window(60, (48, 48), "--detrend gaussian:80")
+    Traceback (most recent call last):
+    ...
+    urushi.core.util.errors.UrushiInputError: --detrend gaussian:80: the filter reaches 60 points from each point, more than the 48 x 48 map; use a smaller window or cutoff
+    """
+    if not math.isfinite(half_width_points) or half_width_points > max(shape):
+        reach = f"{half_width_points:.3g}" if half_width_points < 1e6 or not math.isfinite(half_width_points) \
+            else f"{half_width_points:.2e}"
+        raise UrushiInputError(f"{what}: the filter reaches {reach} points from each point, more than the "
+                               f"{' x '.join(map(str, shape))} map; use a smaller window or cutoff")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import bpy
+import pytest
 
 import urushi
 from urushi import operators, panels
@@ -36,3 +37,28 @@ def test_cli_command_is_registered_with_blender(registered) -> None:
     from urushi import registration
 
     assert registration._cli_handle is not None
+
+
+def test_memory_limit_preference_sets_the_limit(empty_scene, monkeypatch) -> None:
+    """The preference is read: changing it changes what core.util.limits enforces in Blender."""
+    import addon_utils
+
+    from urushi.core.util import limits
+
+    monkeypatch.delenv(limits.ENV_VAR, raising=False)
+    assert addon_utils.enable("urushi", default_set=True, handle_error=None) is not None
+    try:
+        prefs = bpy.context.preferences.addons["urushi"].preferences
+        prefs.memory_limit_gib = 0.5
+        assert limits.max_memory_bytes() == 1 << 29
+        with pytest.raises(limits.UrushiInputError, match=r"limit of 0\.50 GiB"):
+            limits.check_memory(1 << 30, "a test step")
+        prefs.memory_limit_gib = 4.0
+        assert limits.max_memory_bytes() == 4 << 30
+        monkeypatch.setenv(limits.ENV_VAR, "1")  # the variable, when set, wins
+        assert limits.max_memory_bytes() == 1 << 30
+    finally:
+        prefs.memory_limit_gib = 2.0  # the stored preference outlives this test otherwise
+        addon_utils.disable("urushi", default_set=True)
+    monkeypatch.delenv(limits.ENV_VAR)
+    assert limits.max_memory_bytes() == 2 << 30  # unregistering clears the session limit
