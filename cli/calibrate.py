@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "calibrate"
 HELP = "fit the R–m calibration line m = c0 + c1·R (paper eq. 13) to a PAIRS.csv or LIBRARY.json"
@@ -17,10 +18,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("-o", "--out", metavar="OUT.json", help="write the calibration JSON file here")
     parser.add_argument("--method", choices=("ols", "weighted", "deming"), default="ols",
                         help="ols (default, the paper's), weighted (1/m_stderr²), deming (errors in R and m)")
-    parser.add_argument("--ratio", type=float, default=None,
+    parser.add_argument("--ratio", type=number(what="a variance ratio"), default=None,
                         help="deming: var(m error)/var(R error); default from the R_stderr and m_stderr columns")
     parser.add_argument("--plot", metavar="DIR", help="write the Fig. 14 style plot calibration.png into DIR")
-    parser.add_argument("--level", type=float, default=0.95, help="probability of the plotted bands (0.95)")
+    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"), default=0.95, help="probability of the plotted bands (0.95)")
 
 
 def files(args: argparse.Namespace):

@@ -6,6 +6,7 @@ import argparse
 import os
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "fit-flat"
 HELP = "fit the Beckmann roughness m to the highlight in an HDR image of a flat sample (eq. 10-12)"
@@ -13,14 +14,14 @@ HELP = "fit the Beckmann roughness m to the highlight in an HDR image of a flat 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("image", metavar="IMAGE", help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present)")
-    parser.add_argument("--deg-per-px", type=float, required=True, metavar="DEG",
+    parser.add_argument("--deg-per-px", type=number(what="the angle of one pixel in degrees"), required=True, metavar="DEG",
                         help="angle of one pixel at the image centre in degrees (the paper: 0.0246)")
-    parser.add_argument("--distance-mm", type=float, default=1160.0, metavar="D",
+    parser.add_argument("--distance-mm", type=number(0.0, 1e9, lo_open=True, what="a distance in mm"), default=1160.0, metavar="D",
                         help="camera (and co-located light) distance from the sample, mm (default 1160)")
-    parser.add_argument("--light-radius-mm", type=float, default=0.0, metavar="R",
+    parser.add_argument("--light-radius-mm", type=number(0.0, 1e9, what="a radius in mm"), default=0.0, metavar="R",
                         help="radius of the light, mm; > 0 turns the light model on (default 0: point light)")
     parser.add_argument("--light-shape", choices=("disk", "sphere"), default="disk", help="shape of the light (default disk)")
-    parser.add_argument("--light-position-mm", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    parser.add_argument("--light-position-mm", type=number(-1e9, 1e9, what="a coordinate in mm"), nargs=3, metavar=("X", "Y", "Z"),
                         help="light centre in mm when it is not at the camera (world axes of docs/design.md)")
     parser.add_argument("--no-light-model", action="store_true",
                         help="treat the light as a point even with --light-radius-mm (the bias is reported)")
@@ -38,11 +39,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pixel weights: 1/variance when available (auto, default), required, or none")
     parser.add_argument("--channel", choices=("Y", "R", "G", "B", "mean"), default="Y",
                         help="intensity channel (default Y, Rec. 709 luminance)")
-    parser.add_argument("--peak", type=float, nargs=2, metavar=("X", "Y"),
+    parser.add_argument("--peak", type=number(-1e9, 1e9, what="a pixel coordinate"), nargs=2, metavar=("X", "Y"),
                         help="manual peak position in pixels (x = column, y = row from the top)")
-    parser.add_argument("--fit-radius-px", type=float, metavar="R", help="radius of the fitted disc (default 5 half widths)")
-    parser.add_argument("--ior", type=float, default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
-    parser.add_argument("--white-reflectance", type=float, default=1.0,
+    parser.add_argument("--fit-radius-px", type=number(what="a radius in pixels"), metavar="R", help="radius of the fitted disc (default 5 half widths)")
+    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"), default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
+    parser.add_argument("--white-reflectance", type=number(0.0, 1.0, lo_open=True, what="a reflectance"), default=1.0,
                         help="physical mode: reflectance of the white reference (default 1.0)")
     parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12)")
 

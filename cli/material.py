@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "material"
 HELP = "build a measured Blender material from m, R (through eq. 13) or a library sample into a .blend"
@@ -12,8 +13,8 @@ HELP = "build a measured Blender material from m, R (through eq. 13) or a librar
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument("--m", type=float, dest="m", metavar="M", help="Beckmann roughness m (RMS slope)")
-    which.add_argument("--R", type=float, dest="R", metavar="R", help="laser roughness R → m by the calibration")
+    which.add_argument("--m", type=number(what="a Beckmann m"), dest="m", metavar="M", help="Beckmann roughness m (RMS slope)")
+    which.add_argument("--R", type=number(what="a roughness R"), dest="R", metavar="R", help="laser roughness R → m by the calibration")
     which.add_argument("--sample", metavar="NAME",
                        help="a sample of --library (default: the paper's presets, e.g. 'sake cup')")
     parser.add_argument("--library", metavar="FILE", help="sample library JSON/CSV for --sample")
@@ -21,11 +22,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="calibration JSON or library for R → m (default: the paper's m = -0.0023 + 0.0831·R)")
     parser.add_argument("--builder", choices=("cook-torrance", "principled"), default="cook-torrance",
                         help="cook-torrance: Beckmann, eq. 14, Cycles (default); principled: GGX-matched, Cycles and EEVEE")
-    parser.add_argument("--ior", type=float, help="refractive index (default: the sample's, else 1.50 for urushi)")
+    parser.add_argument("--ior", type=number(what="a refractive index"), help="refractive index (default: the sample's, else 1.50 for urushi)")
     parser.add_argument("--spectrum", metavar="CSV", help="diffuse spectral reflectance CSV (wavelength_nm, value)")
     parser.add_argument("--illuminant", default="D65", metavar="NAME|CSV",
                         help="illuminant for --spectrum: D65, A, LED-B1 … (colour-science) or a CSV (default D65)")
-    parser.add_argument("--base-color", type=float, nargs=3, metavar=("R", "G", "B"),
+    parser.add_argument("--base-color", type=number(what="a linear RGB value"), nargs=3, metavar=("R", "G", "B"),
                         help="linear RGB diffuse colour (when there is no spectrum)")
     parser.add_argument("--name", help="material name (default from the sample or m)")
     parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")

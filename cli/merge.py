@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "merge"
 HELP = "merge bracketed RAW photos into a linear HDR EXR, optionally relative to a white reference"
@@ -19,19 +20,19 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output EXR (RGBA float32; variance in OUT.variance.exr)")
     parser.add_argument("--white", nargs="+", default=None, metavar="RAW",
                         help="RAW frame(s) of the matte white standard: divide by its robust mean per channel")
-    parser.add_argument("--white-region", type=float, default=None, metavar="FRACTION",
+    parser.add_argument("--white-region", type=number(0.0, 1.0, lo_open=True, what="a fraction"), default=None, metavar="FRACTION",
                         help="central fraction of the white image's width and height to average (default 0.5)")
-    parser.add_argument("--white-box", type=int, nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
+    parser.add_argument("--white-box", type=integer(0, 1 << 31, what="pixels"), nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
                         help="explicit white region in output (half-resolution) pixels, half-open")
     parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS",
                         help="override a frame's exposure time, e.g. IMG_1.ARW=1/250 (repeatable)")
-    parser.add_argument("--clip-fraction", type=float, default=DEFAULT_CLIP_FRACTION,
+    parser.add_argument("--clip-fraction", type=number(what="a fraction"), default=DEFAULT_CLIP_FRACTION,
                         help="a photosite counts while below this fraction of (white − black) (default 0.98)")
     parser.add_argument("--estimator", choices=ESTIMATORS, default="sum",
                         help="sum: Σy/Σt (default); debevec: hat weights; inverse-variance: noise-aware")
-    parser.add_argument("--read-noise-dn", type=float, default=None,
+    parser.add_argument("--read-noise-dn", type=number(0.0, 1e9, what="a read noise in DN"), default=None,
                         help="read noise in DN (with --dn-per-electron; default: estimated from the bracket)")
-    parser.add_argument("--dn-per-electron", type=float, default=None, help="conversion gain, DN per electron")
+    parser.add_argument("--dn-per-electron", type=number(0.0, 1e9, lo_open=True, what="a gain in DN per electron"), default=None, help="conversion gain, DN per electron")
     parser.add_argument("--use-estimated-ratios", action="store_true",
                         help="use exposure ratios measured between frames instead of the EXIF times")
     parser.add_argument("--no-variance", action="store_true", help="do not write OUT.variance.exr")

@@ -6,6 +6,7 @@ import argparse
 import math
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "predict"
 HELP = "predict m from R (--R) or R from m (--m) with eq. 13; default calibration: the paper's"
@@ -18,7 +19,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON (from `urushi calibrate -o`) or a sample library JSON/CSV "
                              "to calibrate from; default: the paper's m = -0.0023 + 0.0831·R")
-    parser.add_argument("--level", type=float, default=0.95, help="probability of the intervals (0.95)")
+    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"), default=0.95, help="probability of the intervals (0.95)")
     parser.add_argument("--negative", choices=("clamp", "raise"), default="clamp",
                         help="a prediction below the floor (m 1e-5, R 0): clamp with a warning (default) or fail")
 

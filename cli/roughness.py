@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+from ..core.util.numbers import integer, number
 
 NAME = "roughness"
 HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc/.xyz/.npy/.tif/.exr/.x3p)"
@@ -13,7 +14,7 @@ HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="height map; x3p carries its units, other formats need "
                                                      "--height-unit and --pitch-um (XYZ lists: --xy-unit)")
-    parser.add_argument("--pitch-um", nargs="+", type=float, metavar=("DX", "DY"),
+    parser.add_argument("--pitch-um", nargs="+", type=number(0.0, 1e6, lo_open=True, what="a pitch in um"), metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
     parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
@@ -26,10 +27,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="filter detrends: drop points within the half window of the border (default) or keep them")
     parser.add_argument("--normals", choices=("pca", "gradient", "plane3x3"), default="pca",
                         help="normal estimator (default pca, as MATLAB pcnormals)")
-    parser.add_argument("--k", type=int, default=6, help="neighbours of the pca estimator, query point included (default 6)")
-    parser.add_argument("--crop", nargs=4, type=int, metavar=("X0", "Y0", "W", "H"),
+    parser.add_argument("--k", type=integer(3, 64, what="a neighbour count"), default=6, help="neighbours of the pca estimator, query point included (default 6)")
+    parser.add_argument("--crop", nargs=4, type=integer(0, 1 << 31, what="grid points"), metavar=("X0", "Y0", "W", "H"),
                         help="region of interest in grid points (column, row, width, height), applied first")
-    parser.add_argument("--noise-nm", type=float, metavar="SIGMA",
+    parser.add_argument("--noise-nm", type=number(0.0, 1e9, what="a height noise in nm"), metavar="SIGMA",
                         help="known height noise in nm (default: estimated from local quadratic fits)")
     parser.add_argument("--noise-reference", metavar="FILE",
                         help="scan of a flat reference (same units and pitch): its R is the noise floor")
@@ -48,6 +49,32 @@ def files(args: argparse.Namespace):
 PLOT_NAMES = ("deviation.png", "normals.png", "shaded.png")
 
 
+#: Largest ratio of the two pitches: the pca stencil's search grows with it (a 1e9 ratio needed 15 GiB).
+MAX_PITCH_RATIO = 1e3
+
+
+def check_work(args: argparse.Namespace, hm: Any) -> None:
+    """Bound the work that the options size, from the map's shape and pitch, before any of it.
+
+    Raises UrushiInputError for a detrend window reaching past the map (``gaussian:1e9``
+    would build a kernel of 10⁹ points) and for pitches more than :data:`MAX_PITCH_RATIO` apart.
+    """
+    from ..core.heightmap import detrend
+    from ..core.util.errors import UrushiInputError
+    from ..core.util.limits import check_window
+
+    kind, param = detrend.parse(args.detrend)
+    pitch = min(hm.pitch)
+    if kind == "gaussian":
+        check_window(4.0 * detrend.GAUSS_SIGMA_PER_CUTOFF * param / pitch, hm.shape, f"--detrend {args.detrend}")
+    elif kind == "moving-average":
+        width = param[1] if param[0] == "points" else param[1] / pitch
+        check_window(width / 2.0, hm.shape, f"--detrend {args.detrend}")
+    if max(hm.pitch) > MAX_PITCH_RATIO * pitch:
+        raise UrushiInputError(f"--pitch-um: the pitches {hm.pitch[0] * 1e6:g} and {hm.pitch[1] * 1e6:g} um differ by "
+                               f"more than {MAX_PITCH_RATIO:g} times; check the units of DX and DY")
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Load, compute R, optionally plot; the JSON keys are those of ``RoughnessResult.to_dict()``."""
     from ..core import heightmap
@@ -60,6 +87,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     ctx.progress(0.0, f"reading {args.file}")
     hm = heightmap.load(args.file, **opts)
     reference = heightmap.load(args.noise_reference, **opts) if args.noise_reference else None
+    for grid in (hm, reference) if reference is not None else (hm,):
+        check_work(args, grid)
     res = heightmap.roughness(hm, crop=args.crop, detrend=args.detrend, border=args.border, normals=args.normals,
                               k=args.k, noise_sigma=None if args.noise_nm is None else args.noise_nm * 1e-9,
                               noise_reference=reference, keep_arrays=bool(args.plot), progress=ctx.progress)

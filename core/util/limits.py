@@ -36,7 +36,7 @@ def set_session_limit(gib: float | None) -> None:
     """
     global _session_gib
     if gib is not None and not (math.isfinite(gib) and 0 < gib <= MAX_SETTING_GIB):
-        raise UrushiInputError(f"memory limit {gib!r} GiB: give a positive number up to {MAX_SETTING_GIB:g}")
+        raise UrushiInputError(f"memory limit {gib!r} GiB: give a positive number up to {MAX_SETTING_GIB:.0f}")
     _session_gib = None if gib is None else float(gib)
 
 
@@ -56,7 +56,7 @@ def max_memory_bytes() -> int:
     except ValueError:
         gib = float("nan")
     if not (math.isfinite(gib) and 0 < gib <= MAX_SETTING_GIB):
-        raise UrushiInputError(f"{ENV_VAR}={raw[:40]!r} is not a positive number of GiB up to {MAX_SETTING_GIB:g}; "
+        raise UrushiInputError(f"{ENV_VAR}={raw[:40]!r} is not a positive number of GiB up to {MAX_SETTING_GIB:.0f}; "
                                "set it to e.g. 2 or 8, or unset it for the default of 2 GiB")
     return int(gib * _GIB)
 

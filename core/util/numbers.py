@@ -27,13 +27,18 @@ from .errors import UrushiInputError
 
 
 def _range_text(lo: Optional[float], hi: Optional[float], lo_open: bool, hi_open: bool) -> str:
+    """`` in (0, 1]``-style text of the bounds, with its leading space ("" when unbounded)."""
+    return (" " + _bounds(lo, hi, lo_open, hi_open)).rstrip()
+
+
+def _bounds(lo: Optional[float], hi: Optional[float], lo_open: bool, hi_open: bool) -> str:
     if lo is not None and hi is not None:
         return f"in {'(' if lo_open else '['}{lo:g}, {hi:g}{')' if hi_open else ']'}"
     if lo is not None:
         return f"{'>' if lo_open else '>='} {lo:g}"
     if hi is not None:
         return f"{'<' if hi_open else '<='} {hi:g}"
-    return "finite"
+    return ""
 
 
 def range_problem(value: float, lo: Optional[float] = None, hi: Optional[float] = None,
@@ -65,10 +70,10 @@ def number(lo: Optional[float] = None, hi: Optional[float] = None, *, lo_open: b
         try:
             value = float(text)
         except (TypeError, ValueError):
-            raise argparse.ArgumentTypeError(f"{text!r} is not a number; give {what} {bounds}") from None
+            raise argparse.ArgumentTypeError(f"{text!r} is not a number; give {what}{bounds}") from None
         problem = range_problem(value, lo, hi, lo_open, hi_open)
         if problem:
-            raise argparse.ArgumentTypeError(f"{text!r} {problem}; give {what} {bounds}")
+            raise argparse.ArgumentTypeError(f"{text!r} {problem}; give {what}{bounds}")
         return value
 
     parse.__name__ = "number"
@@ -85,9 +90,9 @@ def integer(lo: Optional[int] = None, hi: Optional[int] = None, *, what: str = "
         except ValueError:
             value = None
         if value is None:
-            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a whole number; give {what} {bounds}")
+            raise argparse.ArgumentTypeError(f"{text[:40]!r} is not a whole number; give {what}{bounds}")
         if (lo is not None and value < lo) or (hi is not None and value > hi):
-            raise argparse.ArgumentTypeError(f"{value} is out of range; give {what} {bounds}")
+            raise argparse.ArgumentTypeError(f"{value} is out of range; give {what}{bounds}")
         return value
 
     parse.__name__ = "integer"
@@ -104,7 +109,7 @@ def check_number(origin: str, key: str, value: Any, lo: Optional[float] = None, 
         ``"cal.json: c1 = 0: is out of range; give the slope > 0"``-style, naming file and key.
     """
     if isinstance(value, bool) or not isinstance(value, (int, float)):
-        raise UrushiInputError(f"{origin}: {key} = {_short(value)} is not a number; write {what} "
+        raise UrushiInputError(f"{origin}: {key} = {_short(value)} is not a number; write {what}"
                                f"{_range_text(lo, hi, lo_open, hi_open)} (without quotes)")
     try:
         as_float = float(value)
@@ -112,7 +117,7 @@ def check_number(origin: str, key: str, value: Any, lo: Optional[float] = None, 
         as_float = math.inf
     problem = range_problem(as_float, lo, hi, lo_open, hi_open)
     if problem:
-        raise UrushiInputError(f"{origin}: {key} = {_short(value)} {problem}; write {what} "
+        raise UrushiInputError(f"{origin}: {key} = {_short(value)} {problem}; write {what}"
                                f"{_range_text(lo, hi, lo_open, hi_open)}")
     return as_float
 
