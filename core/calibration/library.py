@@ -25,7 +25,7 @@ from typing import Any, Mapping
 
 from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
-from ..util.jsonfile import read_json
+from ..util.jsonfile import read_json, read_text
 from ..util.results import ResultMixin
 
 FORMAT = "urushi-sample-library"
@@ -92,6 +92,10 @@ _NUMBER_FIELDS = ("R", "R_stderr", "m", "m_stderr", "ior", "F0")
 _POSITIVE = {"m": "Beckmann m", "m_stderr": "a standard error", "R_stderr": "a standard error", "ior": "an IOR"}
 
 
+#: Upper bounds of dimensionless fields: R is a standard deviation of unit vectors (eq. 7).
+_AT_MOST = {"R": 1.0, "R_stderr": 1.0, "m": 10.0, "m_stderr": 10.0}
+
+
 def _err(origin: str, where: str, what: str) -> UrushiInputError:
     return UrushiInputError(f"{origin}: {where}: {what}")
 
@@ -152,7 +156,12 @@ def sample_from_dict(d: Any, origin: str = "library", where: str = "sample") -> 
     where = f"{where} {name!r}"
     kw: dict[str, Any] = {"name": name.strip()}
     for key in _NUMBER_FIELDS:
+        if isinstance(d.get(key), str) and d[key] != "":  # JSON: "0.0246" is a typo, not a number
+            raise _err(origin, f"{where}.{key}", f"{d[key][:40]!r} is text, not a number; write it without quotes")
         v = _number(origin, f"{where}.{key}", d.get(key))
+        if v is not None and key in _AT_MOST and v > _AT_MOST[key]:
+            raise _err(origin, f"{where}.{key}", f"{v:g} exceeds {_AT_MOST[key]:g} ({key} is dimensionless, "
+                       "not in % or degrees)")
         if v is not None and key in _POSITIVE and v <= 0:
             raise _err(origin, f"{where}.{key}", f"{v} must be positive ({_POSITIVE[key]})")
         if v is not None and key in ("R", "F0") and v < 0:
@@ -375,7 +384,7 @@ def from_csv_text(text: str, origin: str = "CSV") -> Library:
                                "the first line must name the columns, e.g. name,R,m")
     reader.fieldnames = header
     samples = []
-    for row in reader:
+    for row in _rows(reader, origin):
         line_no = reader.line_num  # csv skips blank lines, so count the reader's lines
         row = {k: (v or "").strip() for k, v in row.items() if k is not None}
         if not any(row.values()):
@@ -415,10 +424,18 @@ def from_csv_text(text: str, origin: str = "CSV") -> Library:
     return Library(samples=tuple(samples), created=now_iso(), modified=now_iso())
 
 
+def _rows(reader: csv.DictReader, origin: str):
+    """The reader's rows; a CSV-level failure (a field over 128 KiB, a NUL byte) is bad input."""
+    try:
+        yield from reader
+    except csv.Error as exc:
+        raise UrushiInputError(f"{origin}: line {reader.line_num}: {exc}; is this a CSV table of samples?") from None
+
+
 def from_csv(path: str | os.PathLike) -> Library:
     """Read a CSV file (see :func:`from_csv_text`)."""
-    path = Path(path)
-    return from_csv_text(path.read_text(encoding="utf-8-sig"), origin=str(path))
+    text = read_text(path, "give a CSV table with a header row (e.g. name,R,m)")
+    return from_csv_text(text.removeprefix("\ufeff"), origin=str(path))
 
 
 def read_any(path: str | os.PathLike) -> Library:

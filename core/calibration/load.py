@@ -7,10 +7,11 @@ calibrated on the spot (eq. 13). No file means the paper's line (:data:`regressi
 
 from __future__ import annotations
 
-import json
 from os import PathLike
 from pathlib import Path
 
+from ..util.errors import UrushiInputError
+from ..util.jsonfile import read_json
 from . import library, regression
 
 
@@ -35,11 +36,10 @@ def load_calibration(path: str | PathLike | None) -> regression.Calibration:
         return regression.PAPER
     p = Path(path)
     if p.suffix.lower() == ".json":
-        try:
-            fmt = json.loads(p.read_text(encoding="utf-8")).get("format")
-        except (json.JSONDecodeError, AttributeError, UnicodeDecodeError, OSError):
-            fmt = None  # let the reader below name what is wrong with the file
-        if fmt == library.FORMAT:
-            return library.calibrate(library.load(p))
-        return regression.Calibration.load(p)
+        d = read_json(p, "give a file written by `urushi calibrate -o`, or a sample library")
+        if isinstance(d, dict) and d.get("format") == library.FORMAT:
+            return library.calibrate(library.validate(d, origin=str(p)))
+        if not isinstance(d, dict):
+            raise UrushiInputError(f"{p}: not a calibration object; give a file written by `urushi calibrate -o`")
+        return regression.Calibration.from_dict(d, origin=str(p))
     return library.calibrate(library.read_any(p))

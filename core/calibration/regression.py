@@ -353,6 +353,9 @@ class Calibration(ResultMixin):
         if d.get("format") != FILE_FORMAT:
             raise UrushiInputError(f"{origin}: not an Urushi calibration (format {d.get('format')!r}); "
                                    "create one with `urushi calibrate ... -o FILE`")
+        from .calfile import check_file_dict
+
+        check_file_dict(d, origin)  # types and ranges first: a damaged file is one clear error
         if int(d.get("version", 0)) > FILE_VERSION:
             raise UrushiInputError(f"{origin}: calibration format version {d.get('version')} is newer "
                                    f"than this Urushi reads ({FILE_VERSION}); update Urushi")

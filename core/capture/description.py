@@ -31,6 +31,7 @@ import numpy as np
 from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
 from ..util.jsonfile import read_json
+from ..util.numbers import check_number
 from ..util.results import ResultMixin
 
 #: The paper's camera: 0.0246 degrees per pixel on a 512 x 512 crop (§4.2).
@@ -182,6 +183,14 @@ class Capture(ResultMixin):
         if unknown:
             raise UrushiInputError(f"{source}: unknown capture keys {unknown}; known keys are {sorted(names)}")
         values = dict(data)
+        for f in dataclasses.fields(cls):  # types first: "0.0246" or true is a typo, not a number
+            value = values.get(f.name)
+            if f.name == "preset":
+                if not isinstance(value, (str, type(None))):
+                    raise UrushiInputError(f"{source}: preset = {value!r:.40} must be a text")
+            elif value is not None or f.name not in ("deg_per_px", "focal_mm", "sensor_mm"):
+                if f.name in values:
+                    check_number(source, f.name, value, what="a number")
         for key in ("width", "height"):
             if isinstance(values.get(key), float) and values[key].is_integer():
                 values[key] = int(values[key])
