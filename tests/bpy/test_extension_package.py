@@ -128,7 +128,7 @@ bpy.ops.extensions.package_install_files(filepath=zip_path, repo=repo.module, en
 module = "bl_ext." + repo.module + ".urushi"
 
 def state():
-    reg = sys.modules.get(module + ".addon.registration")
+    reg = sys.modules.get(module + ".registration")
     classes = reg._classes() if reg is not None else ()
     return {"enabled": module in {a.module for a in bpy.context.preferences.addons},
             "file": getattr(sys.modules.get(module), "__file__", None),
@@ -141,7 +141,7 @@ def state():
 def cli(argv):
     # The callback handed to bpy.utils.register_cli_command, run from the installed copy.
     sys.stdout.write("CLI-BEGIN\n"); sys.stdout.flush()
-    status = sys.modules[module + ".addon.registration"]._cli_command(argv)
+    status = sys.modules[module + ".registration"]._cli_command(argv)
     sys.stdout.write("CLI-END\n"); sys.stdout.flush()
     return status
 
