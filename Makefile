@@ -8,7 +8,7 @@ ENV_DEPS := requirements/pins.txt pyproject.toml tools/make_venv.sh
 # pytest exits 5 when it collected nothing: that is broken setup, never success.
 PYTEST = run_pytest() { "$$@" || { rc=$$?; [ $$rc -eq 5 ] && echo "urushi: no tests were collected: the test setup is broken" >&2; return $$rc; }; }; run_pytest
 
-.PHONY: all env test test-core test-bpy test-42 test-blender demo bench extension clean
+.PHONY: all env test test-core test-bpy test-42 test-blender demo bench fuzz extension clean
 
 all: test
 
@@ -43,6 +43,11 @@ demo: $(VENV)/.urushi-ready
 ## bench: accuracy-versus-time benchmarks into docs/benchmarks.md
 bench: $(VENV)/.urushi-ready
 	$(PY) benchmarks/run.py
+
+## fuzz: 200 seeded mutations of every input format through the CLI (docs/reliability.md)
+fuzz: $(VENV)/.urushi-ready
+	@mkdir -p out
+	$(PY) tools/fuzz.py --per-format 200 --json out/fuzz.json
 
 ## extension: per-platform extension zips in dist/
 extension: $(VENV)/.urushi-ready
