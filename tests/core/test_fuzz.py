@@ -18,7 +18,7 @@ import pytest
 
 REPO = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("urushi_tools_fuzz", REPO / "tools" / "fuzz.py")
-fuzz = importlib.util.module_from_spec(_spec)
+fuzz = sys.modules.setdefault(_spec.name, importlib.util.module_from_spec(_spec))  # dataclasses look it up
 _spec.loader.exec_module(fuzz)
 
 #: Formats whose readers belong to another engineer and still fail on these seeds (issue 15):
