@@ -24,6 +24,7 @@ import importlib.util
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -51,6 +52,28 @@ def load_build_tool() -> ModuleType:
     sys.modules[spec.name] = module  # its dataclasses look their module up there
     spec.loader.exec_module(module)
     return module
+
+
+def run_process_tree(argv: Sequence[str], timeout: float) -> subprocess.CompletedProcess[str]:
+    """``subprocess.run`` for a command that starts a process tree (blender_run.sh → unshare → the
+    namespace's init → xvfb-run → blender), which is ended whatever happens.
+
+    The command gets its own process group; in a ``finally`` the whole group is SIGKILLed, on
+    success, failure, timeout or Ctrl-C alike. SIGKILL of ``unshare`` (which ignores SIGTERM)
+    takes the namespace's init with it (``--kill-child``), and with the init every process of
+    the namespace: so no GUI Blender outlives a failed or timed-out test.
+    """
+    proc = subprocess.Popen(list(map(str, argv)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            cwd=ROOT, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    finally:
+        try:
+            os.killpg(proc.pid, signal.SIGKILL)
+        except ProcessLookupError:
+            pass  # the group is empty: everything ended by itself
+        proc.wait()
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
 def bad_log_lines(text: str) -> list[str]:
@@ -83,8 +106,7 @@ class RealBlender:
             argv += ["--bind", str(path)]
         for item in env:
             argv += ["--env", item]
-        return subprocess.run([*argv, "--", *map(str, cmd)], capture_output=True, text=True,
-                              timeout=timeout, cwd=ROOT)
+        return run_process_tree([*argv, "--", *map(str, cmd)], timeout=timeout)
 
     def blender(self, *args: object, **kw) -> subprocess.CompletedProcess[str]:
         return self.run(["blender", *map(str, args)], **kw)
