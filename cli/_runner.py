@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import contextlib
 import json
+import logging
 import os
 import signal
 import sys
@@ -155,6 +156,9 @@ def _run_module(args: argparse.Namespace, ctx: Context) -> dict[str, Any]:
             ctx.warn(str(message) if issubclass(category, UrushiWarning) else f"{category.__name__}: {message}")
 
         warnings.showwarning = show
+        # exifread logs "Possibly corrupted field ..." for odd maker notes: not the user's concern,
+        # and stderr on an error must be the one error line.
+        logging.getLogger("exifread").setLevel(logging.ERROR)
         try:
             _check_files(args._module, args)
             result = dict(args._module.run(args, ctx))
