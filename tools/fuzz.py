@@ -4,26 +4,15 @@
     python tools/fuzz.py --per-format 4      # the fixed small set `make test` runs
     python tools/fuzz.py --format x3p --case 17 --show   # rerun one case, print its stderr
 
-Each case takes a good input of one format (made here, from the synthetic generators),
-mutates it with a seeded random choice of byte flips, truncation, chunk deletion or
-duplication, header lies (a number in the header replaced by a huge, negative, NaN or
-non-numeric one) and, for ZIP-based x3p, member edits (a member mutated, dropped, or stored
-uncompressed with a lying size), and runs ``urushi.cli.main(argv)`` in a forked child with a
-time limit (SIGKILL after ``--timeout``), an address-space limit and
-``URUSHI_MAX_MEMORY_GIB=0.5``. The outcome is classified:
-
-accepted, refused
-    exit 0, or exit 2 with exactly one ``urushi: error:`` line: the policy holds.
-crash
-    exit 1 or a traceback; ``memory``: a MemoryError or a kill by the address-space limit.
-hang
-    still running at the time limit.
-stderr
-    exit 2 but not exactly one error line (extra lines: RuntimeWarning, library chatter).
-modified-input, leftover
-    an input's bytes changed; a file left in the work folder that is not a declared output
-    of a successful run (a temporary, a partial output of a failed one).
-
+Each case mutates a good input of one format (made from the synthetic generators) with a seeded
+choice of byte flips, truncation, chunk deletion or duplication, header lies (a number in the
+header replaced by a huge, negative, NaN or non-numeric one) and, for the x3p ZIP, member edits
+(mutated, dropped, or stored with a lying size), and runs ``urushi.cli.main(argv)`` in a forked
+child with a time limit (SIGKILL after ``--timeout``), an address-space limit and
+``URUSHI_MAX_MEMORY_GIB=0.5``. Outcomes: **accepted** (exit 0), **refused** (exit 2, one
+``urushi: error:`` line), **crash** (exit 1, a traceback), **memory** (MemoryError, killed),
+**hang** (time limit), **stderr** (exit 2 with more than the error line), **modified-input**,
+**leftover** (a file in the work folder that is not a declared output of a successful run).
 Everything but accepted and refused is a defect; the exit status is 1 if there is one.
 ``--json FILE`` writes the counts and the defects (format, case, mutation, first line).
 """
