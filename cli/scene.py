@@ -38,6 +38,7 @@ def capture_from_args(args: argparse.Namespace, image_size: tuple[int, int] | No
     """The :class:`~urushi.core.capture.description.Capture` of the options: preset or file, then overrides."""
     from ..core.capture import description as cap
     from ..core.util.errors import UrushiInputError
+    from ..core.util.limits import check_memory
 
     if args.capture and args.preset:
         raise UrushiInputError("give either --preset or --capture, not both")
@@ -60,7 +61,15 @@ def capture_from_args(args: argparse.Namespace, image_size: tuple[int, int] | No
         changes["height"] = height
     if changes:
         changes.setdefault("preset", "")
-    return base.replace(**changes) if changes else base
+    capture = base.replace(**changes) if changes else base
+    check_memory(RENDER_BYTES_PER_PIXEL * capture.width * capture.height,
+                 f"a {capture.width} x {capture.height} render of the capture")
+    return capture
+
+
+#: Peak memory of a capture render per pixel (four RGBA float32 buffers: combined and passes): an estimate
+#: on the safe side, so that `--width 65536 --height 65536` is refused before Blender starts.
+RENDER_BYTES_PER_PIXEL = 64
 
 
 def require_bpy(command: str):

@@ -115,6 +115,9 @@ HOSTILE: tuple[Row, ...] = (
     Row("fit-flat:peak-nan", lambda d, k: flat(d, k, "--peak", "nan", "nan"), r"argument --peak: 'nan'"),
     Row("fit-flat:light-radius-nan", lambda d, k: flat(d, k, "--light-radius-mm", "nan"),
         r"argument --light-radius-mm: 'nan' is not a finite number"),
+    Row("scene:render-too-large", lambda d, k: ["scene", "--preset", "flat", "--width", "60000", "--height", "60000",
+                                                "--deg-per-px", "0.001", "-o", str(d / "s.blend")],
+        r"a 60000 x 60000 render of the capture needs about \d+\.\d+ GiB of memory, more than the limit"),
     Row("merge:read-noise-inf", lambda d, k: ["merge", *map(str, k.bracket(d)), "-o", str(d / "o.exr"),
                                               "--read-noise-dn", "inf"], r"argument --read-noise-dn: 'inf'"),
 )
