@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import dataclasses
 from pathlib import Path
 from typing import Any
 from ..core.util.numbers import integer, number
@@ -96,12 +97,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def files(args: argparse.Namespace):
     """Inputs (capture description, mesh) and outputs (.blend, capture JSON) of the command."""
-    from ..core.capture.description import FILE_FORMAT
+    from ..core.capture.description import FILE_FORMAT, Capture
     from ..core.util.paths import Output
 
     outs = [Output("-o", Path(args.out))]
     if args.capture_out:
-        outs.append(Output("--capture-out", Path(args.capture_out), json_format=FILE_FORMAT))
+        outs.append(Output("--capture-out", Path(args.capture_out), json_format=FILE_FORMAT,
+                           legacy_keys=frozenset(f.name for f in dataclasses.fields(Capture))))
     return [("--capture", args.capture), ("--mesh", args.mesh)], outs
 
 

@@ -43,12 +43,16 @@ class Output:
     json_format
         For JSON outputs, the ``format`` key the command writes (``urushi-calibration``); an
         existing file with another (or none) is a different kind.
+    legacy_keys
+        Keys of the same kind of file written before it had a ``format`` key: an object without
+        ``format`` whose keys are all among these is the same kind.
     """
 
     flag: str
     path: Path
     folder: bool = False
     json_format: Optional[str] = None
+    legacy_keys: frozenset = frozenset()
 
 
 def what_is(path: Path) -> Optional[str]:
@@ -95,7 +99,7 @@ def _identity(path: Path) -> tuple[Optional[tuple[int, int]], str]:
     return ident, os.path.realpath(path)
 
 
-def _existing_kind(path: Path) -> Optional[str]:
+def _existing_kind(path: Path, legacy_keys: frozenset, expected: str) -> Optional[str]:
     """The ``format`` key of an existing JSON file, or a phrase for any other content."""
     with open(path, "rb") as fh:
         head = fh.read(_KIND_PEEK_BYTES + 1)
@@ -107,6 +111,8 @@ def _existing_kind(path: Path) -> Optional[str]:
         data = None
     if isinstance(data, dict) and isinstance(data.get("format"), str):
         return data["format"]
+    if isinstance(data, dict) and data and "format" not in data and set(data) <= legacy_keys:
+        return expected
     return "not an Urushi JSON file"
 
 
@@ -143,7 +149,7 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
                 raise UrushiInputError(f"{out.flag} {out.path}: is the input {path} ({flag}); an output never "
                                        "replaces an input, give another output name")
         if not out.folder and out.json_format and ident is not None and not force:
-            kind = _existing_kind(out.path)
+            kind = _existing_kind(out.path, out.legacy_keys, out.json_format)
             if kind is not None and kind != out.json_format:
                 raise UrushiInputError(f"{out.flag} {out.path}: exists and holds {kind!r}, not {out.json_format!r}; "
                                        "choose another output name, or pass --force to replace it")

@@ -159,3 +159,17 @@ def test_add_to_file_keeps_what_is_there_and_renames_conflicts(tmp_path: Path) -
     with pytest.raises(library.UrushiInputError, match="does not exist; create it first"):
         add_to_file(tmp_path / "no" / "lib.json", changed)
     assert not (tmp_path / "no").exists()
+
+
+def test_an_older_capture_file_without_format_is_the_same_kind(tmp_path: Path) -> None:
+    """Capture files written before the ``format`` key are replaced by ``--capture-out`` without --force."""
+    from urushi.core.capture.description import preset
+    from urushi.core.util.paths import Output, check_outputs
+
+    old = tmp_path / "c.json"
+    old.write_text(json.dumps(preset("flat").to_dict()))
+    legacy = frozenset(preset("flat").to_dict())
+    check_outputs([], [Output("--capture-out", old, json_format="urushi-capture", legacy_keys=legacy)])
+    old.write_text(json.dumps({"samples": []}))
+    with pytest.raises(library.UrushiInputError, match="pass --force"):
+        check_outputs([], [Output("--capture-out", old, json_format="urushi-capture", legacy_keys=legacy)])
