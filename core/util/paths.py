@@ -136,6 +136,9 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
     ins = [(flag, path, *_identity(path)) for flag, path in inputs]
     for out in outputs:
         ident, real = _identity(out.path)
+        parent = out.path.parent if str(out.path.parent) else Path(".")
+        if not parent.is_dir():
+            raise UrushiInputError(f"{out.flag} {out.path}: folder {parent} does not exist; create it first")
         if out.folder:
             if out.path.exists() and not out.path.is_dir():
                 raise UrushiInputError(f"{out.flag} {out.path}: is a file, but an output folder goes there; "
