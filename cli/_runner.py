@@ -22,6 +22,8 @@ from ..core.version import __version__
 from ._context import Context, one_line
 
 REPORT_URL = "the Urushi issue tracker"
+#: OS errors that mean a wrong path or permission (exit 2); any other OSError is an internal error.
+INPUT_OS_ERRORS = (FileNotFoundError, IsADirectoryError, NotADirectoryError, PermissionError, FileExistsError)
 
 
 class UsageError(Exception):
@@ -134,6 +136,20 @@ def _signals_unwind() -> Iterator[None]:
             signal.signal(signum, old)
 
 
+@contextlib.contextmanager
+def _signals_deferred() -> Iterator[None]:
+    """Hold SIGTERM, SIGHUP and SIGINT until the block is done (where the platform can)."""
+    held = {getattr(signal, n) for n in ("SIGTERM", "SIGHUP", "SIGINT") if hasattr(signal, n)}
+    if not hasattr(signal, "pthread_sigmask"):  # Windows: nothing to hold them with
+        yield
+        return
+    old = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, old)
+
+
 def _check_files(module: ModuleType, args: argparse.Namespace) -> None:
     """Every input a regular file, no output an input, no other kind replaced (before any work)."""
     if not hasattr(module, "files"):
@@ -162,7 +178,8 @@ def _run_module(args: argparse.Namespace, ctx: Context) -> dict[str, Any]:
         try:
             _check_files(args._module, args)
             result = dict(args._module.run(args, ctx))
-            ctx.staging.commit()
+            with _signals_deferred():  # all outputs move into place, or none: no signal in between
+                ctx.staging.commit()
         finally:
             ctx.staging.abort()
             ctx.end_progress()
@@ -207,11 +224,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")
             return 0
-        except (UsageError, UrushiInputError, UrushiDependencyError, OSError) as exc:
-            if isinstance(exc, OSError) and not isinstance(exc, (FileNotFoundError, IsADirectoryError,
-                                                                 PermissionError, NotADirectoryError,
-                                                                 FileExistsError)):
-                return _internal_error(exc, prog, out, want_json)
+        except (UsageError, UrushiInputError, UrushiDependencyError, *INPUT_OS_ERRORS) as exc:
             message = _error_message(exc)
             sys.stderr.write(f"{prog}: error: {message}\n")
             if want_json:
