@@ -146,6 +146,9 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
         elif out.path.is_dir():
             raise UrushiInputError(f"{out.flag} {out.path}: is a folder, but an output file goes there; "
                                    "give a file name")
+        elif ident is not None and what_is(out.path) is not None:  # a FIFO or a device: never replaced
+            raise UrushiInputError(f"{out.flag} {out.path}: is {what_is(out.path)}; an output replaces only "
+                                   "a regular file, give a file name")
             continue  # the files a folder output holds are listed as outputs of their own
         for flag, path, in_ident, in_real in ins:
             if (ident is not None and ident == in_ident) or real == in_real:

@@ -173,3 +173,15 @@ def test_an_older_capture_file_without_format_is_the_same_kind(tmp_path: Path) -
     old.write_text(json.dumps({"samples": []}))
     with pytest.raises(library.UrushiInputError, match="pass --force"):
         check_outputs([], [Output("--capture-out", old, json_format="urushi-capture", legacy_keys=legacy)])
+
+
+@pytest.mark.parametrize("special", ["/dev/null", "fifo"])
+def test_an_output_never_replaces_a_device_or_fifo(special: str, tmp_path: Path, capfd) -> None:
+    """As root, renaming onto /dev/null would replace the device node; a FIFO would block the kind check."""
+    target = Path(special) if special.startswith("/") else tmp_path / "out.json"
+    if special == "fifo":
+        os.mkfifo(target)
+    code, stdout, err = _run(["calibrate", str(pairs(tmp_path, GOOD_PAIRS)), "-o", str(target)], capfd)
+    assert_refused(code, stdout, err, r"-o .*: is a (character device|FIFO \(named pipe\)), not a regular file; "
+                                      r"an output replaces only a regular file")
+    assert os.path.exists("/dev/null") and not Path("/dev/null").is_file()
