@@ -63,6 +63,13 @@ def _grid(d: Path) -> Path:
     return readers.save_grid(d / "scan.csv", _surface().z, "um")
 
 
+def _xyz(d: Path) -> Path:
+    z = _surface().z * 1e6
+    y, x = np.mgrid[:z.shape[0], :z.shape[1]] * 2.0  # 2 µm pitch
+    np.savetxt(d / "scan.xyz", np.column_stack([x.ravel(), y.ravel(), z.ravel()]), fmt="%.6f")
+    return d / "scan.xyz"
+
+
 def _npy(d: Path) -> Path:
     np.save(d / "scan.npy", _surface().z * 1e6)
     return d / "scan.npy"
@@ -163,6 +170,7 @@ def _scene(p: Path, d: Path) -> list[str]:
 FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("grid-csv", _grid, _hm),
     Format("npy", _npy, _hm),
+    Format("xyz", _xyz, lambda p, d: ["roughness", str(p), "--height-unit", "um", "--xy-unit", "um"]),
     Format("x3p", _x3p, lambda p, d: ["roughness", str(p)]),
     Format("tiff-height", _height_image(".tif"), _hm),
     Format("exr-height", _height_image(".exr"), _hm),
