@@ -125,3 +125,26 @@ def test_every_command_result_has_version_and_command(tmp_path) -> None:
     payload = json.loads(done.stdout)
     assert payload["command"] == "doctor" and "urushi_version" in payload and payload["warnings"] == []
     assert done.stderr == ""
+
+
+def test_a_path_with_a_newline_gives_one_error_line(tmp_path) -> None:
+    done = urushi("predict", "--R", "0.1", "--calibration", str(tmp_path / "two\nlines.json"))
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "two lines.json: no such file" in done.stderr, done.stderr
+
+
+def test_numpy_runtime_warnings_stay_off_stderr(capfd) -> None:
+    import types
+
+    import numpy as np
+
+    from urushi.cli._runner import run_command
+
+    def run(args, ctx):
+        with np.errstate(all="warn"):
+            return {"value": float(np.float64(1e308) * 10.0)}  # overflow: a RuntimeWarning
+
+    command = types.SimpleNamespace(NAME="probe", HELP="test", add_arguments=lambda p: None, run=run)
+    assert run_command(["probe"], "urushi", [command]) == 0
+    out, err = capfd.readouterr()
+    assert "value: null" in out and err == ""  # inf is not JSON: null
