@@ -8,7 +8,7 @@ ENV_DEPS := requirements/pins.txt pyproject.toml tools/make_venv.sh
 # pytest exits 5 when it collected nothing: that is broken setup, never success.
 PYTEST = run_pytest() { "$$@" || { rc=$$?; [ $$rc -eq 5 ] && echo "urushi: no tests were collected: the test setup is broken" >&2; return $$rc; }; }; run_pytest
 
-.PHONY: all env test test-core test-bpy test-42 test-blender demo bench extension clean
+.PHONY: all env test test-core test-bpy test-42 test-blender demo bench extension release clean
 
 all: test
 
@@ -47,6 +47,10 @@ bench: $(VENV)/.urushi-ready
 ## extension: per-platform extension zips in dist/
 extension: $(VENV)/.urushi-ready
 	$(PY) tools/build_extension.py
+
+## release: bump (VERSION=X.Y.Z), build and validate the zips, SHA256SUMS, RELEASE_NOTES.md (DRAFT=1: no contact needed)
+release: $(VENV)/.urushi-ready
+	$(PY) tools/release.py $(if $(VERSION),--version $(VERSION)) $(if $(DRAFT),--draft)
 
 clean:
 	rm -rf $(VENV) $(VENV42) dist out .pytest_cache

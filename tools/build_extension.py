@@ -8,7 +8,8 @@ Steps (docs/packaging.md explains the choices):
 
 1. Pick the wheels: scipy, rawpy, exifread, colour-science, typing-extensions, matplotlib and
    matplotlib's runtime requirements, for every platform in the manifest and every Python its
-   Blender releases use (3.11: Blender 4.2-5.0, 3.13: 5.1+). Versions are the ones the test
+   Blender releases use (3.11: Blender 4.2-5.0, 3.13: 5.1+, 3.14: Blender built on it, such as
+   Debian's 5.2). Versions are the ones the test
    environments run (requirements/pins.txt, then requirements/extension.txt for what the venvs
    get only as dependencies, for that Python); a pure-Python wheel must have one version for
    every Blender. numpy is never bundled: Blender ships it, and a second copy would shadow
@@ -56,12 +57,14 @@ PINS = ROOT / "requirements" / "pins.txt"
 #: Pins of bundled distributions that are not pinned in pins.txt (editing it rebuilds no venv).
 EXTENSION_PINS = ROOT / "requirements" / "extension.txt"
 
-# Python of each Blender series: 3.11 for 4.2-5.0, 3.13 from 5.1. Blender 4.5 LTS is the last
-# release for Intel Macs, so macos-x64 only ever runs Python 3.11.
+# Python of each Blender series: 3.11 for 4.2-5.0, 3.13 from 5.1 (VFX Reference Platform CY2025
+# and CY2026). 3.14 only where a Blender is built on it today: Linux distributions' packages
+# (Debian's 5.2); every bundled distribution has cp314 wheels (checked on PyPI, 2026-12), and the
+# real-Blender suite installs the linux-x64 zip into Debian's Blender. Official macOS and Windows
+# builds use 3.13, so their zips skip 3.14 (about 55 MiB each). No macos-x64: see the manifest.
 PYTHONS: dict[str, tuple[str, ...]] = {
-    "linux-x64": ("3.11", "3.13"),
+    "linux-x64": ("3.11", "3.13", "3.14"),
     "macos-arm64": ("3.11", "3.13"),
-    "macos-x64": ("3.11",),
     "windows-x64": ("3.11", "3.13"),
 }
 
@@ -73,7 +76,6 @@ _MANYLINUX = [f"manylinux_2_{minor}_x86_64" for minor in range(28, 16, -1)] + [
 PLATFORM_TAGS: dict[str, list[str]] = {
     "linux-x64": _MANYLINUX,
     "macos-arm64": list(mac_platforms((12, 0), "arm64")),
-    "macos-x64": list(mac_platforms((12, 0), "x86_64")),
     "windows-x64": ["win_amd64"],
 }
 
@@ -83,8 +85,6 @@ MARKER_ENV: dict[str, dict[str, str]] = {
                   "os_name": "posix"},
     "macos-arm64": {"sys_platform": "darwin", "platform_system": "Darwin", "platform_machine": "arm64",
                     "os_name": "posix"},
-    "macos-x64": {"sys_platform": "darwin", "platform_system": "Darwin", "platform_machine": "x86_64",
-                  "os_name": "posix"},
     "windows-x64": {"sys_platform": "win32", "platform_system": "Windows", "platform_machine": "AMD64",
                     "os_name": "nt"},
 }
@@ -107,7 +107,12 @@ PURE_ONLY = {"fonttools": "its compiled modules only speed up font compilation; 
 
 # numpy of each Blender Python: 1.26 for 4.2-5.0 (VFX Reference Platform 2024), 2.x from 5.1
 # (bpy 5.2.3 itself requires numpy>=2.2). Bundled wheels' numpy requirements are checked against it.
-BLENDER_SHIPS = {"numpy": {"3.11": "1.26.4", "3.13": "2.2.0"}}
+# A 3.14 Blender ships numpy 2.x too (Debian's: 2.4); 2.2 is the floor assumed for it.
+BLENDER_SHIPS = {"numpy": {"3.11": "1.26.4", "3.13": "2.2.0", "3.14": "2.2.0"}}
+#: Largest zip allowed per platform, MiB (docs/packaging.md, "Size"); measured sizes plus ~10 %
+#: for Urushi's own growth. Nearly all of it is wheels: scipy ~30 MiB and matplotlib + pillow
+#: ~18 MiB per Python. The source zip (no wheels) is code, docs and the licence only.
+SIZE_BUDGET_MIB = {"linux-x64": 185.0, "macos-arm64": 100.0, "windows-x64": 120.0, "source": 4.0}
 NOT_NEEDED = {
     "imageio": "colour-science uses it only in colour.io's imageio reader and writer; Urushi reads "
                "and writes images with OpenImageIO, and `import colour` works without it",
@@ -229,14 +234,14 @@ class WheelCache:
         return dest
 
 
-def choose_wheels(targets: list[Target], cache: WheelCache) -> tuple[list[Chosen], list[str]]:
+def choose_wheels(targets: list[Target], cache: WheelCache) -> list[Chosen]:
     """The pinned wheel of every bundled distribution for every target.
 
-    Where PyPI has no wheel of the pinned version for a target (rawpy 0.28 has none for Intel
-    Macs), the newest older release that has one is bundled instead, and a warning says so.
+    Only the pinned (tested) version is ever bundled: where PyPI has no wheel of it for a target,
+    the build stops and says so (drop the platform or pin a version that has one) rather than
+    shipping an older, untested release.
     """
     chosen: list[Chosen] = []
-    warnings: list[str] = []
     for target in targets:
         for dist in BUNDLE:
             version = pinned_version(dist, target.python)
@@ -244,15 +249,11 @@ def choose_wheels(targets: list[Target], cache: WheelCache) -> tuple[list[Chosen
             pure = canonicalize_name(dist) in PURE_ONLY
             wheel = cache.get(dist, spec, target, pure)
             if wheel is None:
-                spec = f"<={version}"
-                wheel = cache.get(dist, spec, target, pure)
-                if wheel is None:
-                    raise SystemExit(f"build_extension: error: PyPI has no wheel of {dist}<={version} "
-                                     f"for {target.label}")
-                warnings.append(f"{target.label}: no {dist} {version} wheel on PyPI; bundling "
-                                f"{wheel.name} (newest older release with one)")
+                raise SystemExit(f"build_extension: error: PyPI has no wheel of the tested {dist} {version} "
+                                 f"for {target.label}: drop that platform or Python from PYTHONS, or pin a "
+                                 "version that has one and test it")
             chosen.append(Chosen(target, dist, spec, wheel))
-    return chosen, warnings
+    return chosen
 
 
 def wheel_requirements(wheel: Path) -> list[Requirement]:
@@ -346,6 +347,41 @@ def blender_ext_path() -> Path:
     return found[-1]
 
 
+def blender_tags_path(blender_ext: Path) -> Path:
+    """The extension platform's tag list that ships with this bpy (``_bpy_internal/extensions/tags.py``).
+
+    Blender's ``blender --command extension`` passes it to the validator; ``blender_ext.py``
+    called directly validates no tags unless given ``--valid-tags``, so we always pass it.
+    """
+    scripts = blender_ext.parents[3]  # .../scripts/addons_core/bl_pkg/cli/blender_ext.py
+    tags = scripts / "modules" / "_bpy_internal" / "extensions" / "tags.py"
+    if not tags.is_file():
+        raise SystemExit(f"build_extension: error: Blender's tag list {tags} is missing")
+    return tags
+
+
+def check_size(zip_path: Path, budget_mib: float) -> None:
+    """Stop the build when a zip is over its size budget (docs/packaging.md, "Size")."""
+    size = zip_path.stat().st_size / 2**20
+    if size > budget_mib:
+        raise SystemExit(f"build_extension: error: {zip_path.name} is {size:.1f} MiB, over its budget of "
+                         f"{budget_mib:g} MiB (docs/packaging.md): drop a bundled distribution or raise the "
+                         "budget there with a reason")
+
+
+def check_zip(zip_path: Path, blender_ext: Path, tags: list[str], budget_mib: float) -> None:
+    """Blender's validator (with its tag list) and the size budget on one built zip; print it."""
+    if not zip_path.exists():
+        raise SystemExit(f"build_extension: error: Blender's builder did not write {zip_path}")
+    run_blender_ext(blender_ext, "validate", *tags, str(zip_path))
+    check_size(zip_path, budget_mib)
+    with zipfile.ZipFile(zip_path) as zf:
+        bundled = sorted(Path(n).name for n in zf.namelist() if n.startswith("wheels/"))
+    shown = zip_path.relative_to(ROOT) if ROOT in zip_path.parents else zip_path
+    print(f"build_extension: {shown}  {zip_path.stat().st_size / 2**20:.1f} MiB  valid  ({len(bundled)} wheels"
+          + (": " + ", ".join(bundled) if bundled else "") + ")")
+
+
 def load_blender_ext(path: Path) -> ModuleType:
     """Blender's builder as a module, for its gitignore-style PathPatternMatch."""
     sys.dont_write_bytecode = True  # leave no __pycache__ inside the bpy package
@@ -422,15 +458,14 @@ def main(argv: list[str] | None = None) -> int:
     if not args.no_wheels:
         cache = WheelCache(cache_dir(), offline=args.offline)
         targets = [Target(p, py) for p in platforms for py in PYTHONS[p]]
-        chosen, warnings = choose_wheels(targets, cache)
+        chosen = choose_wheels(targets, cache)
         check_one_version(chosen)
         check_closure(chosen)
         files = sorted({c.file for c in chosen}, key=lambda f: f.name)
         wheels = [f"./wheels/{f.name}" for f in files]
         print(f"build_extension: {len(files)} wheels for {len(targets)} platform/Python targets "
               f"({cache.downloads} downloaded, the rest from {cache.folder})")
-        warnings += [f"pin differs from the environment: {line}" for line in pins_out_of_date()]
-        for warning in warnings:
+        for warning in [f"pin differs from the environment: {line}" for line in pins_out_of_date()]:
             print(f"build_extension: warning: {warning}")
 
     stage = args.build_dir.resolve()
@@ -450,16 +485,15 @@ def main(argv: list[str] | None = None) -> int:
     for zip_path in expected:
         zip_path.unlink(missing_ok=True)
     build_args = ["build", "--source-dir", str(stage), "--output-dir", str(out)]
-    run_blender_ext(blender_ext, *build_args, *([] if args.no_wheels else ["--split-platforms"]))
-    for zip_path in expected:
-        if not zip_path.exists():
-            raise SystemExit(f"build_extension: error: Blender's builder did not write {zip_path}")
-        run_blender_ext(blender_ext, "validate", str(zip_path))
-        with zipfile.ZipFile(zip_path) as zf:
-            bundled = sorted(Path(n).name for n in zf.namelist() if n.startswith("wheels/"))
-        shown = zip_path.relative_to(ROOT) if ROOT in zip_path.parents else zip_path
-        print(f"build_extension: {shown}  {zip_path.stat().st_size / 2**20:.1f} MiB  valid  ({len(bundled)} wheels"
-              + (": " + ", ".join(bundled) if bundled else "") + ")")
+    tags = ["--valid-tags", str(blender_tags_path(blender_ext))]
+    try:
+        run_blender_ext(blender_ext, *build_args, *tags, *([] if args.no_wheels else ["--split-platforms"]))
+        for zip_path, platform in zip(expected, ["source"] if args.no_wheels else platforms):
+            check_zip(zip_path, blender_ext, tags, SIZE_BUDGET_MIB[platform])
+    except BaseException:  # an invalid or oversized zip is never left in dist/
+        for zip_path in expected:
+            zip_path.unlink(missing_ok=True)
+        raise
     return 0
 
 

@@ -69,10 +69,50 @@ def test_built_zip_is_valid_and_holds_only_the_extension(built_zip: Path) -> Non
         manifest = tomllib.loads(zf.read("blender_manifest.toml").decode("utf-8"))
     assert {"__init__.py", "blender_manifest.toml", "registration.py", "core/util/errors.py"} <= set(names)
     tops = {n.split("/", 1)[0] for n in names}
-    assert not tops & {"tests", "docs", "benchmarks", "tools", "requirements", "dist", "build", "out",
+    assert not tops & {"tests", "benchmarks", "tools", "requirements", "dist", "build", "out",
                        "wheels", "Makefile", "pyproject.toml"}, tops
+    # An installed user has the licence and the documentation (README's index of docs/).
+    assert "LICENSE" in names and "GNU GENERAL PUBLIC LICENSE" in zf_text(built_zip, "LICENSE")
+    assert {"README.md", "docs/design.md", "docs/packaging.md"} <= set(names)
     assert not [n for n in names if "__pycache__" in n or n.startswith(".") or "/." in n]
     assert manifest["platforms"] == MANIFEST["platforms"] and "wheels" not in manifest
+
+
+def zf_text(zip_path: Path, name: str) -> str:
+    with zipfile.ZipFile(zip_path) as zf:
+        return zf.read(name).decode("utf-8")
+
+
+def test_build_validates_tags_against_blenders_list(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    """blender_ext.py alone validates no tags; the build passes the list that ships with bpy."""
+    bad = tmp_path / "blender_manifest.toml"
+    text = (ROOT / "blender_manifest.toml").read_text(encoding="utf-8")
+    bad.write_text(text.replace('tags = ["Material"', 'tags = ["Materials"', 1), encoding="utf-8")
+    monkeypatch.setattr(tool, "MANIFEST", bad)
+    with pytest.raises(SystemExit, match="Materials"):
+        tool.main(["--no-wheels", "--build-dir", str(tmp_path / "stage"), "--output-dir", str(tmp_path / "dist")])
+    assert not list((tmp_path / "dist").glob("*.zip"))
+
+
+def test_size_budget_stops_the_build(built_zip: Path) -> None:
+    tool.check_size(built_zip, tool.SIZE_BUDGET_MIB["source"])  # the source zip is within its budget
+    with pytest.raises(SystemExit, match="over its budget"):
+        tool.check_size(built_zip, 0.01)
+
+
+def test_every_bundled_pin_meets_the_packages_own_floor() -> None:
+    """No zip may carry a version below what pyproject.toml requires (and the tests run)."""
+    from packaging.requirements import Requirement
+
+    floors = {Requirement(r).name: Requirement(r).specifier
+              for r in tomllib.loads((ROOT / "pyproject.toml").read_text("utf-8"))["project"]["dependencies"]}
+    assert set(tool.PYTHONS) == set(MANIFEST["platforms"])
+    for platform, pythons in tool.PYTHONS.items():
+        for py in pythons:
+            for dist in tool.BUNDLE:
+                version = tool.pinned_version(dist, py)
+                if dist in floors:
+                    assert floors[dist].contains(version), (platform, py, dist, version)
 
 
 def test_staged_manifest_with_wheels_passes_blenders_validator(tmp_path: Path) -> None:
@@ -205,3 +245,21 @@ def test_zip_installs_enables_and_registers_again_without_leftovers(built_zip: P
     assert state["cli_status"] == 0
     version = json.loads(cli_out)
     assert version["urushi"] == MANIFEST["version"] and version["blender"] == bpy.app.version_string
+
+
+def test_a_second_extension_with_another_scipy_decides_by_version() -> None:
+    """Blender installs one copy of each distribution for all extensions: the newest wins
+    (its own wheel_manager, the code that runs at install time). docs/packaging.md says what
+    that means for Urushi: an older scipy elsewhere is shadowed by ours; a newer one replaces
+    ours, and `urushi doctor` shows the version actually loaded."""
+    from _bpy_internal.extensions import wheel_manager
+
+    py = f"cp{sys.version_info.major}{sys.version_info.minor}"
+    ours = tool.pinned_version("scipy", f"{sys.version_info.major}.{sys.version_info.minor}")
+    major, minor, _ = (int(x) for x in ours.split("."))
+    name = lambda v: f"scipy-{v}-{py}-{py}-manylinux_2_28_x86_64.whl"  # noqa: E731
+    urushi = ("urushi", [f"/ext/urushi/wheels/{name(ours)}", "/ext/urushi/wheels/exifread-3.5.1-py3-none-any.whl"])
+    older = ("other", [f"/ext/other/wheels/{name(f'{major}.{minor - 1}.0')}"])
+    newer = ("other", [f"/ext/other/wheels/{name(f'{major}.{minor + 1}.0')}"])
+    assert wheel_manager.wheel_list_deduplicate_as_skip_set([urushi, older]) == {older[1][0]}
+    assert wheel_manager.wheel_list_deduplicate_as_skip_set([urushi, newer]) == {urushi[1][0]}
