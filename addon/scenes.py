@@ -17,6 +17,7 @@ renders the same object.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import bpy
@@ -48,6 +49,22 @@ class CaptureObjects:
     plane: bpy.types.Object
 
 
+def wait_for_preview_renders(timeout_s: float = 60.0) -> None:
+    """Let running material-preview renders end before render settings change.
+
+    Changing render settings while Blender renders a material preview in its job thread
+    deadlocks Blender 5.2 in a window: the main thread waits for the job while it holds
+    Python's GIL, and the job's Cycles render waits for the GIL (seen in the real-Blender GUI
+    suite under load). ``time.sleep`` releases the GIL, so the preview can finish meanwhile.
+    """
+    is_running = getattr(bpy.app, "is_job_running", None)
+    if bpy.app.background or is_running is None:  # no previews are rendered without a window
+        return
+    end = time.monotonic() + timeout_s
+    while is_running('RENDER_PREVIEW') and time.monotonic() < end:
+        time.sleep(0.02)
+
+
 def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) -> None:
     """Cycles on the CPU with direct light only and nothing that alters a pixel's value.
 
@@ -55,6 +72,7 @@ def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) 
     is the mean over its own footprint), no denoiser, no adaptive sampling, no glossy
     filter (``blur_glossy`` would widen narrow lobes), no clamping, Standard view transform.
     """
+    wait_for_preview_renders()
     scene.render.engine = 'CYCLES'
     cycles = scene.cycles
     cycles.device = 'CPU'

@@ -24,6 +24,7 @@ import importlib.util
 import json
 import os
 import re
+import signal
 import subprocess
 import sys
 import time
@@ -83,8 +84,7 @@ class RealBlender:
             argv += ["--bind", str(path)]
         for item in env:
             argv += ["--env", item]
-        return subprocess.run([*argv, "--", *map(str, cmd)], capture_output=True, text=True,
-                              timeout=timeout, cwd=ROOT)
+        return run_process_group([*argv, "--", *map(str, cmd)], timeout=timeout)
 
     def blender(self, *args: object, **kw) -> subprocess.CompletedProcess[str]:
         return self.run(["blender", *map(str, args)], **kw)
@@ -96,6 +96,31 @@ class RealBlender:
         ``-b`` unless it is already quiet (test_blender_cli.py shows it).
         """
         return self.blender("-q", "-b", "-c", "urushi", *argv, **kw)
+
+
+def run_process_group(argv: Sequence[str], timeout: float) -> subprocess.CompletedProcess[str]:
+    """Run ``argv`` in its own process group and end the whole group whatever happens.
+
+    blender_run.sh starts unshare → xvfb-run → blender; killing only the first of them (what
+    subprocess.run does on a timeout) left the GUI Blender running for hours. On a timeout the
+    test fails with the tail of what the command printed, so a hang says where it hung.
+    """
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        stdout, stderr = proc.communicate()
+        pytest.fail(f"timed out after {timeout:g} s (process group killed): {' '.join(map(str, argv))[-300:]}\n"
+                    f"--- stdout (tail) ---\n{stdout[-3000:]}\n--- stderr (tail) ---\n{stderr[-3000:]}",
+                    pytrace=False)
+    finally:
+        try:  # anything the command left behind in its group (a daemonised Xvfb, a stray Blender)
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
 def _ok(proc: subprocess.CompletedProcess[str], what: str) -> subprocess.CompletedProcess[str]:
