@@ -27,6 +27,7 @@ COMMANDS: tuple[str, ...] = (
     "material",
     "scene",
     "fit-curved",
+    "batch",
     "demo",
 )
 

@@ -37,6 +37,8 @@ class Context:
 
     json: bool = False
     stderr: TextIO = field(default_factory=lambda: sys.stderr)
+    #: Exit status after the result is printed: a command that went on past failures (batch) sets 2.
+    exit_status: int = 0
     _started: float = field(default_factory=time.perf_counter)
     _last_step: str = ""
 
@@ -45,6 +47,12 @@ class Context:
         elapsed = time.perf_counter() - self._started
         self.stderr.write(f"[{100 * fraction:3.0f}%] {message} ({elapsed:.1f} s)\n")
         self.stderr.flush()
+
+    def fail(self, message: str) -> None:
+        """One ``urushi: error:`` line now; the result is still printed, and the exit status is 2."""
+        self.stderr.write(f"urushi: error: {message}\n")
+        self.stderr.flush()
+        self.exit_status = 2
 
     def warn(self, message: str) -> None:
         """Print a warning line on stderr (never on stdout: it is reserved for results)."""
@@ -139,7 +147,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
             payload = to_jsonable(result)
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")
-            return 0
+            return ctx.exit_status
         except (UsageError, UrushiInputError, UrushiDependencyError,
                 FileNotFoundError, IsADirectoryError, PermissionError) as exc:
             message = _one_line(exc)
