@@ -105,7 +105,8 @@ def _check_option(step: str, key: str, value: Any) -> str | None:
     return None
 
 
-def _options(table: Any, where: str, errors: list[str]) -> dict[str, dict[str, Any]]:
+def _options(table: Any, where: str, errors: list[str], line_of=None) -> dict[str, dict[str, Any]]:
+    """Step tables (``{step: {option: value}}``), each option checked; ``line_of(key)`` → its line."""
     out: dict[str, dict[str, Any]] = {}
     for step, opts in (table or {}).items():
         if step not in STEP_COMMANDS:
@@ -116,7 +117,7 @@ def _options(table: Any, where: str, errors: list[str]) -> dict[str, dict[str, A
             continue
         for key, value in opts.items():
             if (problem := _check_option(step, key, value)) is not None:
-                errors.append(f"{where}: {problem}")
+                errors.append((f"line {line_of(key)}: " if line_of else "") + f"{where}: {problem}")
         out[step] = dict(opts)
     return out
 
@@ -147,6 +148,8 @@ def _sample(raw: Any, index: int, base: Path, text: str, defaults: dict, errors:
         errors.append(f"line {line}: [[sample]] must be a table")
         return None
     name = raw.get("name")
+    key_line = lambda key: _line_of(text, rf"^\s*{re.escape(key)}\s*=", line)  # noqa: E731
+    at = lambda key: f"line {key_line(key)}: sample {name!r}"  # noqa: E731
     where = f"line {line}: sample {name!r}" if isinstance(name, str) else f"line {line}: [[sample]]"
     if not isinstance(name, str) or not name.strip():
         errors.append(f"{where}: needs a name (name = \"...\")")
@@ -154,8 +157,7 @@ def _sample(raw: Any, index: int, base: Path, text: str, defaults: dict, errors:
     known = set(SAMPLE_FIELDS) | set(FILE_KEYS) | set(STEP_COMMANDS)
     for key in raw:
         if key not in known:
-            errors.append(f"line {_line_of(text, rf'^\s*{re.escape(key)}\s*=', line)}: sample {name!r}: "
-                          f"unknown key {key!r} (known: {', '.join(sorted(known))})")
+            errors.append(f"{at(key)}: unknown key {key!r} (known: {', '.join(sorted(known))})")
     fields: dict[str, Any] = {}
     for key, kind in SAMPLE_FIELDS.items():
         if key == "name" or key not in raw:
@@ -168,14 +170,17 @@ def _sample(raw: Any, index: int, base: Path, text: str, defaults: dict, errors:
         if key == "ior":
             ok = ok and math.isfinite(float(value)) and 1.0 < float(value) <= 3.0
         if not ok:
-            errors.append(f"{where}: {key} = {value!r} is not valid"
+            errors.append(f"{at(key)}: {key} = {value!r} is not valid"
                           + (" (three numbers in 0…1)" if key == "color_rgb" else
                              " (1 < IOR ≤ 3)" if key == "ior" else f" (a {kind.__name__})"))
         else:
             fields[key] = float(value) if kind is float else value
-    files = {k: _files(base, raw.get(k), f"{where}: {k}", errors) for k in FILE_KEYS}
+    n_errors = len(errors)
+    files = {k: _files(base, raw.get(k), f"{at(k)}: {k}", errors) for k in FILE_KEYS}
+    missing_files = len(errors) > n_errors
     options = {step: dict(opts) for step, opts in defaults.items()}
-    for step, opts in _options({s: raw[s] for s in STEP_COMMANDS if s in raw}, where, errors).items():
+    tables = {s: raw[s] for s in STEP_COMMANDS if s in raw}
+    for step, opts in _options(tables, f"sample {name!r}", errors, key_line).items():
         options[step] = {**options.get(step, {}), **opts}
     curved = options.get("fit_curved")
     if curved is not None and "fit_curved" in raw:
@@ -189,7 +194,7 @@ def _sample(raw: Any, index: int, base: Path, text: str, defaults: dict, errors:
         options.pop("fit_curved", None)  # defaults alone do not make a curved fit
     if files["bracket"] and len(files["bracket"]) < 2:
         errors.append(f"{where}: bracket: an HDR merge needs at least 2 RAW frames")
-    if not (files["scans"] or files["bracket"] or curved):
+    if not (files["scans"] or files["bracket"] or curved or missing_files):
         errors.append(f"{where}: has nothing to measure (give scans, a bracket or [sample.fit_curved])")
     return SampleSpec(name=name.strip(), line=line, scans=files["scans"], bracket=files["bracket"],
                       white=files["white"], fields=fields, options=options)

@@ -31,14 +31,16 @@ def _table(header: str, values: dict[str, Any]) -> list[str]:
     return [f"[{header}]", *(f"{k} = {_toml_value(v)}" for k, v in values.items()), ""]
 
 
-def write_campaign(run: Any, roughness: dict[str, Any], fit_flat: dict[str, Any]) -> Path:
-    """Write ``campaign.toml`` for the flat samples of a demo run (paths relative to it).
+def write_campaign(run: Any, roughness: dict[str, Any], fit_flat: dict[str, Any],
+                   path: str | os.PathLike | None = None) -> Path:
+    """Write ``campaign.toml`` (default: in the demo's folder) for the flat samples of a demo run,
+    with paths relative to it.
 
     ``roughness`` and ``fit_flat`` are the demo's options as ``urushi roughness`` and
     ``urushi fit-flat`` flags (names without ``--``).
     """
-    out = Path(run.out)
-    rel = lambda p: os.path.relpath(Path(p), out).replace(os.sep, "/")  # noqa: E731
+    path = Path(path) if path is not None else Path(run.out) / "campaign.toml"
+    rel = lambda p: os.path.relpath(Path(p), path.parent).replace(os.sep, "/")  # noqa: E731
     lines = ["# Urushi campaign written by `urushi demo`: the demo's flat samples, measured again",
              "# by `urushi batch campaign.toml -o OUT` (docs/campaign.md). SYNTHETIC data.", ""]
     lines += _table("campaign", {"name": "Urushi demo (synthetic)", "calibration": "fit"})
@@ -49,4 +51,4 @@ def write_campaign(run: Any, roughness: dict[str, Any], fit_flat: dict[str, Any]
             "name": s.sample.name, "kind": s.sample.kind, "ior": 1.5, "color_rgb": list(s.sample.base_color),
             "scans": [rel(s.scan_file)], "bracket": [rel(p) for p in s.raw_files],
             "white": [rel(p) for p in run.white_files]}.items()), ""]
-    return write_text_atomic(out / "campaign.toml", "\n".join(lines))
+    return write_text_atomic(path, "\n".join(lines))
