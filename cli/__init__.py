@@ -32,6 +32,7 @@ COMMANDS: tuple[str, ...] = (
     "material",
     "scene",
     "fit-curved",
+    "batch",
     "demo",
 )
 

@@ -37,6 +37,8 @@ class Context:
     stderr: TextIO = field(default_factory=lambda: sys.stderr)
     warnings: list[str] = field(default_factory=list)
     staging: Staging = field(default_factory=Staging)
+    #: Exit status after the result is printed: a command that went on past failures (batch) sets 2.
+    exit_status: int = 0
     _started: float = field(default_factory=time.perf_counter)
     _open_line: bool = False
 
@@ -68,6 +70,13 @@ class Context:
             self.stderr.write("\n")
             self.stderr.flush()
             self._open_line = False
+
+    def fail(self, message: str) -> None:
+        """One ``urushi: error:`` line now; the result is still printed, and the exit status is 2."""
+        self.end_progress()
+        self.stderr.write(f"urushi: error: {one_line(message)}\n")
+        self.stderr.flush()
+        self.exit_status = 2
 
     def warn(self, message: str) -> None:
         """One ``urushi: warning:`` line on stderr (never stdout), kept for the JSON result."""

@@ -223,7 +223,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
             payload = _payload(_run_module(args, ctx), args._module.NAME, ctx)
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")
-            return 0
+            return ctx.exit_status
         except (UsageError, UrushiInputError, UrushiDependencyError, *INPUT_OS_ERRORS) as exc:
             message = _error_message(exc)
             sys.stderr.write(f"{prog}: error: {message}\n")

@@ -54,28 +54,6 @@ def load_build_tool() -> ModuleType:
     return module
 
 
-def run_process_tree(argv: Sequence[str], timeout: float) -> subprocess.CompletedProcess[str]:
-    """``subprocess.run`` for a command that starts a process tree (blender_run.sh → unshare → the
-    namespace's init → xvfb-run → blender), which is ended whatever happens.
-
-    The command gets its own process group; in a ``finally`` the whole group is SIGKILLed, on
-    success, failure, timeout or Ctrl-C alike. SIGKILL of ``unshare`` (which ignores SIGTERM)
-    takes the namespace's init with it (``--kill-child``), and with the init every process of
-    the namespace: so no GUI Blender outlives a failed or timed-out test.
-    """
-    proc = subprocess.Popen(list(map(str, argv)), stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            cwd=ROOT, start_new_session=True)
-    try:
-        stdout, stderr = proc.communicate(timeout=timeout)
-    finally:
-        try:
-            os.killpg(proc.pid, signal.SIGKILL)
-        except ProcessLookupError:
-            pass  # the group is empty: everything ended by itself
-        proc.wait()
-    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
-
-
 def bad_log_lines(text: str) -> list[str]:
     """Lines of a Blender log that report a Python exception or an error."""
     return [line for line in text.splitlines() if BAD_LOG.search(line)]
@@ -106,7 +84,7 @@ class RealBlender:
             argv += ["--bind", str(path)]
         for item in env:
             argv += ["--env", item]
-        return run_process_tree([*argv, "--", *map(str, cmd)], timeout=timeout)
+        return run_process_group([*argv, "--", *map(str, cmd)], timeout=timeout)
 
     def blender(self, *args: object, **kw) -> subprocess.CompletedProcess[str]:
         return self.run(["blender", *map(str, args)], **kw)
@@ -118,6 +96,31 @@ class RealBlender:
         ``-b`` unless it is already quiet (test_blender_cli.py shows it).
         """
         return self.blender("-q", "-b", "-c", "urushi", *argv, **kw)
+
+
+def run_process_group(argv: Sequence[str], timeout: float) -> subprocess.CompletedProcess[str]:
+    """Run ``argv`` in its own process group and end the whole group whatever happens.
+
+    blender_run.sh starts unshare → xvfb-run → blender; killing only the first of them (what
+    subprocess.run does on a timeout) left the GUI Blender running for hours. On a timeout the
+    test fails with the tail of what the command printed, so a hang says where it hung.
+    """
+    proc = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=ROOT,
+                            stdin=subprocess.DEVNULL, start_new_session=True)
+    try:
+        stdout, stderr = proc.communicate(timeout=timeout)
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        stdout, stderr = proc.communicate()
+        pytest.fail(f"timed out after {timeout:g} s (process group killed): {' '.join(map(str, argv))[-300:]}\n"
+                    f"--- stdout (tail) ---\n{stdout[-3000:]}\n--- stderr (tail) ---\n{stderr[-3000:]}",
+                    pytrace=False)
+    finally:
+        try:  # anything the command left behind in its group (a daemonised Xvfb, a stray Blender)
+            os.killpg(proc.pid, signal.SIGKILL)
+        except (ProcessLookupError, PermissionError):
+            pass
+    return subprocess.CompletedProcess(proc.args, proc.returncode, stdout, stderr)
 
 
 def _ok(proc: subprocess.CompletedProcess[str], what: str) -> subprocess.CompletedProcess[str]:

@@ -4,13 +4,12 @@ failed run by 25 minutes). Runs without the chroot: a shell that leaves a grandc
 from __future__ import annotations
 
 import os
-import subprocess
 import time
 from pathlib import Path
 
 import pytest
 
-from .conftest import run_process_tree
+from .conftest import run_process_group
 
 
 def _alive(pid: int) -> bool:
@@ -32,8 +31,8 @@ def _grandchild_pid(tmp_path: Path) -> int:
 
 def test_a_timed_out_tree_is_killed_to_the_last_grandchild(tmp_path: Path) -> None:
     script = f"sleep 300 & echo $! > {tmp_path}/pid; wait"
-    with pytest.raises(subprocess.TimeoutExpired):
-        run_process_tree(["bash", "-c", script], timeout=1.0)
+    with pytest.raises(pytest.fail.Exception, match="timed out after 1 s"):
+        run_process_group(["bash", "-c", script], timeout=1.0)
     pid = _grandchild_pid(tmp_path)
     time.sleep(0.1)
     assert not _alive(pid), "the grandchild outlived the timeout"
@@ -41,7 +40,7 @@ def test_a_timed_out_tree_is_killed_to_the_last_grandchild(tmp_path: Path) -> No
 
 def test_a_finished_command_leaves_no_background_process(tmp_path: Path) -> None:
     """A command that exits (e.g. a failing blender run) while a child it started still runs."""
-    done = run_process_tree(["bash", "-c", f"(sleep 300 >/dev/null 2>&1 & echo $! > {tmp_path}/pid); exit 3"], timeout=30)
+    done = run_process_group(["bash", "-c", f"(sleep 300 >/dev/null 2>&1 & echo $! > {tmp_path}/pid); exit 3"], timeout=30)
     assert done.returncode == 3
     pid = _grandchild_pid(tmp_path)
     time.sleep(0.1)
