@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..core.util.numbers import integer
+
 NAME = "batch"
 HELP = "run a measurement campaign (CAMPAIGN.toml) into a library, calibration and report; resumable"
 
@@ -14,13 +16,20 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("campaign", metavar="CAMPAIGN.toml", help="the campaign file (docs/campaign.md)")
     parser.add_argument("-o", "--out", required=True, type=Path, metavar="DIR",
                         help="output folder: new, or an earlier run's folder to resume it")
-    parser.add_argument("--jobs", type=int, default=None, metavar="N",
+    parser.add_argument("--jobs", type=integer(1, 1024, what="a number of processes"), default=None, metavar="N",
                         help="steps at a time on this machine, each its own process (default: the cores)")
     parser.add_argument("--scheduler", metavar="tcp://HOST:PORT",
                         help="run the steps on a Dask distributed cluster instead (same Urushi and paths "
                              "on every worker)")
     parser.add_argument("--retry-failed", action="store_true",
                         help="run again the steps that failed before with unchanged inputs")
+
+
+def files(args: argparse.Namespace):
+    """The campaign file; the output folder (a file there is refused before any step runs)."""
+    from ..core.util.paths import Output
+
+    return [("CAMPAIGN.toml", args.campaign)], [Output("-o", args.out, folder=True)]
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:

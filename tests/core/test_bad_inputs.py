@@ -389,6 +389,13 @@ ERRORS: tuple[Row, ...] = (
         r"--calibration .*gone\.json: no such file; check the path"),
     Row("predict:level-zero", lambda d, k: ["predict", "--R", "0.1", "--level", "0"],
         r"argument --level: '0' is out of range; give a probability in \(0, 1\)"),
+    # ---- batch
+    Row("batch:missing-campaign", lambda d, k: ["batch", str(d / "gone.toml"), "-o", str(d / "run")],
+        r"gone\.toml: no such file; check the path"),
+    Row("batch:out-is-a-file", lambda d, k: ["batch", str(text(d / "c.toml", "")), "-o", str(text(d / "run", "x"))],
+        r"-o .*run: is a file, but an output folder goes there"),
+    Row("batch:jobs-zero", lambda d, k: ["batch", str(text(d / "c.toml", "")), "-o", str(d / "run"), "--jobs", "0"],
+        r"argument --jobs: 0 is out of range; give a number of processes in \[1, 1024\]"),
     # ---- demo
     Row("demo:out-is-a-file", lambda d, k: ["demo", "--quick", "--no-blender", "--out", str(text(d / "out", "x"))],
         r"--out .*out: is a file, but an output folder goes there; give --out a folder"),
