@@ -143,18 +143,18 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
             if out.path.exists() and not out.path.is_dir():
                 raise UrushiInputError(f"{out.flag} {out.path}: is a file, but an output folder goes there; "
                                        f"give {out.flag} a folder (it is created if missing)")
-        elif out.path.is_dir():
+            continue  # the files a folder output holds are listed as outputs of their own
+        if out.path.is_dir():
             raise UrushiInputError(f"{out.flag} {out.path}: is a folder, but an output file goes there; "
                                    "give a file name")
         elif ident is not None and what_is(out.path) is not None:  # a FIFO or a device: never replaced
             raise UrushiInputError(f"{out.flag} {out.path}: is {what_is(out.path)}; an output replaces only "
                                    "a regular file, give a file name")
-            continue  # the files a folder output holds are listed as outputs of their own
         for flag, path, in_ident, in_real in ins:
             if (ident is not None and ident == in_ident) or real == in_real:
                 raise UrushiInputError(f"{out.flag} {out.path}: is the input {path} ({flag}); an output never "
                                        "replaces an input, give another output name")
-        if not out.folder and out.json_format and ident is not None and not force:
+        if out.json_format and ident is not None and not force:
             kind = _existing_kind(out.path, out.legacy_keys, out.json_format)
             if kind is not None and kind != out.json_format:
                 raise UrushiInputError(f"{out.flag} {out.path}: exists and holds {kind!r}, not {out.json_format!r}; "
