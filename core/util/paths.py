@@ -134,10 +134,12 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
         Naming both options, e.g. ``-o lib.json is the input LIBRARY.json; ...``.
     """
     ins = [(flag, path, *_identity(path)) for flag, path in inputs]
+    outputs = list(outputs)
+    made = {os.path.realpath(out.path) for out in outputs if out.folder}  # folders the command creates
     for out in outputs:
         ident, real = _identity(out.path)
         parent = out.path.parent if str(out.path.parent) else Path(".")
-        if not parent.is_dir():
+        if not parent.is_dir() and os.path.realpath(parent) not in made:
             raise UrushiInputError(f"{out.flag} {out.path}: folder {parent} does not exist; create it first")
         if out.folder:
             if out.path.exists() and not out.path.is_dir():

@@ -185,3 +185,14 @@ def test_an_output_never_replaces_a_device_or_fifo(special: str, tmp_path: Path,
     assert_refused(code, stdout, err, r"-o .*: is a (character device|FIFO \(named pipe\)), not a regular file; "
                                       r"an output replaces only a regular file")
     assert os.path.exists("/dev/null") and not Path("/dev/null").is_file()
+
+
+def test_a_new_plot_folder_is_created_but_not_its_missing_parent(tmp_path: Path, capfd) -> None:
+    src = pairs(tmp_path, GOOD_PAIRS)
+    code, _, err = _run(["calibrate", str(src), "--plot", str(tmp_path / "plots"), "--quiet"], capfd)
+    assert code == 0, err
+    assert (tmp_path / "plots" / "calibration.png").is_file()
+    before = snapshot(tmp_path)
+    code, stdout, err = _run(["calibrate", str(src), "--plot", str(tmp_path / "no" / "plots")], capfd)
+    assert_refused(code, stdout, err, r"--plot .*: folder .*no does not exist; create it first")
+    assert snapshot(tmp_path) == before and not (tmp_path / "no").exists()
