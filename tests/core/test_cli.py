@@ -148,3 +148,33 @@ def test_numpy_runtime_warnings_stay_off_stderr(capfd) -> None:
     assert run_command(["probe"], "urushi", [command]) == 0
     out, err = capfd.readouterr()
     assert "value: null" in out and err == ""  # inf is not JSON: null
+
+
+def test_progress_redraws_in_place_on_a_real_terminal(tmp_path) -> None:
+    """stderr on a pseudo-terminal: progress lines overwrite each other; on a pipe they are lines."""
+    import os
+    import pty
+
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("name,R,m\na,0.03,0.0022\nb,0.06,0.0028\nc,0.1,0.011\n")
+    master, slave = pty.openpty()
+    try:
+        done = subprocess.run([sys.executable, "-m", "urushi", "calibrate", str(pairs)], stdout=subprocess.PIPE,
+                              stderr=slave, timeout=120, cwd="/")
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # EIO: the terminal's other end is closed and drained
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(master)
+    seen = b"".join(chunks).decode()
+    assert done.returncode == 0
+    assert seen.count("\r\x1b[K[") >= 2 and "[100%]" in seen
+    piped = urushi("calibrate", str(pairs))
+    assert "\r" not in piped.stderr and piped.stderr.count("%]") >= 2
