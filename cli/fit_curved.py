@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
+
 from ..core.util.numbers import integer, number
 
 NAME = "fit-curved"

@@ -6,6 +6,7 @@ import argparse
 import os
 from pathlib import Path
 from typing import Any
+
 from ..core.util.numbers import integer, number
 
 NAME = "fit-flat"

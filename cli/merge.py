@@ -5,10 +5,30 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 from typing import Any
-from ..core.util.numbers import integer, number
+
+from ..core.util.numbers import integer, number, range_problem
 
 NAME = "merge"
 HELP = "merge bracketed RAW photos into a linear HDR EXR, optionally relative to a white reference"
+
+
+#: Exposure times a camera can take [s]: 1 ns to a day (``1e-320`` made every pixel +inf).
+EXPOSURE_RANGE_S = (1e-9, 86400.0)
+
+
+def exposure(text: str) -> str:
+    """The argparse type of ``--exposure FILE=SECONDS``: the text, once its time is finite and in range."""
+    from ..core.hdr.metadata import parse_overrides
+    from ..core.util.errors import UrushiInputError
+
+    try:
+        ((_, seconds),) = parse_overrides([text]).items()
+    except UrushiInputError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    if range_problem(seconds, *EXPOSURE_RANGE_S):
+        raise argparse.ArgumentTypeError(f"{text!r}: the time is out of range; give an exposure time in "
+                                         f"[{EXPOSURE_RANGE_S[0]:g}, {EXPOSURE_RANGE_S[1]:g}] s, e.g. 1/250")
+    return text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,7 +44,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="central fraction of the white image's width and height to average (default 0.5)")
     parser.add_argument("--white-box", type=integer(0, 1 << 31, what="pixels"), nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
                         help="explicit white region in output (half-resolution) pixels, half-open")
-    parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS",
+    parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS", type=exposure,
                         help="override a frame's exposure time, e.g. IMG_1.ARW=1/250 (repeatable)")
     parser.add_argument("--clip-fraction", type=number(what="a fraction"), default=DEFAULT_CLIP_FRACTION,
                         help="a photosite counts while below this fraction of (white − black) (default 0.98)")

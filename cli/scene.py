@@ -6,6 +6,7 @@ import argparse
 import dataclasses
 from pathlib import Path
 from typing import Any
+
 from ..core.util.numbers import integer, number
 
 NAME = "scene"

@@ -118,6 +118,9 @@ HOSTILE: tuple[Row, ...] = (
     Row("scene:render-too-large", lambda d, k: ["scene", "--preset", "flat", "--width", "60000", "--height", "60000",
                                                 "--deg-per-px", "0.001", "-o", str(d / "s.blend")],
         r"a 60000 x 60000 render of the capture needs about \d+\.\d+ GiB of memory, more than the limit"),
+    Row("merge:exposure-denormal", lambda d, k: ["merge", *map(str, (b := k.bracket(d))), "-o", str(d / "o.exr"),
+                                                 "--exposure", f"{b[0].name}=1e-320"],
+        r"argument --exposure: '.*=1e-320': the time is out of range; give an exposure time in \[1e-09, 86400\] s"),
     Row("merge:read-noise-inf", lambda d, k: ["merge", *map(str, k.bracket(d)), "-o", str(d / "o.exr"),
                                               "--read-noise-dn", "inf"], r"argument --read-noise-dn: 'inf'"),
 )
