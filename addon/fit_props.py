@@ -47,7 +47,6 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
     hwhm_px: bpy.props.FloatProperty(name="Half Width (px)", precision=2)
     implied_f0: bpy.props.FloatProperty(name="Implied F0", precision=4)
     result_model: bpy.props.StringProperty(name="Fitted Model")
-    plot_path: bpy.props.StringProperty(name="Plot", subtype='FILE_PATH')
     plot_image: bpy.props.PointerProperty(type=bpy.types.Image)
     warnings: bpy.props.StringProperty()
     result_json: bpy.props.StringProperty(description="The fit's to_dict() as JSON")

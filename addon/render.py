@@ -59,16 +59,10 @@ def render_to_array(scene: bpy.types.Scene) -> np.ndarray:
         Shape (height, width, 4), float32, scene-linear Rec.709 RGB and alpha;
         row 0 is the top of the image (docs/design.md).
     """
+    from .images import read_image_file
+
     with _still_exr(scene, multilayer=False) as path:
-        image = bpy.data.images.load(str(path), check_existing=False)
-        try:
-            width, height = image.size
-            pixels = np.empty(width * height * 4, dtype=np.float32)
-            image.pixels.foreach_get(pixels)
-        finally:
-            bpy.data.images.remove(image)
-    # Blender's pixel rows run bottom to top.
-    return np.ascontiguousarray(pixels.reshape(height, width, 4)[::-1])
+        return read_image_file(path)
 
 
 # --------------------------------------------------------------------------- simulation plans

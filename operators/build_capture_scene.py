@@ -11,29 +11,25 @@ import json
 
 import bpy
 
+from ._base import UrushiOperator
 
-class URUSHI_OT_build_capture_scene(bpy.types.Operator):
+
+class URUSHI_OT_build_capture_scene(UrushiOperator, bpy.types.Operator):
     """Build the Cycles capture scene (camera, light, object, black world) in a scene of its own and apply its simulation plan"""
 
     bl_idname = "urushi.build_capture_scene"
     bl_label = "Build Capture Scene"
-    bl_options = {'REGISTER', 'UNDO'}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import render, scenes
         from ..addon.capture_props import capture_of, copy_settings
         from ..core.capture import mesh_io, simulation_plan
-        from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.capture
-        try:
-            cap = capture_of(props)
-            mesh = mesh_io.read_mesh(bpy.path.abspath(props.mesh_path), props.mesh_units) if props.mesh_path else None
-            plan = simulation_plan.make_plan(cap, mesh, concave=None if mesh is not None else False,
-                                             noise_target=props.noise_target)
-        except (UrushiError, OSError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        cap = capture_of(props)
+        mesh = mesh_io.read_mesh(bpy.path.abspath(props.mesh_path), props.mesh_units) if props.mesh_path else None
+        plan = simulation_plan.make_plan(cap, mesh, concave=None if mesh is not None else False,
+                                         noise_target=props.noise_target)
         obj = props.object if mesh is None else None
         # Built from the capture scene itself, the user's scene is the one it was built from.
         source = scenes.source_scene(context.scene) if scenes.is_capture_scene(context.scene) else context.scene
@@ -45,4 +41,3 @@ class URUSHI_OT_build_capture_scene(bpy.types.Operator):
             copy_settings(props, target.urushi.capture)  # the panel shows the same settings there
         self.report({'INFO'}, f"Capture scene '{target.name}' built: {built.object.name}, {plan.samples} spp, "
                               f"{plan.glossy_bounces} glossy bounces")
-        return {'FINISHED'}

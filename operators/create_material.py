@@ -5,76 +5,62 @@ from __future__ import annotations
 import bpy
 
 from ..addon.material_props import BUILDERS
+from ._base import UrushiOperator
 
 
-def _report_all(op: bpy.types.Operator, lines) -> None:
-    for line in lines:
-        op.report({'WARNING'}, line)
-
-
-class URUSHI_OT_create_material(bpy.types.Operator):
+class URUSHI_OT_create_material(UrushiOperator, bpy.types.Operator):
     """Create a measured material from m, R or a library sample and assign it to the selected objects"""
 
     bl_idname = "urushi.create_material"
     bl_label = "Create Measured Material"
-    bl_options = {'REGISTER', 'UNDO'}
+    handled = UrushiOperator.handled + (ValueError,)
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import materials
-        from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.material
-        try:
-            inputs = materials.resolve_inputs(
-                m=props.m if props.source == 'M' else None,
-                R=props.R if props.source == 'R' else None,
-                sample=props.sample if props.source == 'SAMPLE' else None,
-                library_path=bpy.path.abspath(props.library_path) or None,
-                calibration_path=bpy.path.abspath(props.calibration_path) or None,
-                ior=props.ior if props.source != 'SAMPLE' else None,
-                spectrum_path=bpy.path.abspath(props.spectrum_path) or None,
-                illuminant=props.illuminant or "D65", base_color=tuple(props.base_color))
-            mat = materials.build_material(inputs.name, inputs.m, builder=props.builder, ior=inputs.ior,
-                                           base_color=inputs.base_color, provenance=inputs.provenance())
-        except (UrushiError, ValueError, OSError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        inputs = materials.resolve_inputs(
+            m=props.m if props.source == 'M' else None,
+            R=props.R if props.source == 'R' else None,
+            sample=props.sample if props.source == 'SAMPLE' else None,
+            library_path=bpy.path.abspath(props.library_path) or None,
+            calibration_path=bpy.path.abspath(props.calibration_path) or None,
+            ior=props.ior if props.source != 'SAMPLE' else None,
+            spectrum_path=bpy.path.abspath(props.spectrum_path) or None,
+            illuminant=props.illuminant or "D65", base_color=tuple(props.base_color))
+        mat = materials.build_material(inputs.name, inputs.m, builder=props.builder, ior=inputs.ior,
+                                       base_color=inputs.base_color, provenance=inputs.provenance())
         assigned = materials.assign(mat, context.selected_objects)
-        _report_all(self, inputs.warnings)
-        _report_all(self, materials.material_provenance(mat)["warnings"])
+        self.warn(inputs.warnings)
+        self.warn(materials.material_provenance(mat)["warnings"])
         where = f" on {', '.join(assigned)}" if assigned else " (no mesh selected: kept with a fake user)"
         if not assigned:
             mat.use_fake_user = True
         self.report({'INFO'}, f"{mat.name}: m = {inputs.m:.5g}, {props.builder}{where}")
-        return {'FINISHED'}
 
 
-class URUSHI_OT_rebuild_material(bpy.types.Operator):
+class URUSHI_OT_rebuild_material(UrushiOperator, bpy.types.Operator):
     """Rebuild the active Urushi material from its provenance, optionally with the other builder"""
 
     bl_idname = "urushi.rebuild_material"
     bl_label = "Rebuild Measured Material"
-    bl_options = {'REGISTER', 'UNDO'}
+    handled = UrushiOperator.handled + (ValueError,)
 
     builder: bpy.props.EnumProperty(name="Builder", items=[('KEEP', "Same builder", "Keep its builder")] + BUILDERS,
                                     default='KEEP')
 
     @classmethod
-    def poll(cls, context: bpy.types.Context) -> bool:
+    def unavailable(cls, context: bpy.types.Context) -> str | None:
         from ..addon.materials import is_urushi_material
 
-        return is_urushi_material(getattr(context, "material", None))
+        if not is_urushi_material(getattr(context, "material", None)):
+            return "The active material was not made by Urushi (Create Measured Material makes one)"
+        return None
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import materials
-        from ..core.util.errors import UrushiError
 
         mat = context.material
-        try:
-            materials.rebuild(mat, builder=None if self.builder == 'KEEP' else self.builder)
-        except (UrushiError, ValueError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        _report_all(self, materials.material_provenance(mat)["warnings"])
+        materials.rebuild(mat, builder=None if self.builder == 'KEEP' else self.builder)
+        self.warn(materials.material_provenance(mat)["warnings"])
         self.report({'INFO'}, f"{mat.name} rebuilt ({materials.material_provenance(mat)['builder']})")
-        return {'FINISHED'}

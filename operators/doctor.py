@@ -4,15 +4,17 @@ from __future__ import annotations
 
 import bpy
 
+from ._base import UrushiOperator
 
-class URUSHI_OT_doctor(bpy.types.Operator):
+
+class URUSHI_OT_doctor(UrushiOperator, bpy.types.Operator):
     """Check that numpy, scipy, OpenImageIO, rawpy and colour-science can be imported"""
 
     bl_idname = "urushi.doctor"
     bl_label = "Check Dependencies"
     bl_options = {'REGISTER'}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> set[str] | None:
         from ..core.util import environment
 
         report = environment.dependency_report()
@@ -24,4 +26,3 @@ class URUSHI_OT_doctor(bpy.types.Operator):
                         " (reinstall the Urushi extension for this platform)")
             return {'CANCELLED'}
         self.report({'INFO'}, "All dependencies importable")
-        return {'FINISHED'}

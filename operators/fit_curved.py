@@ -1,36 +1,47 @@
 """Operator "Fit Roughness to Photo": Beckmann m of a curved object from an HDR photo (paper §6.2).
 
-In the UI it is modal: the fit's numpy work runs in a worker thread, every Blender call
-(renders, materials) is handed to the main thread and served by the modal timer, the
-progress shows in the panel and the status bar, and Esc cancels. In background mode
-(``blender -b``) it runs synchronously.
+It runs through the job runner (operators/_job.py): started from the UI the fit's numpy work runs
+in a worker thread, every Blender call (renders, materials) is handed to the main thread, the
+progress shows in the panel and the status bar, and Esc cancels; from a script or in background
+mode (``blender -b``) it runs inline.
 """
 
 from __future__ import annotations
 
-import queue
-import threading
+from pathlib import Path
 
 import bpy
 
+from ..addon import images, jobs
+from ..core.util.progress import ProgressCallback
+from ._job import JobOperator
 
-class URUSHI_OT_fit_curved(bpy.types.Operator):
+
+def _draw_profiles(curved, res, folder: Path) -> dict[str, Path]:
+    path = folder / "fit_curved_profile.png"
+    curved.plot_profiles(res, path)
+    return {"plot_image": path}
+
+
+class URUSHI_OT_fit_curved(JobOperator, bpy.types.Operator):
     """Fit Beckmann roughness m to an HDR photo of the capture scene's object (Esc cancels)"""
 
     bl_idname = "urushi.fit_curved"
     bl_label = "Fit Roughness to Photo"
-    bl_options = {'REGISTER', 'UNDO'}
+    handled = JobOperator.handled + (ValueError,)
 
-    def _prepare(self, context):
+    def prepare(self, context: bpy.types.Context) -> jobs.Work:
         """Settings, capture, the capture scene and its recorded object, the photo and the fit options.
 
         The fit renders Urushi's capture scene (never the user's, whose other objects would be
         in the renders) and the object recorded there when it was built.
         """
+        from ..addon import curved as fit
         from ..addon import scenes
         from ..addon.capture_props import capture_of
         from ..core import hdr
         from ..core.capture import mesh_io
+        from ..core.fit import curved
         from ..core.util.errors import UrushiInputError
 
         props = context.scene.urushi.capture
@@ -49,145 +60,39 @@ class URUSHI_OT_fit_curved(bpy.types.Operator):
         scenes.configure_camera(target, target.camera, cap)
         kwargs = dict(method=props.method, amplitude=props.amplitude, profile=props.profile, ior=props.ior,
                       mesh=mesh, concave=None if mesh is not None else False, noise_target=props.noise_target)
-        return props, cap, target, obj, image, kwargs
+        props.running, props.progress, props.status = True, 0.0, "fitting…"
 
-    def _store(self, context, props, res) -> None:
+        def work(progress: ProgressCallback, on_main: jobs.OnMain) -> tuple:
+            # Blender is reached only through on_main: fit_curved hands its renders to the main thread.
+            res = fit.fit_curved(target, cap, obj, image.rgb, image.valid, progress=progress, on_main=on_main,
+                                 **kwargs)
+            return res, images.draw_plots(lambda folder: _draw_profiles(curved, res, folder))
+
+        return work
+
+    def on_progress(self, context: bpy.types.Context, fraction: float, message: str) -> None:
+        props = context.scene.urushi.capture
+        props.progress, props.status = fraction, message
+
+    def on_end(self, context: bpy.types.Context, error: str | None) -> None:
+        props = context.scene.urushi.capture
+        props.running = False
+        if error is not None:
+            props.status = error
+
+    def apply(self, context: bpy.types.Context, result) -> None:
         import json
-        import tempfile
-        from pathlib import Path
 
-        from ..core.fit import curved
-
+        res, drawn = result
+        props = context.scene.urushi.capture
         props.has_result = True
         props.m, props.m_stderr = res.m, res.m_stderr if res.m_stderr == res.m_stderr else 0.0
         props.R = res.R if res.R is not None else 0.0
         props.renders, props.seconds = res.renders, res.seconds
         props.plan_json = json.dumps(res.plan)
-        path = Path(tempfile.gettempdir()) / "urushi_fit_curved_profile.png"
-        curved.plot_profiles(res, path)
-        img = bpy.data.images.load(str(path), check_existing=False)
-        img.pack()
-        if props.plot_image is not None:
-            bpy.data.images.remove(props.plot_image)
-        props.plot_image = img
+        plot_error = images.show_plots(props, {"plot_image": "Urushi curved fit"}, drawn)
         props.status = f"m = {res.m:.5g} ± {props.m_stderr:.2g}, {res.renders} renders, {res.seconds:.1f} s"
-        for w in res.warnings:
-            self.report({'WARNING'}, w)
-
-    def execute(self, context):
-        from ..addon import curved as fit
-        from ..core.util.errors import UrushiError
-
-        try:
-            props, cap, target, obj, image, kwargs = self._prepare(context)
-            res = fit.fit_curved(target, cap, obj, image.rgb, image.valid, **kwargs)
-        except (UrushiError, OSError, ValueError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        self._store(context, props, res)
+        self.warn(res.warnings)
+        if plot_error is not None:
+            self.report({'WARNING'}, f"no plot: {plot_error}")
         self.report({'INFO'}, props.status)
-        return {'FINISHED'}
-
-    def invoke(self, context, event):
-        if bpy.app.background:
-            return self.execute(context)
-        from ..addon import curved as fit
-        from ..core.util.errors import UrushiError
-        from ..core.util.progress import Cancelled
-
-        try:
-            props, cap, target, obj, image, kwargs = self._prepare(context)
-        except (UrushiError, OSError, ValueError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        self._props = props
-        self._requests: queue.Queue = queue.Queue()
-        self._cancel = threading.Event()
-        self._outcome: dict = {}
-        self._fraction, self._message = 0.0, "starting"
-
-        def on_main(fn):
-            reply: queue.Queue = queue.Queue(maxsize=1)
-            self._requests.put((fn, reply))
-            ok, value = reply.get()
-            if not ok:
-                raise value
-            return value
-
-        def progress(fraction, message):
-            if self._cancel.is_set():
-                raise Cancelled()
-            self._fraction, self._message = fraction, message
-
-        def work():
-            try:
-                self._outcome["result"] = fit.fit_curved(target, cap, obj, image.rgb, image.valid,
-                                                         progress=progress, on_main=on_main, **kwargs)
-            except BaseException as exc:  # handed to the main thread, reported there
-                self._outcome["error"] = exc
-
-        props.running, props.progress, props.status = True, 0.0, "fitting…"
-        self._thread = threading.Thread(target=work, daemon=True)
-        self._thread.start()
-        wm = context.window_manager
-        self._timer = wm.event_timer_add(0.05, window=context.window)
-        wm.modal_handler_add(self)
-        wm.progress_begin(0, 100)
-        return {'RUNNING_MODAL'}
-
-    def modal(self, context, event):
-        if event.type == 'ESC':
-            self._cancel.set()
-        if event.type != 'TIMER':
-            return {'PASS_THROUGH'}
-        while True:  # serve the worker's Blender calls on the main thread
-            try:
-                fn, reply = self._requests.get_nowait()
-            except queue.Empty:
-                break
-            if self._cancel.is_set():
-                from ..core.util.progress import Cancelled
-                reply.put((False, Cancelled()))
-                continue
-            try:
-                reply.put((True, fn()))
-            except BaseException as exc:
-                reply.put((False, exc))
-        self._props.progress = self._fraction
-        self._props.status = self._message
-        context.window_manager.progress_update(int(100 * self._fraction))
-        if context.area:
-            context.area.tag_redraw()
-        if self._thread.is_alive():
-            return {'RUNNING_MODAL'}
-        return self._finish(context)
-
-    def _finish(self, context):
-        from ..core.util.errors import UrushiError
-        from ..core.util.progress import Cancelled
-
-        wm = context.window_manager
-        wm.event_timer_remove(self._timer)
-        wm.progress_end()
-        self._props.running = False
-        error = self._outcome.get("error")
-        if isinstance(error, Cancelled):
-            self._props.status = "cancelled"
-            self.report({'WARNING'}, "Fit cancelled")
-            return {'CANCELLED'}
-        if error is not None:
-            self._props.status = f"error: {error}"
-            if not isinstance(error, (UrushiError, OSError, ValueError)):
-                raise error
-            self.report({'ERROR'}, str(error))
-            return {'CANCELLED'}
-        self._store(context, self._props, self._outcome["result"])
-        self.report({'INFO'}, self._props.status)
-        return {'FINISHED'}
-
-    def cancel(self, context):
-        self._cancel.set()
-        self._thread.join(timeout=5.0)
-        context.window_manager.event_timer_remove(self._timer)
-        context.window_manager.progress_end()
-        self._props.running = False

@@ -5,8 +5,10 @@ from __future__ import annotations
 import bpy
 from bpy_extras.io_utils import ExportHelper
 
+from ._base import UrushiOperator
 
-class URUSHI_OT_library_export(bpy.types.Operator, ExportHelper):
+
+class URUSHI_OT_library_export(UrushiOperator, bpy.types.Operator, ExportHelper):
     """Write the scene's sample library to a .json library file (or a .csv table)"""
 
     bl_idname = "urushi.library_export"
@@ -22,19 +24,11 @@ class URUSHI_OT_library_export(bpy.types.Operator, ExportHelper):
             return False
         return super().check(context)
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import library
         from ..core.calibration import library as core_library
-        from ..core.util.errors import UrushiInputError
 
-        try:
-            lib = library.library_from_scene(context.scene)
-            if self.filepath.lower().endswith(".csv"):
-                path = core_library.to_csv(lib, self.filepath)
-            else:
-                path = core_library.save(lib, self.filepath)
-        except (UrushiInputError, OSError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        lib = library.library_from_scene(context.scene)
+        write = core_library.to_csv if self.filepath.lower().endswith(".csv") else core_library.save
+        path = write(lib, self.filepath)
         self.report({'INFO'}, f"Wrote {len(lib.samples)} samples to {path}")
-        return {'FINISHED'}

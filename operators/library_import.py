@@ -5,30 +5,24 @@ from __future__ import annotations
 import bpy
 from bpy_extras.io_utils import ImportHelper
 
+from ._base import UrushiOperator
 
-class URUSHI_OT_library_import(bpy.types.Operator, ImportHelper):
+
+class URUSHI_OT_library_import(UrushiOperator, bpy.types.Operator, ImportHelper):
     """Merge samples from an Urushi library (.json) or a table (.csv) into the scene's library; name conflicts are renamed, nothing is lost"""
 
     bl_idname = "urushi.library_import"
     bl_label = "Import Samples"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filename_ext = ".json"
     filter_glob: bpy.props.StringProperty(default="*.json;*.csv", options={'HIDDEN'})
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import library
         from ..core.calibration import library as core_library
-        from ..core.util.errors import UrushiInputError
 
-        try:
-            other = core_library.read_any(self.filepath)
-            result = library.merge_into_scene(context.scene, other)
-        except (UrushiInputError, OSError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        result = library.merge_into_scene(context.scene, core_library.read_any(self.filepath))
         msg = f"Imported {len(result.added)} new, {len(result.identical)} already present"
         if result.renamed:
             msg += ", renamed " + ", ".join(f"{a!r} → {b!r}" for a, b in result.renamed)
         self.report({'INFO'}, msg)
-        return {'FINISHED'}

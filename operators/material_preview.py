@@ -6,6 +6,8 @@ import math
 
 import bpy
 
+from ._base import UrushiOperator
+
 SIZE = 96          # pixels: a swatch, rendered in about a second
 SAMPLES = 16
 
@@ -17,9 +19,7 @@ def render_swatch(material: bpy.types.Material, size: int = SIZE) -> bpy.types.I
     (so the flat inner bottom shows the specular highlight), a dim grey world as fill.
     The temporary scene and its objects are removed afterwards.
     """
-    import numpy as np
-
-    from ..addon import render, scenes
+    from ..addon import images, render, scenes
     from ..core.synthetic.shapes import sake_cup
 
     scene = bpy.data.scenes.new("Urushi Preview")
@@ -55,36 +55,29 @@ def render_swatch(material: bpy.types.Material, size: int = SIZE) -> bpy.types.I
         for block, data in reversed(made):
             data.remove(block)
         bpy.data.scenes.remove(scene)
-    name = f"Urushi Preview {material.name}"
-    image = bpy.data.images.get(name)
-    if image is None or tuple(image.size) != (size, size):
-        if image is not None:
-            bpy.data.images.remove(image)
-        image = bpy.data.images.new(name, size, size, alpha=True, float_buffer=True)
-    image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())  # Blender rows run bottom-up
-    image.update()
-    return image
+    return images.array_to_image(pixels, f"Urushi Preview {material.name}")
 
 
-class URUSHI_OT_material_preview(bpy.types.Operator):
+class URUSHI_OT_material_preview(UrushiOperator, bpy.types.Operator):
     """Render a small swatch of the active Urushi material on a sake cup, shown in the panel"""
 
     bl_idname = "urushi.material_preview"
     bl_label = "Preview Measured Material"
-    bl_options = {'REGISTER', 'UNDO'}
 
     @classmethod
-    def poll(cls, context: bpy.types.Context) -> bool:
+    def unavailable(cls, context: bpy.types.Context) -> str | None:
         obj = context.active_object
-        return obj is not None and obj.active_material is not None
+        if obj is None or obj.active_material is None:
+            return "The active object has no material to preview"
+        return None
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
+        from ..core.util.errors import UrushiInputError
+
         material = context.active_object.active_material
         try:
             image = render_swatch(material)
-        except (RuntimeError, ValueError) as exc:
-            self.report({'ERROR'}, f"preview of {material.name} failed: {exc}")
-            return {'CANCELLED'}
+        except (RuntimeError, ValueError) as exc:  # Cycles refused the render
+            raise UrushiInputError(f"preview of {material.name} failed: {exc}") from exc
         context.scene.urushi.material.preview_image = image
         self.report({'INFO'}, f"{image.name}: {image.size[0]} × {image.size[1]} px")
-        return {'FINISHED'}

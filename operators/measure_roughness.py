@@ -2,49 +2,25 @@
 
 from __future__ import annotations
 
-import hashlib
 import json
-import shutil
-import tempfile
 from pathlib import Path
 
 import bpy
 
+from ..addon import images, jobs
 from ..core.util.errors import UrushiError
+from ..core.util.progress import ProgressCallback
+from ._job import JobOperator
 
-_PREVIEWS = ("deviation", "normals", "shaded")
-
-
-def _sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
+#: Preview field of scene.urushi.roughness → image name; the keys follow core.heightmap.plots.plot_all.
+_PREVIEWS = {f"preview_{key}": f"Urushi R {key}" for key in ("deviation", "normals", "shaded")}
 
 
-def _load_previews(props, files: dict[str, Path] | None) -> None:
-    """Replace the preview images with the new PNGs, packed into the .blend (None: no previews,
-    so that previews of an earlier height map are not shown next to this R)."""
-    for key in _PREVIEWS:
-        old = getattr(props, f"preview_{key}")
-        setattr(props, f"preview_{key}", None)
-        if old is not None and old.users == 0:
-            bpy.data.images.remove(old)
-        if files is None:
-            continue
-        image = bpy.data.images.load(str(files[key]), check_existing=False)
-        image.name = f"Urushi R {key}"
-        image.pack()
-        setattr(props, f"preview_{key}", image)
-
-
-class URUSHI_OT_measure_roughness(bpy.types.Operator):
-    """Compute the roughness R (standard deviation of surface normals) of a laser height map"""
+class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
+    """Compute the roughness R (standard deviation of surface normals) of a laser height map (Esc cancels)"""
 
     bl_idname = "urushi.measure_roughness"
     bl_label = "Measure Roughness"
-    bl_options = {'REGISTER', 'UNDO'}
 
     filepath: bpy.props.StringProperty(subtype='FILE_PATH', options={'SKIP_SAVE'})
     filter_glob: bpy.props.StringProperty(default="*.csv;*.txt;*.asc;*.xyz;*.npy;*.tif;*.tiff;*.exr;*.x3p",
@@ -55,36 +31,36 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
         context.window_manager.fileselect_add(self)
         return {'RUNNING_MODAL'}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def prepare(self, context: bpy.types.Context) -> jobs.Work:
         from ..core import heightmap
         from ..core.heightmap import plots
-        from ..core.util.results import to_jsonable
 
         props = context.scene.urushi.roughness
         path = Path(bpy.path.abspath(self.filepath or props.filepath))
         props.filepath = str(path)
         is_x3p = path.suffix.lower() == ".x3p"
         is_xyz = path.suffix.lower() == ".xyz"
-        folder = Path(tempfile.mkdtemp(prefix="urushi_roughness_"))
-        try:
-            hm = heightmap.load(path, height_unit=None if is_x3p else props.height_unit,
-                                pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
-                                pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
-            crop = (props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None
-            res = heightmap.roughness(hm, crop=crop, detrend=props.detrend_spec(), border=props.border,
-                                      normals=props.normals, k=props.k)
-            try:
-                files = plots.plot_all(res, folder)
-            except ImportError as exc:  # R is the result; the previews are optional (no matplotlib)
-                files, plot_error = None, f"R measured, previews not drawn: {exc}"
-            else:
-                plot_error = None
-            _load_previews(props, files)
-        except (UrushiError, OSError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        finally:
-            shutil.rmtree(folder, ignore_errors=True)
+        load = dict(height_unit=None if is_x3p else props.height_unit,
+                    pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
+                    pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
+        options = dict(crop=(props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None,
+                       detrend=props.detrend_spec(), border=props.border, normals=props.normals, k=props.k)
+        self._path = path
+
+        def work(progress: ProgressCallback, on_main: jobs.OnMain) -> tuple:
+            # No bpy in here: the worker thread reads only the values copied above.
+            res = heightmap.roughness(heightmap.load(path, **load), progress=progress, **options)
+            drawn = images.draw_plots(lambda folder: {f"preview_{k}": p for k, p in plots.plot_all(res, folder).items()})
+            return res, drawn
+
+        return work
+
+    def apply(self, context: bpy.types.Context, result) -> None:
+        from ..core.util.results import to_jsonable
+
+        res, drawn = result
+        props = context.scene.urushi.roughness
+        plot_error = images.show_plots(props, _PREVIEWS, drawn)
         props.has_result = True
         props.R, props.Sdq, props.asin_R_deg, props.n_valid = res.R, res.Sdq, res.asin_R_deg, res.n_valid
         props.Sq_nm = res.Sq_m * 1e9
@@ -94,21 +70,22 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
         settings = to_jsonable(res.settings)
         props.settings_json = json.dumps(settings)
         props.warnings = " | ".join(res.warnings)
-        for line in [*res.warnings, *([plot_error] if plot_error else [])]:
-            self.report({'WARNING'}, line)
-        self._store_in_library(context, path, res.R, settings)
+        self.warn(res.warnings)
+        if plot_error is not None:  # R is the result; the previews are optional (no matplotlib)
+            self.report({'WARNING'}, f"R measured, previews not drawn: {plot_error}")
+        self._store_in_library(context, self._path, res.R, settings)
         self.report({'INFO'}, f"R = {res.R:.5g} (asin R = {res.asin_R_deg:.3g}°, Sdq = {res.Sdq:.4g}, "
                               f"{res.n_valid} normals, {props.normals})")
-        return {'FINISHED'}
 
     def _store_in_library(self, context: bpy.types.Context, path: Path, R: float, settings: dict) -> None:
         from ..addon import library
+        from ..core.calibration.library import sha256_file
 
         props = context.scene.urushi.roughness
         name = props.sample_name or path.stem
         try:
             library.add_or_update_sample(context.scene, name, R=R, R_settings=settings,
-                                         R_input_sha256=_sha256(path), source="measured")
+                                         R_input_sha256=sha256_file(path), source="measured")
         except UrushiError as exc:
             self.report({'WARNING'}, f"R not stored in the sample library: {exc}")
             return

@@ -9,6 +9,11 @@ from pathlib import Path
 
 import bpy
 
+from ..addon import jobs
+from ..core.util.progress import ProgressCallback
+from ._base import UrushiOperator
+from ._job import JobOperator
+
 _ROLE_ITEMS = [("BRACKET", "Bracket", "Frames of the sample"),
                ("WHITE", "White Reference", "Frames of the matte white standard")]
 RAW_GLOB = "*.dng;*.arw;*.cr2;*.cr3;*.nef;*.nrw;*.orf;*.rw2;*.raf;*.pef;*.srw;*.3fr;*.iiq;*.erf;*.kdc;*.mos"
@@ -18,12 +23,11 @@ def _collection(props, role: str):
     return props.white_frames if role == 'WHITE' else props.frames
 
 
-class URUSHI_OT_hdr_add_files(bpy.types.Operator):
+class URUSHI_OT_hdr_add_files(UrushiOperator, bpy.types.Operator):
     """Choose RAW files (several at once) for the bracket or the white reference"""
 
     bl_idname = "urushi.hdr_add_files"
     bl_label = "Add RAW Files"
-    bl_options = {'REGISTER', 'UNDO'}
 
     role: bpy.props.EnumProperty(name="Role", items=_ROLE_ITEMS, default='BRACKET')
     directory: bpy.props.StringProperty(subtype='DIR_PATH', options={'HIDDEN', 'SKIP_SAVE'})
@@ -34,13 +38,14 @@ class URUSHI_OT_hdr_add_files(bpy.types.Operator):
         context.window_manager.fileselect_add(self)
         return {'RUNNING_MODAL'}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
+        from ..core.util.errors import UrushiInputError
+
         items = _collection(context.scene.urushi.hdr, self.role)
         known = {item.filepath for item in items}
         names = [f.name for f in self.files if f.name]
         if not names:
-            self.report({'ERROR'}, "No files chosen; select one or more RAW files")
-            return {'CANCELLED'}
+            raise UrushiInputError("No files chosen; select one or more RAW files")
         for name in names:
             path = os.path.join(bpy.path.abspath(self.directory), name)
             if path in known:
@@ -48,21 +53,18 @@ class URUSHI_OT_hdr_add_files(bpy.types.Operator):
             item = items.add()
             item.name, item.filepath = name, path
         self.report({'INFO'}, f"{len(items)} file(s) in the {self.role.lower()} list")
-        return {'FINISHED'}
 
 
-class URUSHI_OT_hdr_clear_files(bpy.types.Operator):
+class URUSHI_OT_hdr_clear_files(UrushiOperator, bpy.types.Operator):
     """Remove every file from the bracket or the white-reference list"""
 
     bl_idname = "urushi.hdr_clear_files"
     bl_label = "Clear RAW Files"
-    bl_options = {'REGISTER', 'UNDO'}
 
     role: bpy.props.EnumProperty(name="Role", items=_ROLE_ITEMS, default='BRACKET')
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         _collection(context.scene.urushi.hdr, self.role).clear()
-        return {'FINISHED'}
 
 
 def _load_image(path: Path) -> bpy.types.Image:
@@ -73,16 +75,16 @@ def _load_image(path: Path) -> bpy.types.Image:
     return image
 
 
-class URUSHI_OT_merge_hdr(bpy.types.Operator):
-    """Merge the bracket of RAW photos into a linear HDR EXR (divided by the white reference, if any) and load it as an image"""
+class URUSHI_OT_merge_hdr(JobOperator, bpy.types.Operator):
+    """Merge the bracket of RAW photos into a linear HDR EXR (divided by the white reference, if any) and load it as an image (Esc cancels)"""
 
     bl_idname = "urushi.merge_hdr"
     bl_label = "Merge HDR Bracket"
-    bl_options = {'REGISTER', 'UNDO'}
+    handled = JobOperator.handled + (ValueError,)
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def prepare(self, context: bpy.types.Context) -> jobs.Work:
         from ..core import hdr
-        from ..core.util.errors import UrushiError
+        from ..core.util.errors import UrushiInputError
 
         props = context.scene.urushi.hdr
         paths = [bpy.path.abspath(item.filepath) for item in props.frames]
@@ -91,26 +93,24 @@ class URUSHI_OT_merge_hdr(bpy.types.Operator):
         overrides.update({p: item.exposure_override_s for p, item in zip(white, props.white_frames)
                           if item.exposure_override_s > 0})
         if not paths:
-            self.report({'ERROR'}, "No bracket: add the RAW frames first (Add Bracket Files)")
-            return {'CANCELLED'}
+            raise UrushiInputError("No bracket: add the RAW frames first (Add Bracket Files)")
         out = Path(bpy.path.abspath(props.output_path)) if props.output_path else \
             Path(paths[0]).with_name(Path(paths[0]).stem + "_hdr.exr")
-        wm = context.window_manager
-        wm.progress_begin(0, 1000)
-        warnings: list[str] = []
-        try:
-            image = hdr.merge(paths, white=white or None, clip_fraction=props.clip_fraction,
-                              estimator=props.estimator, exposures=overrides,
-                              use_estimated_ratios=props.use_estimated_ratios,
-                              white_region=props.white_region if white else None,
-                              progress=lambda f, _msg: wm.progress_update(int(1000 * f)), warn=warnings.append)
+        options = dict(white=white or None, clip_fraction=props.clip_fraction, estimator=props.estimator,
+                       exposures=overrides, use_estimated_ratios=props.use_estimated_ratios,
+                       white_region=props.white_region if white else None)
+
+        def work(progress: ProgressCallback, on_main: jobs.OnMain) -> tuple:
+            warnings: list[str] = []  # no bpy in here: the worker reads only the values copied above
+            image = hdr.merge(paths, progress=progress, warn=warnings.append, **options)
             image.write(out)
-        except (UrushiError, OSError, ValueError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
-        finally:
-            wm.progress_end()
-        meta = image.meta
+            return image.meta, out, warnings
+
+        return work
+
+    def apply(self, context: bpy.types.Context, result) -> None:
+        meta, out, warnings = result
+        props = context.scene.urushi.hdr
         by_name = {f["file"]: f for f in meta["frames"]}
         for item in props.frames:
             frame = by_name.get(Path(item.filepath).name)
@@ -130,8 +130,6 @@ class URUSHI_OT_merge_hdr(bpy.types.Operator):
         props.white_factor = white_meta.get("factor", (0.0, 0.0, 0.0))
         props.unit = meta["unit"]
         props.meta_json = json.dumps(meta)
-        for message in warnings:
-            self.report({'WARNING'}, message)
+        self.warn(warnings)
         self.report({'INFO'}, f"Merged {len(meta['files'])} frames into {out.name}: "
                               f"{props.clipped_percent:.3g} % clipped in every frame")
-        return {'FINISHED'}

@@ -1,0 +1,121 @@
+"""Long operators that never freeze the UI: :class:`JobOperator` runs its work through
+:class:`urushi.addon.jobs.JobRunner`.
+
+Started from the UI (a button, F3, a file browser: ``options.is_invoke``) the operator is modal:
+``prepare`` reads the settings on the main thread, the returned work runs in a worker thread, a
+timer serves its Blender calls and shows its progress (cursor progress, status bar, and the
+``on_progress`` hook for a panel), Esc cancels, and ``apply`` stores the result on the main thread.
+Called from a script or in background mode (``blender -b``) the same work runs inline, so
+``bpy.ops`` returns the final status.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import bpy
+
+from ..addon import jobs
+from ..core.util.progress import Cancelled
+from ._base import UrushiOperator
+
+#: bl_idname of each job operator now running (one at a time per operator).
+_running: set[str] = set()
+
+
+class JobOperator(UrushiOperator):
+    """Mixin for a long ``bpy.types.Operator``: write ``prepare`` (→ work) and ``apply``."""
+
+    #: Timer period [s] of the modal loop: progress redraws and Blender calls are served this often.
+    TIMER_S = 0.05
+
+    @classmethod
+    def poll(cls, context: bpy.types.Context) -> bool:
+        if cls.bl_idname in _running:
+            cls.poll_message_set(f"{cls.bl_label} is running; Esc cancels it")
+            return False
+        return super().poll(context)
+
+    def prepare(self, context: bpy.types.Context) -> jobs.Work:
+        """Read and check the inputs (main thread); return ``work(progress, on_main)``."""
+        raise NotImplementedError
+
+    def apply(self, context: bpy.types.Context, result: Any) -> set[str] | None:
+        """Store the work's result (main thread); None means ``{'FINISHED'}``."""
+        raise NotImplementedError
+
+    def on_progress(self, context: bpy.types.Context, fraction: float, message: str) -> None:
+        """Hook: show progress in a panel too (default: status bar and cursor only)."""
+
+    def on_end(self, context: bpy.types.Context, error: str | None) -> None:
+        """Hook: the job ended; ``error`` is None after ``apply``, else "cancelled" or the error."""
+
+    def run(self, context: bpy.types.Context) -> set[str]:
+        work = self.prepare(context)
+        if self.options.is_invoke and not bpy.app.background and context.window is not None:
+            return self._start(context, work)
+        return self._conclude(context, lambda: jobs.run_inline(work, lambda f, m: self.on_progress(context, f, m)))
+
+    def _conclude(self, context: bpy.types.Context, result_of: Callable[[], Any]) -> set[str]:
+        """Apply the result, or report why there is none (cancelled, bad input)."""
+        try:
+            status = self.apply(context, result_of())
+        except Cancelled:
+            self.on_end(context, "cancelled")
+            self.report({'WARNING'}, f"{self.bl_label} cancelled")
+            return {'CANCELLED'}
+        except self.handled as exc:
+            self.on_end(context, f"error: {exc}")
+            self.report({'ERROR'}, str(exc))
+            return {'CANCELLED'}
+        self.on_end(context, None)
+        return {'FINISHED'} if status is None else status
+
+    # ------------------------------------------------------------------ modal
+
+    def _start(self, context: bpy.types.Context, work: jobs.Work) -> set[str]:
+        self._runner = jobs.JobRunner(work)
+        self._runner.start()
+        _running.add(self.bl_idname)
+        wm = context.window_manager
+        self._timer = wm.event_timer_add(self.TIMER_S, window=context.window)
+        wm.modal_handler_add(self)
+        wm.progress_begin(0, 100)
+        self.on_progress(context, 0.0, "starting")
+        return {'RUNNING_MODAL'}
+
+    def _show(self, context: bpy.types.Context) -> None:
+        runner = self._runner
+        context.window_manager.progress_update(int(100 * runner.fraction))
+        if context.workspace is not None:
+            context.workspace.status_text_set(
+                f"{self.bl_label}: {runner.message} ({100 * runner.fraction:.0f} %) · Esc to cancel")
+        self.on_progress(context, runner.fraction, runner.message)
+        if context.area is not None:
+            context.area.tag_redraw()
+
+    def _stop(self, context: bpy.types.Context) -> None:
+        wm = context.window_manager
+        wm.event_timer_remove(self._timer)
+        wm.progress_end()
+        if context.workspace is not None:
+            context.workspace.status_text_set(None)
+        _running.discard(self.bl_idname)
+
+    def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        if event.type == 'ESC':
+            self._runner.cancel()
+            return {'RUNNING_MODAL'}
+        if event.type != 'TIMER':
+            return {'PASS_THROUGH'}
+        if self._runner.step():
+            self._show(context)
+            return {'RUNNING_MODAL'}
+        self._stop(context)
+        return self._conclude(context, self._runner.outcome)
+
+    def cancel(self, context: bpy.types.Context) -> None:
+        """Blender ends the operator (a file is loaded, the window closes): stop the work."""
+        self._runner.join(5.0)
+        self._stop(context)
+        self.on_end(context, "cancelled")
