@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.capture.description import PAPER_DEG_PER_PX
+
 _PRESETS = (("flat", "Flat (Fig. 9)", "Co-located camera and light at 1160 mm"),
             ("sake-cup", "Sake Cup (§6.1)", "Camera 500 mm tilted 15°, light 1300 mm tilted 15° the other way"),
             ("towel-holder", "Towel Holder (§6.2)", "Camera 300 mm, light 1160 mm"),
@@ -24,7 +26,7 @@ class UrushiCaptureProperties(bpy.types.PropertyGroup):
                                             description="From +Z towards -X")
     light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0,
                                              description="0 = point light")
-    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=0.0246, min=1e-5, max=5.0, precision=5)
+    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0, precision=5)
     width: bpy.props.IntProperty(name="Width (px)", default=512, min=1)
     height: bpy.props.IntProperty(name="Height (px)", default=512, min=1)
     mesh_path: bpy.props.StringProperty(name="Mesh", subtype='FILE_PATH', description="OBJ or PLY of the object")

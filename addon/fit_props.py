@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.capture.description import PAPER_DEG_PER_PX
+
 _MODELS = (("beckmann", "Beckmann", "Paper's eq. 10"), ("ggx", "GGX", "Paper's eq. 11"),
            ("phong", "Phong", "Eq. 8 (exponent)"), ("gaussian", "Gaussian", "Eq. 9"))
 _AMPLITUDES = (("free", "Free", "Amplitude fitted (default)"),
@@ -19,8 +21,9 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
     filepath: bpy.props.StringProperty(name="HDR Image", subtype='FILE_PATH',
                                        description="HDR EXR of the flat sample (RGBA, A = 0 invalid)")
     image: bpy.props.PointerProperty(name="Image", type=bpy.types.Image, description="Image datablock with the highlight")
-    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=0.0246, min=1e-5, max=5.0, precision=4,
-                                        description="Angle of one pixel at the image centre (the paper: 0.0246°)")
+    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0,
+                                        precision=4, description="Angle of one pixel at the image centre "
+                                                                 f"(the paper: {PAPER_DEG_PER_PX}°)")
     distance_mm: bpy.props.FloatProperty(name="Distance (mm)", default=1160.0, min=1.0, precision=1,
                                          description="Camera and co-located light distance from the sample")
     light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0, precision=2,
@@ -50,3 +53,6 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
     plot_image: bpy.props.PointerProperty(type=bpy.types.Image)
     warnings: bpy.props.StringProperty()
     result_json: bpy.props.StringProperty(description="The fit's to_dict() as JSON")
+
+
+classes: tuple[type, ...] = (UrushiFitFlatProperties,)

@@ -4,18 +4,18 @@ from __future__ import annotations
 
 import bpy
 
+from .materials import BUILDER_INFO
+
 SOURCES = [
     ('M', "m", "Beckmann roughness m measured by the flat fit"),
     ('R', "R", "Laser roughness R, converted to m through the calibration (eq. 13)"),
     ('SAMPLE', "Library sample", "A sample of the library (its m, or its R through the calibration)"),
 ]
-BUILDERS = [
-    ('cook-torrance', "Cook–Torrance (Beckmann)", "Eq. 14 in Cycles nodes: diffuse + Beckmann glossy with Fresnel"),
-    ('principled', "Principled (GGX-matched)", "Principled BSDF with GGX roughness √(k·m), k ≈ 1.20; works in EEVEE"),
-]
+#: Enum items of every builder choice (this panel, Apply Sample to Selected, Rebuild).
+BUILDER_ITEMS = [(key, label, description) for key, (label, description) in BUILDER_INFO.items()]
 
 
-class MaterialProperties(bpy.types.PropertyGroup):
+class UrushiMaterialProperties(bpy.types.PropertyGroup):
     """Inputs of "Create measured material" and the last preview swatch."""
 
     source: bpy.props.EnumProperty(name="From", items=SOURCES, default='M')
@@ -29,7 +29,7 @@ class MaterialProperties(bpy.types.PropertyGroup):
                                            description="Sample library JSON/CSV (empty: the paper's presets)")
     calibration_path: bpy.props.StringProperty(name="Calibration", subtype='FILE_PATH',
                                                description="Calibration JSON for R → m (empty: the paper's eq. 13)")
-    builder: bpy.props.EnumProperty(name="Builder", items=BUILDERS, default='cook-torrance')
+    builder: bpy.props.EnumProperty(name="Builder", items=BUILDER_ITEMS, default='cook-torrance')
     ior: bpy.props.FloatProperty(name="IOR", description="Refractive index of the lacquer (urushi ≈ 1.50)",
                                  default=1.5, min=1.0001, max=3.0, precision=3)
     base_color: bpy.props.FloatVectorProperty(name="Base Color", subtype='COLOR', size=3, min=0.0, max=1.0,
@@ -42,4 +42,4 @@ class MaterialProperties(bpy.types.PropertyGroup):
     preview_image: bpy.props.PointerProperty(name="Preview", type=bpy.types.Image)
 
 
-classes: tuple[type, ...] = (MaterialProperties,)
+classes: tuple[type, ...] = (UrushiMaterialProperties,)

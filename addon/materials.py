@@ -40,7 +40,14 @@ from ..core.optics.microfacet import f0_from_ior
 from ..core.optics.spectra import URUSHI_IOR
 from . import node_compat
 
-BUILDERS: tuple[str, ...] = ("cook-torrance", "principled")
+#: Builder → (label, description): the one list behind every builder choice (panel, operators, CLI).
+BUILDER_INFO: dict[str, tuple[str, str]] = {
+    "cook-torrance": ("Cook–Torrance (Beckmann)",
+                      "Eq. 14 in Cycles nodes: diffuse + Beckmann glossy with Fresnel, m as measured"),
+    "principled": ("Principled (GGX-matched)",
+                   "Principled BSDF with GGX roughness √(k·m), k ≈ 1.20; works in EEVEE and exporters"),
+}
+BUILDERS: tuple[str, ...] = tuple(BUILDER_INFO)
 
 #: Key of the custom-property group that marks a material as made by Urushi.
 PROVENANCE_KEY = "urushi"

@@ -9,12 +9,13 @@ from __future__ import annotations
 
 import bpy
 
-from .hdr_props import UrushiHDRProperties, classes as hdr_classes
-from .library_props import UrushiCalibrationProperties, UrushiSampleItem
-from .roughness_props import UrushiRoughnessProperties
-from .material_props import MaterialProperties
-from .fit_props import UrushiFitFlatProperties
+from . import capture_props, fit_props, hdr_props, library_props, material_props, roughness_props
 from .capture_props import UrushiCaptureProperties
+from .fit_props import UrushiFitFlatProperties
+from .hdr_props import UrushiHDRProperties
+from .library_props import UrushiCalibrationProperties, UrushiSampleItem
+from .material_props import UrushiMaterialProperties
+from .roughness_props import UrushiRoughnessProperties
 
 
 class UrushiSceneProperties(bpy.types.PropertyGroup):
@@ -25,13 +26,16 @@ class UrushiSceneProperties(bpy.types.PropertyGroup):
     library: bpy.props.CollectionProperty(type=UrushiSampleItem)
     library_index: bpy.props.IntProperty(name="Active Sample", default=-1)
     calibration: bpy.props.PointerProperty(type=UrushiCalibrationProperties)
-    material: bpy.props.PointerProperty(type=MaterialProperties)
+    material: bpy.props.PointerProperty(type=UrushiMaterialProperties)
     fit_flat: bpy.props.PointerProperty(type=UrushiFitFlatProperties)
     capture: bpy.props.PointerProperty(type=UrushiCaptureProperties)
 
 
-#: Registered in this order (groups that others point to come first).
-classes: tuple[type, ...] = (UrushiRoughnessProperties, *hdr_classes, UrushiSampleItem, UrushiCalibrationProperties, MaterialProperties, UrushiFitFlatProperties, UrushiCaptureProperties, UrushiSceneProperties,)
+#: Registered in this order: each workflow's ``classes`` (groups that others point to first in
+#: each tuple), then the root that points to them all.
+classes: tuple[type, ...] = (*roughness_props.classes, *hdr_props.classes, *library_props.classes,
+                             *material_props.classes, *fit_props.classes, *capture_props.classes,
+                             UrushiSceneProperties)
 
 
 def register_pointers() -> None:

@@ -21,6 +21,8 @@ from dataclasses import dataclass
 
 import bpy
 
+from ..core.capture.description import PAPER_DEG_PER_PX
+
 #: Power (W) given to the capture's point light. A Cycles point light of power P has radiant
 #: intensity I = P / (4π) W/sr (checked against a white Lambertian plane in
 #: ``tests/bpy/test_materials.py``), so this gives I = 1 W/sr and the irradiance at a point
@@ -104,7 +106,7 @@ def _link(scene: bpy.types.Scene, obj: bpy.types.Object) -> bpy.types.Object:
 
 
 def build_flat_capture(scene: bpy.types.Scene, *, distance_m: float = 1.16,
-                       deg_per_px: float = 0.0246, width: int = 128, height: int = 128,
+                       deg_per_px: float = PAPER_DEG_PER_PX, width: int = 128, height: int = 128,
                        light_radius_m: float = 0.0,
                        material: bpy.types.Material | None = None,
                        samples: int = 16) -> CaptureObjects:

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import bpy
 
-from ..addon.material_props import BUILDERS
+from ..addon.material_props import BUILDER_ITEMS
 from ._base import UrushiOperator
 
 
@@ -46,7 +46,7 @@ class URUSHI_OT_rebuild_material(UrushiOperator, bpy.types.Operator):
     bl_label = "Rebuild Measured Material"
     handled = UrushiOperator.handled + (ValueError,)
 
-    builder: bpy.props.EnumProperty(name="Builder", items=[('KEEP', "Same builder", "Keep its builder")] + BUILDERS,
+    builder: bpy.props.EnumProperty(name="Builder", items=[('KEEP', "Same Builder", "Keep its builder")] + BUILDER_ITEMS,
                                     default='KEEP')
 
     @classmethod

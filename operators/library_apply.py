@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..addon.material_props import BUILDER_ITEMS
 from ._base import UrushiOperator, no_active_sample
 
 
@@ -13,10 +14,7 @@ class URUSHI_OT_library_apply(UrushiOperator, bpy.types.Operator):
     bl_idname = "urushi.library_apply"
     bl_label = "Apply Sample to Selected"
 
-    builder: bpy.props.EnumProperty(name="Builder", default="cook-torrance", items=[
-        ("cook-torrance", "Cook–Torrance (Beckmann)", "Cycles: eq. 14 with the Beckmann m as measured"),
-        ("principled", "Principled (GGX-matched)", "Cycles and EEVEE: Principled BSDF, GGX matched to m"),
-    ])
+    builder: bpy.props.EnumProperty(name="Builder", default="cook-torrance", items=BUILDER_ITEMS)
 
     @classmethod
     def unavailable(cls, context: bpy.types.Context) -> str | None:

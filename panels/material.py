@@ -19,7 +19,6 @@ _NUMBERS = (
     ("ior", "IOR", ""),
     ("F0", "F0", "at 0°"),
 )
-_BUILDERS = {"principled": "Principled (GGX)", "cook-torrance": "Cook–Torrance"}
 
 
 def _built(date: str) -> str:
@@ -29,11 +28,11 @@ def _built(date: str) -> str:
 
 def draw_provenance(layout: bpy.types.UILayout, material: bpy.types.Material) -> None:
     """Read-only provenance of a Urushi material as ``label | value`` rows, with units."""
-    from ..addon.materials import material_provenance
+    from ..addon.materials import BUILDER_INFO, material_provenance
 
     prov = material_provenance(material)
     builder = str(prov.get("builder", "?"))
-    value_rows(layout, (("Builder", _BUILDERS.get(builder, builder)),
+    value_rows(layout, (("Builder", BUILDER_INFO.get(builder, (builder,))[0]),
                         ("Made By", str(prov.get("made_by", "?"))),
                         ("Blender", str(prov.get("blender", "?")))))
     layout.label(text="Values (dimensionless)")
