@@ -23,12 +23,15 @@ class UrushiMaterialProperties(bpy.types.PropertyGroup):
                                default=0.0193, min=1e-5, max=1.0, precision=5, step=0.01)
     R: bpy.props.FloatProperty(name="R", description="Laser roughness (std-dev of normals, dimensionless)",
                                default=0.256, min=0.0, max=10.0, precision=4)
-    sample: bpy.props.StringProperty(name="Sample", description="Library sample name (default library: the paper's presets)",
+    sample: bpy.props.StringProperty(name="Sample", description="Library sample name: of the Library file, else of the scene's "
+                                                 "library, else of the paper's presets",
                                      default="sake cup")
     library_path: bpy.props.StringProperty(name="Library", subtype='FILE_PATH',
-                                           description="Sample library JSON/CSV (empty: the paper's presets)")
+                                           description="Sample library JSON/CSV (empty: the scene's library, "
+                                                       "or the paper's presets when it is empty)")
     calibration_path: bpy.props.StringProperty(name="Calibration", subtype='FILE_PATH',
-                                               description="Calibration JSON for R → m (empty: the paper's eq. 13)")
+                                               description="Calibration JSON for R → m (empty: the scene's "
+                                                           "calibration, else the paper's eq. 13)")
     builder: bpy.props.EnumProperty(name="Builder", items=BUILDER_ITEMS, default='cook-torrance')
     ior: bpy.props.FloatProperty(name="IOR", description="Refractive index of the lacquer (urushi ≈ 1.50)",
                                  default=1.5, min=1.0001, max=3.0, precision=3)

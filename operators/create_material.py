@@ -27,7 +27,7 @@ class URUSHI_OT_create_material(UrushiOperator, bpy.types.Operator):
             calibration_path=bpy.path.abspath(props.calibration_path) or None,
             ior=props.ior if props.source != 'SAMPLE' else None,
             spectrum_path=bpy.path.abspath(props.spectrum_path) or None,
-            illuminant=props.illuminant or "D65", base_color=tuple(props.base_color))
+            illuminant=props.illuminant or "D65", base_color=tuple(props.base_color), scene=context.scene)
         mat = materials.build_material(inputs.name, inputs.m, builder=props.builder, ior=inputs.ior,
                                        base_color=inputs.base_color, provenance=inputs.provenance())
         assigned = materials.assign(mat, context.selected_objects)

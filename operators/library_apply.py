@@ -24,29 +24,15 @@ class URUSHI_OT_library_apply(UrushiOperator, bpy.types.Operator):
 
     def run(self, context: bpy.types.Context) -> None:
         from ..addon import library, materials
-        from ..core.util.errors import UrushiInputError
 
-        scene = context.scene
-        item = library.active_sample(scene)
-        R = item.R if item.has_R else None
-        if item.has_m:
-            m, calibration = item.m, ""
-        elif R is not None:
-            cal = library.calibration_from_scene(scene)
-            pred = cal.predict_m(R)
-            self.warn(pred.warnings)
-            m, calibration = pred.m, f"{cal.source}: m = {cal.c0:.6g} + {cal.c1:.6g}·R"
-        else:
-            raise UrushiInputError(f"sample {item.name!r} has neither m nor R; measure one of them first")
-        kwargs = {"builder": self.builder,
-                  "provenance": {"R": R, "calibration": calibration, "sample": item.name}}
-        if item.has_ior:
-            kwargs["ior"] = item.ior
-        if item.has_color:
-            kwargs["base_color"] = tuple(item.color)
-        material = materials.build_material(f"Urushi {item.name}", m, **kwargs)
+        item = library.active_sample(context.scene)
+        # The scene's library and calibration: the same path as the sidebar's Measured Material.
+        inputs = materials.resolve_inputs(sample=item.name, scene=context.scene)
+        self.warn(inputs.warnings)
+        material = materials.build_material(inputs.name, inputs.m, builder=self.builder, ior=inputs.ior,
+                                            base_color=inputs.base_color, provenance=inputs.provenance())
         names = materials.assign(material, context.selected_objects)
         if not names:
             self.report({'WARNING'}, f"Material {material.name!r} built, but no selected object can hold a material")
         else:
-            self.report({'INFO'}, f"{material.name} (m = {m:.5g}) on {', '.join(names)}")
+            self.report({'INFO'}, f"{material.name} (m = {inputs.m:.5g}) on {', '.join(names)}")

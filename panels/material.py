@@ -102,7 +102,10 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
             col.prop(props, "R")
             col.prop(props, "calibration_path")
         else:
-            col.prop(props, "sample")
+            if props.library_path or not len(context.scene.urushi.library):
+                col.prop(props, "sample")  # a file's samples, or the paper's presets
+            else:
+                col.prop_search(props, "sample", context.scene.urushi, "library", icon='MATERIAL')
             col.prop(props, "library_path")
             col.prop(props, "calibration_path")
         col = prop_column(layout)

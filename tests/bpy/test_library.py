@@ -169,3 +169,31 @@ def test_panel_is_the_fourth_step_and_has_a_plot_preview(registered, empty_scene
     props = empty_scene.urushi
     assert URUSHI_PT_library.bl_parent_id == "URUSHI_PT_main" and URUSHI_PT_library.bl_order == 4
     assert props.calibration.plot.preview is not None
+
+
+def test_sidebar_material_and_apply_sample_take_the_scenes_calibration_and_library(registered, empty_scene) -> None:
+    """One path (core.calibration.resolve): the sidebar's Measured Material and Apply Sample to Selected
+    give the same m for a sample of the scene's library, through the calibration of this scene."""
+    from urushi.addon import library, materials
+
+    for i, R in enumerate((0.05, 0.1, 0.2, 0.3)):
+        library.add_or_update_sample(empty_scene, f"s{i}", R=R, m=0.001 + 0.05 * R + (-1) ** i * 1e-4, m_stderr=1e-4)
+    library.add_or_update_sample(empty_scene, "scan only", R=0.25)
+    assert bpy.ops.urushi.calibrate() == {'FINISHED'}
+    cal = library.calibration_from_scene(empty_scene)
+    expected = cal.predict_m(0.25).m
+    assert expected != pytest.approx(regression.PAPER.predict_m(0.25).m, rel=0.05)
+
+    mesh = bpy.data.meshes.new("plate")
+    obj = bpy.data.objects.new("plate", mesh)
+    empty_scene.collection.objects.link(obj)
+    obj.select_set(True)
+    props = empty_scene.urushi.material
+    props.source, props.sample = 'SAMPLE', "scan only"   # not a paper preset: found in the scene's library
+    assert bpy.ops.urushi.create_material() == {'FINISHED'}
+    sidebar = materials.material_provenance(obj.active_material)
+    empty_scene.urushi.library_index = next(i for i, s in enumerate(empty_scene.urushi.library) if s.name == "scan only")
+    assert bpy.ops.urushi.library_apply() == {'FINISHED'}
+    applied = materials.material_provenance(obj.active_material)
+    assert sidebar["m"] == pytest.approx(expected, rel=1e-6) and applied["m"] == pytest.approx(expected, rel=1e-6)
+    assert sidebar["calibration"].startswith("scene calibration") and applied["calibration"] == sidebar["calibration"]
