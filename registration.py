@@ -10,13 +10,14 @@ from __future__ import annotations
 import bpy
 
 from . import operators, panels
+from .panels import menus
 from .addon import preferences, properties
 
 _cli_handle = None
 
 
 def _classes() -> tuple[type, ...]:
-    return preferences.classes + properties.classes + operators.classes + panels.classes
+    return preferences.classes + properties.classes + operators.classes + panels.classes + menus.classes
 
 
 def _cli_command(argv: list[str]) -> int:
@@ -31,7 +32,7 @@ def register() -> None:
     for cls in _classes():
         bpy.utils.register_class(cls)
     properties.register_pointers()
-    operators.register_menus()
+    menus.register_menus()
     if hasattr(bpy.utils, "register_cli_command"):  # Blender 4.2+
         _cli_handle = bpy.utils.register_cli_command("urushi", _cli_command)
 
@@ -42,7 +43,7 @@ def unregister() -> None:
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
-    operators.unregister_menus()
+    menus.unregister_menus()
     properties.unregister_pointers()
     for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)

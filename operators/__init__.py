@@ -1,6 +1,8 @@
 """Operators: one workflow per file, thin wrappers that call core/addon and report errors.
 
-``classes`` is registered in order and unregistered in reverse (node_wrangler style).
+``classes`` is registered in order and unregistered in reverse (node_wrangler style). The shared
+shapes are ``_base.UrushiOperator`` (poll reasons, errors → reports) and ``_job.JobOperator``
+(long work: modal with progress and Esc). Menus and drop handlers are UI: panels/menus.py.
 """
 
 from __future__ import annotations
@@ -34,20 +36,3 @@ classes: tuple[type, ...] = (
     build_capture_scene.URUSHI_OT_build_capture_scene,
     fit_curved.URUSHI_OT_fit_curved,
 )
-
-#: (menu type name, draw function) pairs appended on register.
-_menus: tuple[tuple[str, object], ...] = ()
-
-
-def register_menus() -> None:
-    import bpy
-
-    for menu, draw in _menus:
-        getattr(bpy.types, menu).append(draw)
-
-
-def unregister_menus() -> None:
-    import bpy
-
-    for menu, draw in reversed(_menus):
-        getattr(bpy.types, menu).remove(draw)

@@ -19,11 +19,16 @@ class URUSHI_OT_fit_flat(JobOperator, bpy.types.Operator):
     bl_idname = "urushi.fit_flat"
     bl_label = "Fit Beckmann Roughness"
 
+    filepath: bpy.props.StringProperty(subtype='FILE_PATH', options={'HIDDEN', 'SKIP_SAVE'},
+                                       description="HDR EXR to fit (a dropped file); empty: the panel's source")
+
     def prepare(self, context: bpy.types.Context) -> jobs.Work:
         from ..core import fit
         from ..core.fit import plots
 
         props = context.scene.urushi.fit_flat
+        if self.filepath:  # dropped on the viewport (panels/menus.URUSHI_FH_hdr_image) or from a script
+            props.source, props.filepath = 'FILE', self.filepath
         if props.source == 'IMAGE':
             if props.image is None:
                 raise UrushiInputError("no Image chosen; pick the HDR image datablock")

@@ -7,7 +7,7 @@ from pathlib import Path
 
 import bpy
 
-from ..addon import images, jobs
+from ..addon import file_types, images, jobs
 from ..core.util.errors import UrushiError
 from ..core.util.progress import ProgressCallback
 from ._job import JobOperator
@@ -23,10 +23,11 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
     bl_label = "Measure Roughness"
 
     filepath: bpy.props.StringProperty(subtype='FILE_PATH', options={'SKIP_SAVE'})
-    filter_glob: bpy.props.StringProperty(default="*.csv;*.txt;*.asc;*.xyz;*.npy;*.tif;*.tiff;*.exr;*.x3p",
-                                          options={'HIDDEN'})
+    filter_glob: bpy.props.StringProperty(default=file_types.glob(file_types.HEIGHT_MAP), options={'HIDDEN'})
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        if self.filepath:  # dropped on the viewport (panels/menus.URUSHI_FH_height_map)
+            return self.execute(context)
         self.filepath = context.scene.urushi.roughness.filepath
         context.window_manager.fileselect_add(self)
         return {'RUNNING_MODAL'}

@@ -9,14 +9,13 @@ from pathlib import Path
 
 import bpy
 
-from ..addon import jobs
+from ..addon import file_types, jobs
 from ..core.util.progress import ProgressCallback
 from ._base import UrushiOperator
 from ._job import JobOperator
 
 _ROLE_ITEMS = [("BRACKET", "Bracket", "Frames of the sample"),
                ("WHITE", "White Reference", "Frames of the matte white standard")]
-RAW_GLOB = "*.dng;*.arw;*.cr2;*.cr3;*.nef;*.nrw;*.orf;*.rw2;*.raf;*.pef;*.srw;*.3fr;*.iiq;*.erf;*.kdc;*.mos"
 
 
 def _collection(props, role: str):
@@ -32,9 +31,11 @@ class URUSHI_OT_hdr_add_files(UrushiOperator, bpy.types.Operator):
     role: bpy.props.EnumProperty(name="Role", items=_ROLE_ITEMS, default='BRACKET')
     directory: bpy.props.StringProperty(subtype='DIR_PATH', options={'HIDDEN', 'SKIP_SAVE'})
     files: bpy.props.CollectionProperty(type=bpy.types.OperatorFileListElement, options={'HIDDEN', 'SKIP_SAVE'})
-    filter_glob: bpy.props.StringProperty(default=RAW_GLOB, options={'HIDDEN'})
+    filter_glob: bpy.props.StringProperty(default=file_types.glob(file_types.RAW), options={'HIDDEN'})
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
+        if any(f.name for f in self.files):  # dropped on the viewport (panels/menus.URUSHI_FH_raw)
+            return self.execute(context)
         context.window_manager.fileselect_add(self)
         return {'RUNNING_MODAL'}
 
