@@ -50,8 +50,8 @@ class UrushiSampleItem(bpy.types.PropertyGroup):
     has_F0: bpy.props.BoolProperty(name="Has F0")
     F0: bpy.props.FloatProperty(name="F0", min=0.0, max=1.0, precision=4,
                                 description="Normal-incidence Fresnel reflectance (fraction)")
-    has_color: bpy.props.BoolProperty(name="Has Colour")
-    color: bpy.props.FloatVectorProperty(name="Colour", subtype='COLOR', size=3, min=0.0, default=(0.18, 0.18, 0.18),
+    has_color: bpy.props.BoolProperty(name="Has Color")
+    color: bpy.props.FloatVectorProperty(name="Color", subtype='COLOR', size=3, min=0.0, default=(0.18, 0.18, 0.18),
                                          description="Diffuse colour, scene-linear RGB")
     spectrum: bpy.props.StringProperty(name="Spectrum", default="",
                                        description='Reflectance spectrum as JSON {"wavelength_nm": [...], "reflectance": [...]}')

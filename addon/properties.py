@@ -7,6 +7,8 @@ Each workflow defines its own ``PropertyGroup`` in this package and is listed in
 
 from __future__ import annotations
 
+import sys
+
 import bpy
 
 from . import capture_props, fit_props, hdr_props, library_props, material_props, roughness_props
@@ -36,6 +38,29 @@ class UrushiSceneProperties(bpy.types.PropertyGroup):
 classes: tuple[type, ...] = (*roughness_props.classes, *hdr_props.classes, *library_props.classes,
                              *material_props.classes, *fit_props.classes, *capture_props.classes,
                              UrushiSceneProperties)
+
+
+def _not_animatable(cls: type) -> type:
+    """Measurement settings and results are never animated: each property of ``cls`` that names
+    no ``options`` gets none (Blender's default is ``{'ANIMATABLE'}``, which puts a keyframe dot
+    on every field and would let a frame change alter a measurement's inputs).
+
+    With ``from __future__ import annotations`` the annotations are strings that Blender
+    evaluates when it registers the class; they are evaluated here the same way (in the
+    class's module) so that their keywords can be completed.
+    """
+    namespace = vars(sys.modules[cls.__module__])
+    for name, prop in cls.__annotations__.items():
+        if isinstance(prop, str):
+            prop = cls.__annotations__[name] = eval(prop, namespace)  # noqa: S307 (our own source)
+        keywords = getattr(prop, "keywords", None)  # bpy.props' deferred property: function + keywords
+        if keywords is not None:
+            keywords.setdefault("options", set())
+    return cls
+
+
+for _cls in classes:
+    _not_animatable(_cls)
 
 
 def register_pointers() -> None:

@@ -85,7 +85,7 @@ class URUSHI_PT_library(SidebarSection, bpy.types.Panel):
         _optional(sub, item, "R", "R", stderr=True)
         _optional(sub, item, "m", "m", stderr=True)
         _optional(sub, item, "ior", "IOR")
-        _optional(sub, item, "color", "Colour (linear)")
+        _optional(sub, item, "color", "Base Color")
         col.prop(item, "use_in_calibration")
         col.prop(item, "notes")
 

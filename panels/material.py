@@ -64,18 +64,14 @@ class URUSHI_PT_material_properties(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return getattr(context, "material", None) is not None
-
-    def draw(self, context: bpy.types.Context) -> None:
         from ..addon.materials import is_urushi_material
 
+        # Only on Urushi's materials: every other material would show an empty panel.
+        return is_urushi_material(getattr(context, "material", None))
+
+    def draw(self, context: bpy.types.Context) -> None:
         layout = self.layout
         mat = context.material
-        if not is_urushi_material(mat):
-            col = layout.column(align=True)
-            col.label(text="Not made by Urushi.", icon='INFO')
-            col.label(text="Create one: 3D View ▸ Sidebar ▸ Urushi")
-            return
         draw_provenance(layout, mat)
         row = layout.row(align=True)
         row.operator("urushi.rebuild_material", text="Rebuild", icon='FILE_REFRESH').builder = 'KEEP'

@@ -36,3 +36,12 @@ def test_cli_command_is_registered_with_blender(registered) -> None:
     from urushi import registration
 
     assert registration._cli_handle is not None
+
+
+def test_no_setting_or_result_is_animatable(registered) -> None:
+    from urushi.addon import properties
+
+    for cls in properties.classes:
+        for prop in cls.bl_rna.properties:
+            if prop.identifier != "rna_type":
+                assert not prop.is_animatable, f"{cls.__name__}.{prop.identifier} is animatable"
