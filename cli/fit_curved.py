@@ -34,9 +34,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
+    from ..core.capture.photo import read_photo_inputs
     from ..core.fit import curved
-    from ..core import hdr
-    from ..core.capture import mesh_io
     from ..core.util.errors import UrushiInputError
     from .scene import capture_from_args, require_bpy
 
@@ -48,10 +47,9 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                                "(the interval the fit searches)")
     if not 1.0 < args.ior <= 3.0:
         raise UrushiInputError(f"--ior {args.ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ 1.5)")
-    image = hdr.read(args.hdr)
-    h, w = image.rgb.shape[:2]
-    capture = capture_from_args(args, image_size=(w, h))
-    mesh = mesh_io.read_mesh(args.mesh, args.mesh_units)
+    inputs = read_photo_inputs(args.hdr, lambda size: capture_from_args(args, image_size=size), args.mesh,
+                               args.mesh_units)
+    image, capture, mesh = inputs.photo, inputs.capture, inputs.mesh
     from ..core.calibration.load import load_calibration
 
     calibration = load_calibration(args.calibration)

@@ -39,16 +39,15 @@ class URUSHI_OT_fit_curved(JobOperator, bpy.types.Operator):
         from ..addon import curved as fit
         from ..addon import scenes
         from ..addon.capture_props import capture_of
-        from ..core import hdr
-        from ..core.capture import mesh_io
+        from ..core.capture.photo import read_photo_inputs
         from ..core.fit import curved
         from ..core.util.errors import UrushiInputError
 
         props = context.scene.urushi.capture
-        image = hdr.read(bpy.path.abspath(props.hdr_path))
-        h, w = image.rgb.shape[:2]
-        cap = capture_of(props).replace(width=w, height=h)
-        mesh = mesh_io.read_mesh(bpy.path.abspath(props.mesh_path), props.mesh_units) if props.mesh_path else None
+        inputs = read_photo_inputs(bpy.path.abspath(props.hdr_path),
+                                   lambda size: capture_of(props).replace(width=size[0], height=size[1]),
+                                   bpy.path.abspath(props.mesh_path) if props.mesh_path else None, props.mesh_units)
+        image, cap, mesh = inputs.photo, inputs.capture, inputs.mesh
         target = scenes.find_capture_scene(context.scene)
         obj = scenes.capture_object(target) if target is not None else None
         if obj is None or target.camera is None:
