@@ -29,13 +29,13 @@ class UrushiCaptureProperties(bpy.types.PropertyGroup):
     deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0, precision=5)
     width: bpy.props.IntProperty(name="Width (px)", default=512, min=1)
     height: bpy.props.IntProperty(name="Height (px)", default=512, min=1)
-    mesh_path: bpy.props.StringProperty(name="Mesh", subtype='FILE_PATH', description="OBJ or PLY of the object")
+    mesh_path: bpy.props.StringProperty(name="Mesh", description="OBJ or PLY of the object")
     mesh_units: bpy.props.EnumProperty(name="Mesh Units", items=[(u, u, "") for u in ("mm", "cm", "m", "um")],
                                        default="mm")
     object: bpy.props.PointerProperty(name="Object", type=bpy.types.Object,
                                       description="An existing object instead of a mesh file (linked into the "
                                                   "capture scene, not moved or copied)")
-    hdr_path: bpy.props.StringProperty(name="HDR Photo", subtype='FILE_PATH', description="Linear HDR EXR")
+    hdr_path: bpy.props.StringProperty(name="HDR Photo", description="Linear HDR EXR")
     method: bpy.props.EnumProperty(name="Method", items=_METHODS, default="analytic")
     amplitude: bpy.props.EnumProperty(name="Amplitude", items=(("free", "Free", ""), ("absolute", "Absolute",
                                       "Photo normalized by a white reference")), default="free")

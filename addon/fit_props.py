@@ -18,7 +18,7 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
 
     source: bpy.props.EnumProperty(name="Source", items=(("FILE", "EXR File", "An HDR EXR on disk"),
                                                          ("IMAGE", "Image", "An Image datablock")), default="FILE")
-    filepath: bpy.props.StringProperty(name="HDR Image", subtype='FILE_PATH',
+    filepath: bpy.props.StringProperty(name="HDR Image",
                                        description="HDR EXR of the flat sample (RGBA, A = 0 invalid)")
     image: bpy.props.PointerProperty(name="Image", type=bpy.types.Image, description="Image datablock with the highlight")
     deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0,

@@ -26,10 +26,10 @@ class UrushiMaterialProperties(bpy.types.PropertyGroup):
     sample: bpy.props.StringProperty(name="Sample", description="Library sample name: of the Library file, else of the scene's "
                                                  "library, else of the paper's presets",
                                      default="sake cup")
-    library_path: bpy.props.StringProperty(name="Library", subtype='FILE_PATH',
+    library_path: bpy.props.StringProperty(name="Library",
                                            description="Sample library JSON/CSV (empty: the scene's library, "
                                                        "or the paper's presets when it is empty)")
-    calibration_path: bpy.props.StringProperty(name="Calibration", subtype='FILE_PATH',
+    calibration_path: bpy.props.StringProperty(name="Calibration",
                                                description="Calibration JSON for R → m (empty: the scene's "
                                                            "calibration, else the paper's eq. 13)")
     builder: bpy.props.EnumProperty(name="Builder", items=BUILDER_ITEMS, default='cook-torrance')
@@ -38,7 +38,7 @@ class UrushiMaterialProperties(bpy.types.PropertyGroup):
     base_color: bpy.props.FloatVectorProperty(name="Base Color", subtype='COLOR', size=3, min=0.0, max=1.0,
                                               default=(0.18, 0.18, 0.18),
                                               description="Diffuse colour, scene-linear (used without a spectrum)")
-    spectrum_path: bpy.props.StringProperty(name="Spectrum", subtype='FILE_PATH',
+    spectrum_path: bpy.props.StringProperty(name="Spectrum",
                                             description="Diffuse spectral reflectance CSV (wavelength nm, value)")
     illuminant: bpy.props.StringProperty(name="Illuminant", default="D65",
                                          description="D65, A, LED-B1 … or a CSV of relative spectral power")

@@ -10,7 +10,7 @@ _UNITS = [("nm", "nm", "Nanometres"), ("um", "µm", "Micrometres"), ("mm", "mm",
 class UrushiRoughnessProperties(bpy.types.PropertyGroup):
     """Height-map file, units, detrending, normal estimator, crop, and the last R measured."""
 
-    filepath: bpy.props.StringProperty(name="Height Map", subtype='FILE_PATH',
+    filepath: bpy.props.StringProperty(name="Height Map",
                                        description=".csv/.txt/.asc grid, .xyz list, .npy, float .tif/.exr, or .x3p")
     height_unit: bpy.props.EnumProperty(name="Height Unit", items=_UNITS, default="um",
                                         description="Unit of the heights in the file (x3p: ignored, metres)")

@@ -7,7 +7,7 @@ shapes are ``_base.UrushiOperator`` (poll reasons, errors → reports) and ``_jo
 
 from __future__ import annotations
 
-from . import doctor
+from . import choose_file, doctor
 from . import create_material, material_preview
 from . import measure_roughness
 from . import merge_hdr
@@ -17,6 +17,7 @@ from . import calibrate, library_add, library_apply, library_duplicate, library_
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,
+    choose_file.URUSHI_OT_choose_file,
     measure_roughness.URUSHI_OT_measure_roughness,
     merge_hdr.URUSHI_OT_hdr_add_files,
     merge_hdr.URUSHI_OT_hdr_clear_files,

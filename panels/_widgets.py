@@ -101,3 +101,12 @@ def preview_strip(layout: bpy.types.UILayout, items: Sequence[tuple[Optional[bpy
         col.alignment = 'CENTER'
         col.label(text=title)
         col.template_icon(icon_value=layout.icon(image), scale=scale)
+
+
+def path_field(layout: bpy.types.UILayout, props: bpy.types.bpy_struct, group: str, attr: str,
+               text: str | None = None) -> None:
+    """A path property as text plus a browse button that shows only the files it takes
+    (``urushi.choose_file``; ``group`` is its ``scene.urushi`` property group, e.g. "capture")."""
+    row = layout.row(align=True)
+    row.prop(props, attr, **({} if text is None else {"text": text}))
+    row.operator("urushi.choose_file", text="", icon='FILEBROWSER').field = f"{group}.{attr}"

@@ -7,7 +7,7 @@ import json
 import bpy
 
 from ._format import num, plus_minus, with_unit
-from ._widgets import SidebarSection, plot_preview, prop_column, result_box, section, value_rows
+from ._widgets import SidebarSection, path_field, plot_preview, prop_column, result_box, section, value_rows
 
 
 def _draw_plan(layout: bpy.types.UILayout, plan_json: str) -> None:
@@ -71,7 +71,7 @@ class URUSHI_PT_capture(SidebarSection, bpy.types.Panel):
         col.prop(props, "width")
         col.prop(props, "height")
         col = prop_column(layout)
-        col.prop(props, "mesh_path")
+        path_field(col, props, "capture", "mesh_path")
         col.prop(props, "mesh_units")
         col.prop(props, "object")
         layout.operator("urushi.build_capture_scene", icon='SCENE_DATA')
@@ -82,7 +82,8 @@ class URUSHI_PT_capture(SidebarSection, bpy.types.Panel):
 
         body = section(layout, "urushi_capture_fit", "Curved Fit Settings")
         if body is not None:
-            for name in ("hdr_path", "method", "amplitude", "profile", "ior", "noise_target"):
+            path_field(body, props, "capture", "hdr_path")
+            for name in ("method", "amplitude", "profile", "ior", "noise_target"):
                 body.prop(props, name)
         if props.running:
             layout.prop(props, "progress", text=props.status or "Fitting")

@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 
 from ._format import model_name, num, plus_minus, with_unit
-from ._widgets import SidebarSection, plot_preview, prop_column, result_box, section
+from ._widgets import SidebarSection, path_field, plot_preview, prop_column, result_box, section
 
 
 def _white_normalized(context: bpy.types.Context, props) -> bool:
@@ -30,7 +30,10 @@ class URUSHI_PT_fit_flat(SidebarSection, bpy.types.Panel):
         layout = self.layout
         layout.row().prop(props, "source", expand=True)
         col = prop_column(layout)
-        col.prop(props, "filepath" if props.source == 'FILE' else "image")
+        if props.source == 'FILE':
+            path_field(col, props, "fit_flat", "filepath")
+        else:
+            col.prop(props, "image")
         col.prop(props, "deg_per_px", text="Pixel Angle (°)")
         col.prop(props, "distance_mm")
         col.prop(props, "light_radius_mm", text="Light r (mm)")

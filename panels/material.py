@@ -7,7 +7,7 @@ import os
 import bpy
 
 from ._format import num, triple
-from ._widgets import LABEL_FACTOR, SidebarSection, plot_preview, prop_column, value_rows, warning_lines
+from ._widgets import LABEL_FACTOR, SidebarSection, path_field, plot_preview, prop_column, value_rows, warning_lines
 
 #: (provenance key, label, note) of the numbers shown; all are dimensionless (said once, in the heading).
 _NUMBERS = (
@@ -96,20 +96,20 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
             col.prop(props, "m")
         elif props.source == 'R':
             col.prop(props, "R")
-            col.prop(props, "calibration_path")
+            path_field(col, props, "material", "calibration_path")
         else:
             if props.library_path or not len(context.scene.urushi.library):
                 col.prop(props, "sample")  # a file's samples, or the paper's presets
             else:
                 col.prop_search(props, "sample", context.scene.urushi, "library", icon='MATERIAL')
-            col.prop(props, "library_path")
-            col.prop(props, "calibration_path")
+            path_field(col, props, "material", "library_path")
+            path_field(col, props, "material", "calibration_path")
         col = prop_column(layout)
         col.prop(props, "builder")
         if props.source != 'SAMPLE':
             col.prop(props, "ior")
         col = prop_column(layout)
-        col.prop(props, "spectrum_path")
+        path_field(col, props, "material", "spectrum_path")
         if props.spectrum_path:
             col.prop(props, "illuminant")
         else:

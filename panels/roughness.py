@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 
 from ._format import num, with_unit
-from ._widgets import SidebarSection, preview_strip, prop_column, result_box, section
+from ._widgets import SidebarSection, path_field, preview_strip, prop_column, result_box, section
 
 #: (image property suffix, title) of the previews drawn under the result (side by side: short titles).
 _PREVIEWS = (("deviation", "Height (µm)"), ("normals", "Normals"), ("shaded", "Lit at 45°"))
@@ -22,7 +22,7 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
         props = context.scene.urushi.roughness
         layout = self.layout
         col = prop_column(layout)
-        col.prop(props, "filepath")
+        path_field(col, props, "roughness", "filepath")
         col.prop(props, "height_unit")
         col.prop(props, "xy_unit")
         col.prop(props, "pitch_x_um", text="Pitch X (µm)")

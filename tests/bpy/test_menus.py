@@ -12,9 +12,11 @@ from urushi.panels import menus  # noqa: E402
 
 
 def test_every_operator_is_in_a_menu() -> None:
+    """Every operator but the panels' internal helpers (file browsers of a field)."""
     listed = {idname for idname in menus.WORKFLOW + menus.MATERIAL if idname is not None}
-    assert {cls.bl_idname for cls in urushi.operators.classes} <= listed
-    assert listed <= {cls.bl_idname for cls in urushi.operators.classes}
+    commands = {cls.bl_idname for cls in urushi.operators.classes if 'INTERNAL' not in cls.bl_options}
+    assert commands == listed
+    assert {cls.bl_idname for cls in urushi.operators.classes} - commands == {"urushi.choose_file"}
 
 
 def test_menus_are_appended_and_removed(registered) -> None:
@@ -70,3 +72,16 @@ def test_a_greyed_operator_says_why(registered) -> None:
         bpy.ops.urushi.library_remove()
     with pytest.raises(RuntimeError, match="no material to preview"):
         bpy.ops.urushi.material_preview()
+
+
+def test_choose_file_filters_by_the_fields_file_types_and_sets_the_field(registered, tmp_path) -> None:
+    from urushi.addon import file_types
+    from urushi.operators import choose_file
+
+    assert set(choose_file.FIELDS) >= {"roughness.filepath", "fit_flat.filepath", "capture.mesh_path",
+                                       "material.spectrum_path", "material.calibration_path", "material.library_path"}
+    assert file_types.glob(choose_file.FIELDS["capture.mesh_path"]) == "*.obj;*.ply"
+    assert "*.x3p" in file_types.glob(choose_file.FIELDS["roughness.filepath"]).split(";")
+    path = str(tmp_path / "cup.obj")
+    assert bpy.ops.urushi.choose_file(field="capture.mesh_path", filepath=path) == {'FINISHED'}
+    assert bpy.context.scene.urushi.capture.mesh_path == path
