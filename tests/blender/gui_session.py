@@ -445,6 +445,45 @@ def open_urushi_tab():
     raise RuntimeError(f"no Urushi tab in the sidebar (it shows {sidebar().active_panel_category!r})")
 
 
+# ----------------------------------------------------------------------------------------- Esc check
+#: Height map big enough that Measure Roughness runs for seconds, so that Esc comes while it runs.
+ESC_SHAPE = (1601, 1601)
+ESC_TIMEOUT_S = 120.0
+
+
+def esc_cancels():
+    """Measure Roughness as a drop on the viewport starts it (INVOKE_DEFAULT with the file: modal, the
+    work in a worker thread); Esc through the X server, as a user presses it. The job must end
+    (the operator's poll is true again), with the stored R and the library unchanged."""
+    if not has_op("measure_roughness"):
+        return
+    window = bpy.context.window_manager.windows[0]
+    window.scene = user_scene()
+    path = OUT / "esc_scan.npy"
+    np.save(path, np.random.default_rng(0).normal(0.0, 0.05, ESC_SHAPE))  # µm, 2 µm pitch (the workflow's)
+    props = user_scene().urushi.roughness
+    esc = {"R_before": props.R, "library_before": library_state()}
+    esc["started"] = sorted(call("measure_roughness", "INVOKE_DEFAULT", expect="RUNNING_MODAL", filepath=str(path)))
+    yield 0.5
+    with bpy.context.temp_override(**context_for()):
+        esc["running"] = not bpy.ops.urushi.measure_roughness.poll()  # greyed while its job runs
+    area = context_for()["area"]
+    x, y = area.x + area.width // 2, window.height - (area.y + area.height // 2)
+    subprocess.run(["xdotool", "mousemove", str(x), str(y), "key", "Escape"], check=True)
+    t0 = time.monotonic()
+    while True:
+        with bpy.context.temp_override(**context_for()):
+            if bpy.ops.urushi.measure_roughness.poll():
+                break
+        if time.monotonic() - t0 > ESC_TIMEOUT_S:
+            raise RuntimeError(f"Measure Roughness still runs {ESC_TIMEOUT_S:.0f} s after Esc")
+        yield 0.2
+    esc["ended_after_s"] = round(time.monotonic() - t0, 1)
+    esc["R_after"], esc["library_after"] = user_scene().urushi.roughness.R, library_state()
+    LOG["esc"] = esc
+    say(f"Esc check: {esc}")
+
+
 def session():
     """Generator of the session: yields seconds to wait before it is resumed."""
     t0 = time.monotonic()
@@ -484,6 +523,7 @@ def session():
     t0 = time.monotonic()
     yield from undo_checks()
     say(f"undo checks done in {time.monotonic() - t0:.1f} s")
+    yield from esc_cancels()
 
 
 def finish(ok: bool) -> None:

@@ -90,6 +90,15 @@ def test_a_screenshot_of_each_panel_state(session: dict) -> None:
         previous = pixels
 
 
+def test_esc_cancels_a_running_measure_roughness(session: dict) -> None:
+    """Started as a drop starts it, Measure Roughness runs modal (greyed while it runs); Esc ends it
+    with nothing stored: the R and the library are those from before (gui_session.esc_cancels)."""
+    esc = session["result"].get("esc")
+    assert esc is not None, session["log"][-4000:]
+    assert esc["started"] == ["RUNNING_MODAL"] and esc["running"], esc
+    assert esc["R_after"] == esc["R_before"] and esc["library_after"] == esc["library_before"], esc
+
+
 def test_undo_restores_the_state_before_each_operator(session: dict) -> None:
     """Undo (``ed.undo`` in the window) gives back the state before the operator (material count and
     the Cube's slots, scenes, library entries, the stored R and m, the calibration, image datablocks),
