@@ -71,47 +71,36 @@ def _draw_import(self, context: bpy.types.Context) -> None:
     self.layout.operator("urushi.hdr_add_files", text="RAW Bracket (Urushi HDR)").role = 'BRACKET'
 
 
-def _in_viewport(context: bpy.types.Context) -> bool:
-    return context.area is not None and context.area.type == 'VIEW_3D'
+class _ViewportDrop:
+    """Drops onto the 3D viewport only (other editors keep their own handlers)."""
+
+    @classmethod
+    def poll_drop(cls, context: bpy.types.Context) -> bool:
+        return context.area is not None and context.area.type == 'VIEW_3D'
 
 
-class URUSHI_FH_height_map(bpy.types.FileHandler):
+class URUSHI_FH_height_map(_ViewportDrop, bpy.types.FileHandler):
     """Drop a laser height map on the viewport: Measure Roughness"""
 
-    bl_idname = "URUSHI_FH_height_map"
-    bl_label = "Measure Roughness (Urushi)"
+    bl_idname, bl_label = "URUSHI_FH_height_map", "Measure Roughness (Urushi)"
     bl_import_operator = "urushi.measure_roughness"
     bl_file_extensions = file_types.extensions(file_types.HEIGHT_MAP)
 
-    @classmethod
-    def poll_drop(cls, context: bpy.types.Context) -> bool:
-        return _in_viewport(context)
 
-
-class URUSHI_FH_raw(bpy.types.FileHandler):
+class URUSHI_FH_raw(_ViewportDrop, bpy.types.FileHandler):
     """Drop RAW photos on the viewport: add them to the HDR bracket"""
 
-    bl_idname = "URUSHI_FH_raw"
-    bl_label = "Add to HDR Bracket (Urushi)"
+    bl_idname, bl_label = "URUSHI_FH_raw", "Add to HDR Bracket (Urushi)"
     bl_import_operator = "urushi.hdr_add_files"
     bl_file_extensions = file_types.extensions(file_types.RAW)
 
-    @classmethod
-    def poll_drop(cls, context: bpy.types.Context) -> bool:
-        return _in_viewport(context)
 
-
-class URUSHI_FH_hdr_image(bpy.types.FileHandler):
+class URUSHI_FH_hdr_image(_ViewportDrop, bpy.types.FileHandler):
     """Drop an HDR EXR of a flat sample on the viewport: Fit Beckmann Roughness"""
 
-    bl_idname = "URUSHI_FH_hdr_image"
-    bl_label = "Fit Beckmann Roughness (Urushi)"
+    bl_idname, bl_label = "URUSHI_FH_hdr_image", "Fit Beckmann Roughness (Urushi)"
     bl_import_operator = "urushi.fit_flat"
     bl_file_extensions = file_types.extensions(file_types.HDR_IMAGE)
-
-    @classmethod
-    def poll_drop(cls, context: bpy.types.Context) -> bool:
-        return _in_viewport(context)
 
 
 classes: tuple[type, ...] = (URUSHI_MT_object, URUSHI_MT_material,
