@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import bpy
 
 from ..core.capture.description import PAPER_DEG_PER_PX
@@ -18,14 +20,20 @@ class UrushiCaptureProperties(bpy.types.PropertyGroup):
     """``scene.urushi.capture``: the capture description, fit options, progress and result."""
 
     preset: bpy.props.EnumProperty(name="Preset", items=_PRESETS, default="sake-cup")
-    camera_distance_mm: bpy.props.FloatProperty(name="Camera Distance (mm)", default=500.0, min=1.0)
-    camera_tilt_deg: bpy.props.FloatProperty(name="Camera Tilt (°)", default=15.0, min=-89.9, max=89.9,
-                                             description="From +Z towards +X")
-    light_distance_mm: bpy.props.FloatProperty(name="Light Distance (mm)", default=1300.0, min=1.0)
-    light_tilt_deg: bpy.props.FloatProperty(name="Light Tilt (°)", default=15.0, min=-89.9, max=89.9,
-                                            description="From +Z towards -X")
-    light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0,
-                                             description="0 = point light")
+    # Lengths in Blender units (m at unit scale 1) and angles in radians, shown in the scene's units;
+    # capture_of converts them to the description's mm and degrees.
+    camera_distance: bpy.props.FloatProperty(name="Camera Distance", subtype='DISTANCE', unit='LENGTH',
+                                             default=0.5, min=1e-3, soft_max=5.0, precision=3)
+    camera_tilt: bpy.props.FloatProperty(name="Camera Tilt", subtype='ANGLE', unit='ROTATION',
+                                         default=math.radians(15.0), min=math.radians(-89.9),
+                                         max=math.radians(89.9), description="From +Z towards +X")
+    light_distance: bpy.props.FloatProperty(name="Light Distance", subtype='DISTANCE', unit='LENGTH',
+                                            default=1.3, min=1e-3, soft_max=5.0, precision=3)
+    light_tilt: bpy.props.FloatProperty(name="Light Tilt", subtype='ANGLE', unit='ROTATION',
+                                        default=math.radians(15.0), min=math.radians(-89.9),
+                                        max=math.radians(89.9), description="From +Z towards -X")
+    light_radius: bpy.props.FloatProperty(name="Light Radius", subtype='DISTANCE', unit='LENGTH', default=0.0,
+                                          min=0.0, soft_max=0.05, precision=4, description="0 = point light")
     deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0, precision=5)
     width: bpy.props.IntProperty(name="Width (px)", default=512, min=1)
     height: bpy.props.IntProperty(name="Height (px)", default=512, min=1)
@@ -67,9 +75,10 @@ def capture_of(props):
 
     if props.preset != "CUSTOM":
         return capture.preset(props.preset, width=props.width, height=props.height, deg_per_px=props.deg_per_px,
-                              light_radius_mm=props.light_radius_mm)
-    return capture.Capture(props.camera_distance_mm, props.camera_tilt_deg, props.light_distance_mm,
-                           props.light_tilt_deg, props.light_radius_mm, props.width, props.height, props.deg_per_px)
+                              light_radius_mm=1e3 * props.light_radius)
+    return capture.Capture(1e3 * props.camera_distance, math.degrees(props.camera_tilt), 1e3 * props.light_distance,
+                           math.degrees(props.light_tilt), 1e3 * props.light_radius, props.width, props.height,
+                           props.deg_per_px)
 
 
 def copy_settings(src, dst) -> None:

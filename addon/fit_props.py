@@ -24,10 +24,14 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
     deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0,
                                         precision=4, description="Angle of one pixel at the image centre "
                                                                  f"(the paper: {PAPER_DEG_PER_PX}°)")
-    distance_mm: bpy.props.FloatProperty(name="Distance (mm)", default=1160.0, min=1.0, precision=1,
-                                         description="Camera and co-located light distance from the sample")
-    light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0, precision=2,
-                                             description="Radius of the LED; > 0 models its blur")
+    # Lengths in Blender units (m at unit scale 1), shown in the scene's length unit.
+    distance: bpy.props.FloatProperty(name="Distance", subtype='DISTANCE', unit='LENGTH', default=1.16, min=1e-3,
+                                      soft_min=0.1, soft_max=5.0, precision=3,
+                                      description="Camera and co-located light distance from the sample "
+                                                  "(the paper: 1160 mm)")
+    light_radius: bpy.props.FloatProperty(name="Light Radius", subtype='DISTANCE', unit='LENGTH', default=0.0,
+                                          min=0.0, soft_max=0.05, precision=4,
+                                          description="Radius of the LED; > 0 models its blur")
     light_model: bpy.props.BoolProperty(name="Model Light Size", default=True,
                                         description="Model the light's area (off: the bias is reported)")
     footprint: bpy.props.BoolProperty(name="Pixel Footprint", default=True, description="Integrate over each pixel's area")

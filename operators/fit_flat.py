@@ -38,7 +38,7 @@ class URUSHI_OT_fit_flat(JobOperator, bpy.types.Operator):
             if not path.is_file():
                 raise UrushiInputError(f"{path}: no such file; choose the HDR EXR of the flat sample")
             data, name = path, path.stem
-        options = dict(distance_m=props.distance_mm / 1000.0, light_radius_m=props.light_radius_mm / 1000.0,
+        options = dict(distance_m=props.distance, light_radius_m=props.light_radius,
                        light_model=props.light_model, footprint=props.footprint, model=props.model,
                        amplitude=props.amplitude, offset=props.offset, method=props.method, channel=props.channel)
         deg_per_px = props.deg_per_px

@@ -64,9 +64,9 @@ class URUSHI_PT_capture(SidebarSection, bpy.types.Panel):
         col = prop_column(layout)
         col.prop(props, "preset")
         if props.preset == "CUSTOM":
-            for name in ("camera_distance_mm", "camera_tilt_deg", "light_distance_mm", "light_tilt_deg"):
+            for name in ("camera_distance", "camera_tilt", "light_distance", "light_tilt"):
                 col.prop(props, name)
-        col.prop(props, "light_radius_mm", text="Light r (mm)")
+        col.prop(props, "light_radius")
         col.prop(props, "deg_per_px", text="Pixel Angle (°)")
         col.prop(props, "width")
         col.prop(props, "height")

@@ -35,8 +35,8 @@ class URUSHI_PT_fit_flat(SidebarSection, bpy.types.Panel):
         else:
             col.prop(props, "image")
         col.prop(props, "deg_per_px", text="Pixel Angle (°)")
-        col.prop(props, "distance_mm")
-        col.prop(props, "light_radius_mm", text="Light r (mm)")
+        col.prop(props, "distance")
+        col.prop(props, "light_radius")
         col = prop_column(layout)
         col.prop(props, "sample_name")
         body = section(layout, "urushi_fit_flat_settings", "Model & Settings")

@@ -64,6 +64,7 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
         col.prop(props, "use_crop")
         if props.use_crop:
             sub = col.column(align=True)
-            for name, text in (("crop_x", "Crop X0 (points)"), ("crop_y", "Y0"), ("crop_w", "Width"),
+            sub.label(text="Crop (Grid Points)")
+            for name, text in (("crop_x", "First Column"), ("crop_y", "First Row"), ("crop_w", "Width"),
                                ("crop_h", "Height")):
                 sub.prop(props, name, text=text)

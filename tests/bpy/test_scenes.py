@@ -213,3 +213,23 @@ def test_cli_file_holds_only_the_capture_scene(tmp_path, capfd) -> None:
     assert scenes.is_capture_scene(scene)
     assert sorted(o.name for o in scene.objects) == sorted(out["objects"].values())
     assert scenes.capture_object(scene).name == out["objects"]["object"]
+
+
+def test_custom_capture_lengths_and_angles_are_in_scene_units(registered) -> None:
+    """The panel's lengths are Blender distances (m) and its tilts angles (rad), shown in the scene's
+    units; the capture description gets mm and degrees."""
+    import math
+
+    from urushi.addon.capture_props import capture_of
+
+    props = bpy.context.scene.urushi.capture
+    rna = props.bl_rna.properties
+    assert (rna["camera_distance"].subtype, rna["camera_distance"].unit) == ('DISTANCE', 'LENGTH')
+    assert (rna["light_tilt"].subtype, rna["light_tilt"].unit) == ('ANGLE', 'ROTATION')
+    props.preset = "CUSTOM"
+    props.camera_distance, props.camera_tilt = 0.4, math.radians(20.0)
+    props.light_distance, props.light_tilt, props.light_radius = 1.2, math.radians(-10.0), 0.0025
+    cap = capture_of(props)
+    assert cap.camera_distance_mm == pytest.approx(400.0) and cap.camera_tilt_deg == pytest.approx(20.0)
+    assert cap.light_distance_mm == pytest.approx(1200.0) and cap.light_tilt_deg == pytest.approx(-10.0)
+    assert cap.light_radius_mm == pytest.approx(2.5)
