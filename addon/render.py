@@ -85,7 +85,9 @@ def apply_plan(scene: bpy.types.Scene, plan, *, filter_width_px: float | None = 
     width (the analytic method's geometry render point-samples pixel centres with 0.01).
     Works on Blender 4.2 and 5.x (the properties used exist in both; checked on 4.2.23/5.2.3).
     """
-    scene.render.engine = 'CYCLES'
+    from .scenes import use_cycles
+
+    use_cycles(scene)
     cycles = scene.cycles
     cycles.device = 'CPU'
     cycles.samples = int(plan.samples)

@@ -50,6 +50,27 @@ class CaptureObjects:
     plane: bpy.types.Object
 
 
+def use_cycles(scene: bpy.types.Scene) -> None:
+    """Make Cycles the scene's engine, touching the setting only when it is another engine.
+
+    Setting ``render.engine`` (even to its value) runs Blender's engine-change update, which
+    waits for the running render jobs; a Cycles material preview rendering meanwhile needs the
+    Python lock this call holds, and Blender freezes (seen in the GUI session on 5.2: main
+    thread in the engine update, the preview thread in Cycles' ``render``). A scene that is
+    already on Cycles is therefore left alone, and operators that make a new scene wait while
+    a preview renders (:func:`preview_rendering`).
+    """
+    if scene.render.engine != 'CYCLES':
+        scene.render.engine = 'CYCLES'
+
+
+def preview_rendering() -> str | None:
+    """Why a new Cycles scene must not be made now (a material preview renders), or None."""
+    if bpy.app.is_job_running('RENDER_PREVIEW'):
+        return "A material preview is rendering; this is available again when it has finished"
+    return None
+
+
 def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) -> None:
     """Cycles on the CPU with direct light only and nothing that alters a pixel's value.
 
@@ -57,7 +78,7 @@ def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) 
     is the mean over its own footprint), no denoiser, no adaptive sampling, no glossy
     filter (``blur_glossy`` would widen narrow lobes), no clamping, Standard view transform.
     """
-    scene.render.engine = 'CYCLES'
+    use_cycles(scene)
     cycles = scene.cycles
     cycles.device = 'CPU'
     cycles.samples = int(samples)

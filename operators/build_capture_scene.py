@@ -20,6 +20,12 @@ class URUSHI_OT_build_capture_scene(UrushiOperator, bpy.types.Operator):
     bl_idname = "urushi.build_capture_scene"
     bl_label = "Build Capture Scene"
 
+    @classmethod
+    def unavailable(cls, context: bpy.types.Context) -> str | None:
+        from ..addon import scenes
+
+        return scenes.preview_rendering()
+
     def run(self, context: bpy.types.Context) -> None:
         from ..addon import render, scenes
         from ..addon.capture_props import capture_of, copy_settings

@@ -66,10 +66,12 @@ class URUSHI_OT_material_preview(UrushiOperator, bpy.types.Operator):
 
     @classmethod
     def unavailable(cls, context: bpy.types.Context) -> str | None:
+        from ..addon import scenes
+
         obj = context.active_object
         if obj is None or obj.active_material is None:
             return "The active object has no material to preview"
-        return None
+        return scenes.preview_rendering()
 
     def run(self, context: bpy.types.Context) -> None:
         from ..core.util.errors import UrushiInputError

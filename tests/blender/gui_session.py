@@ -33,6 +33,8 @@ SAMPLES = json.loads(Path(ARGS[1]).read_text(encoding="utf-8"))
 #: Seconds after a change before the screenshot (llvmpipe redraws the window in about 1 s).
 SETTLE_S = 2.0
 FIRST_DRAW_TIMEOUT_S = 90.0
+#: Longest wait for a material preview to finish before a step that makes a Cycles scene.
+PREVIEW_TIMEOUT_S = 120.0
 #: Longest wait for the modal curved fit (it takes a few seconds at 64 × 64 px).
 FIT_CURVED_TIMEOUT_S = 120.0
 #: How much wider (px) the viewport sidebar and the Properties editor are dragged.
@@ -187,9 +189,20 @@ def library_material() -> bool:
     return True
 
 
-def capture_scene() -> bool:
+def no_preview_rendering():
+    """Wait while a material preview renders: Build Capture Scene is greyed meanwhile
+    (addon/scenes.preview_rendering), as a user would wait for the button."""
+    t0 = time.monotonic()
+    while bpy.app.is_job_running('RENDER_PREVIEW'):
+        if time.monotonic() - t0 > PREVIEW_TIMEOUT_S:
+            raise RuntimeError(f"a material preview still renders after {PREVIEW_TIMEOUT_S:.0f} s")
+        yield 0.5
+
+
+def capture_scene():
     if not has_op("build_capture_scene"):
         return False
+    yield from no_preview_rendering()
     props = bpy.context.scene.urushi.capture
     props.preset, props.deg_per_px, props.width, props.height = "flat", 0.1, 64, 64
     call("build_capture_scene")
@@ -207,6 +220,7 @@ def fit_curved():
     props.mesh_path = SAMPLES["mesh"]
     # The capture lives in its own scene: the factory Cube stays out of the fit's renders and
     # the flat step's sample is replaced by the sphere (nothing to hide or pick by hand).
+    yield from no_preview_rendering()
     call("build_capture_scene")
     props.hdr_path = SAMPLES["curved_hdr"]
     if call("fit_curved", "INVOKE_DEFAULT", expect="RUNNING_MODAL") != {"RUNNING_MODAL"}:
@@ -376,6 +390,7 @@ def undo_checks():
         if not has_op(name):
             continue
         check = {"op": name}
+        yield from no_preview_rendering()
         try:
             prepare()
             # The step "before": direct edits (prepare, the workflow's settings) are in no step.
