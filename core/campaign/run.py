@@ -37,7 +37,7 @@ def launcher() -> list[str]:
     bpy = sys.modules.get("bpy")
     if __package__.split(".")[0] == "urushi" or bpy is None:
         return [sys.executable, "-m", "urushi"]
-    return [bpy.app.binary_path, "-q", "-b", "--factory-startup", "-c", "urushi"]
+    return [bpy.app.binary_path, "-q", "-b", "-c", "urushi"]  # the user's Blender, extension enabled
 
 
 def execute(command: str, argv: list[str], env: dict[str, str]) -> dict[str, Any]:

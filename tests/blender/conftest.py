@@ -236,8 +236,15 @@ def samples(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
                         units="mm")
     curved_hdr = _curved_photo(folder / "sphere_m0.02.exr")
     flat = highlight.flat_highlight(0.01, width=96, height=96, deg_per_px=0.1).write(folder / "flat_m0.01.exr")
+    campaign = folder / "campaign.toml"  # one sample: its scan and its bracket (urushi batch)
+    campaign.write_text(
+        '[defaults.roughness]\npitch_um = 2.0\nheight_unit = "um"\n[defaults.fit_flat]\ndeg_per_px = 0.1\n'
+        f'[[sample]]\nname = "sinusoids"\nscans = ["{heightmap.name}"]\n'
+        f'bracket = {json.dumps([str(p.relative_to(folder)) for p in bracket])}\n'
+        f'white = {json.dumps([str(p.relative_to(folder)) for p in white])}\n', encoding="utf-8")
     return {"heightmap": heightmap, "R_exact": surface.R_exact, "bracket": bracket, "white": white,
-            "pairs": pairs, "mesh": mesh, "flat_exr": flat, "curved_hdr": curved_hdr, "folder": folder}
+            "pairs": pairs, "mesh": mesh, "flat_exr": flat, "curved_hdr": curved_hdr, "folder": folder,
+            "campaign": campaign}
 
 
 #: The curved "photo": a sphere of this radius with Beckmann m, in the sake-cup capture, small.

@@ -65,6 +65,8 @@ CASES: tuple[Case, ...] = (
                    "-o", "{out}/scene.blend"), ()),
     Case("fit-curved", ("--hdr", "{curved_hdr}", "--mesh", "{mesh}", "--preset", CURVED_PRESET, "--plot", "{out}"),
          ("m", "m_stderr", "R", "rmse", "renders", "method", "profile"), rtol=RTOL_CYCLES),
+    # Each step is `blender -q -b -c urushi …` in Blender and `python -m urushi …` in the venv.
+    Case("batch", ("{campaign}", "-o", "{out}/campaign", "--jobs", "1"), ("n_steps", "done", "failed", "reused")),
 )
 #: Commands without a row, and why.
 NOT_COVERED = {"demo": "runs the whole pipeline for minutes; `make demo` covers it"}
