@@ -17,6 +17,7 @@ renders the same object.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 
 import bpy
@@ -50,23 +51,36 @@ class CaptureObjects:
     plane: bpy.types.Object
 
 
-def use_cycles(scene: bpy.types.Scene) -> None:
-    """Make Cycles the scene's engine, touching the setting only when it is another engine.
+def wait_for_preview_renders(timeout_s: float = 60.0) -> None:
+    """Let running material-preview renders end before the render engine changes.
 
-    Setting ``render.engine`` (even to its value) runs Blender's engine-change update, which
-    waits for the running render jobs; a Cycles material preview rendering meanwhile needs the
-    Python lock this call holds, and Blender freezes (seen in the GUI session on 5.2: main
-    thread in the engine update, the preview thread in Cycles' ``render``). A scene that is
-    already on Cycles is therefore left alone, and operators that make a new scene wait while
-    a preview renders (:func:`preview_rendering`).
+    Changing the engine while Blender renders a material preview in its job thread deadlocks
+    Blender 5.2 in a window: the main thread waits for the job while it holds Python's GIL, and
+    the job's Cycles render waits for the GIL (seen in the real-Blender GUI suite under load:
+    main thread in the engine update, the preview thread in Cycles' ``render``). ``time.sleep``
+    releases the GIL, so the preview can finish meanwhile. The operators that make a new scene
+    are greyed while a preview renders (:func:`preview_rendering`), so this rarely waits.
     """
+    is_running = getattr(bpy.app, "is_job_running", None)
+    if bpy.app.background or is_running is None:  # no previews are rendered without a window
+        return
+    end = time.monotonic() + timeout_s
+    while is_running('RENDER_PREVIEW') and time.monotonic() < end:
+        time.sleep(0.02)
+
+
+def use_cycles(scene: bpy.types.Scene) -> None:
+    """Make Cycles the scene's engine, touching the setting only when it is another engine:
+    setting it (even to its value) runs the engine-change update that can deadlock
+    (:func:`wait_for_preview_renders`)."""
     if scene.render.engine != 'CYCLES':
+        wait_for_preview_renders()
         scene.render.engine = 'CYCLES'
 
 
 def preview_rendering() -> str | None:
-    """Why a new Cycles scene must not be made now (a material preview renders), or None."""
-    if bpy.app.is_job_running('RENDER_PREVIEW'):
+    """Why a new Cycles scene should not be made now (a material preview renders), or None."""
+    if not bpy.app.background and bpy.app.is_job_running('RENDER_PREVIEW'):
         return "A material preview is rendering; this is available again when it has finished"
     return None
 
