@@ -1,0 +1,112 @@
+"""The curved fit's result (``fit-curved --json``), its calibration to R and the verification."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Optional, Sequence
+
+import numpy as np
+
+from ...util.results import ResultMixin
+from .search import Evaluation
+
+METHODS = ("analytic", "render")
+
+@dataclass(frozen=True)
+class CurvedFit(ResultMixin):
+    """Result of fitting m to a photo of a curved object (``fit-curved --json`` keys).
+
+    Attributes
+    ----------
+    m, m_stderr
+        Fitted Beckmann m and its standard error (from the curvature of the residual sum
+        of squares in log m, amplitudes profiled out; pixel noise assumed independent).
+    R, R_interval
+        Laser roughness from the calibration (inverse of eq. 13) and its prediction interval.
+    method, amplitude, background, profile
+        How it was fitted.
+    rmse, rmse_rel
+        Residual RMS (photo units) and relative to the highlight amplitude.
+    amplitude_fit, diffuse_fit, offset_fit
+        The linear coefficients at the final m.
+    renders, evaluations
+        Cycles renders used; every search evaluation (m, error).
+    misalignment_px
+        Highlight centre of photo minus model (dx, dy) [px]; ``shift_applied`` if corrected.
+    verify_rmse_rel
+        Analytic method: RMS of (verification render − analytic model) over the amplitude
+        (None when the verification render was skipped).
+    seconds
+        Wall time of the fit, renders included.
+    seconds_verify
+        Of ``seconds``, the analytic method's verification render (0 for ``render``).
+    supersample
+        Analytic: samples per pixel axis of the geometry the fit used (0 for ``render``).
+    plan
+        The simulation plan used (dict).
+    warnings
+        What the user should know.
+    """
+
+    m: float
+    m_stderr: float
+    R: Optional[float]
+    R_interval: Optional[tuple[float, float]]
+    method: str
+    amplitude: str
+    background: str
+    profile: str
+    rmse: float
+    rmse_rel: float
+    amplitude_fit: float
+    diffuse_fit: float
+    offset_fit: float
+    renders: int
+    evaluations: tuple[Evaluation, ...]
+    misalignment_px: tuple[float, float]
+    shift_applied: bool
+    verify_rmse_rel: Optional[float]
+    seconds: float
+    plan: dict
+    warnings: tuple[str, ...]
+    seconds_verify: float = 0.0
+    supersample: int = 0
+    profile_offsets_px: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
+    profile_photo: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
+    profile_model: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
+    residuals: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
+
+
+def verify(render_image: np.ndarray, model_image: np.ndarray) -> float:
+    """RMS of (render − analytic model) at the final m relative to the model's peak."""
+    peak = float(np.max(np.abs(model_image))) or 1.0
+    return float(np.sqrt(np.mean((np.asarray(render_image) - np.asarray(model_image)) ** 2)) / peak)
+
+
+def calibration_R(m: float, calibration=None) -> tuple[Optional[float], Optional[tuple[float, float]], list[str]]:
+    """R from m via the calibration (default: the paper's, eq. 13) with its prediction interval."""
+    from ...calibration import regression
+
+    cal = calibration if calibration is not None else regression.PAPER
+    pred = cal.predict_R(m)
+    return float(pred.R), (tuple(float(v) for v in pred.interval) if pred.interval else None), list(pred.warnings)
+
+
+def make_result(fit: dict, *, method: str, amplitude: str, renders: int, seconds: float, plan: dict,
+                verify_rmse_rel: Optional[float] = None, calibration=None, warnings: Sequence[str] = (),
+                seconds_verify: float = 0.0, supersample: int = 0) -> CurvedFit:
+    """Assemble :class:`CurvedFit` from :func:`fit_profile`'s output."""
+    R, interval, cal_warn = calibration_R(fit["m"], calibration)
+    coef = list(fit["coef"])
+    names = ["A"] + (["B"] if fit["background"] == "diffuse" else []) + (["C"] if fit["background"] == "offset" else [])
+    c = dict(zip(names, coef))
+    return CurvedFit(
+        m=fit["m"], m_stderr=fit["m_stderr"], R=R, R_interval=interval, method=method, amplitude=amplitude,
+        background=fit["background"], profile=fit["profile_kind"], rmse=fit["rmse"], rmse_rel=fit["rmse_rel"],
+        amplitude_fit=float(c.get("A", 0.0)), diffuse_fit=float(c.get("B", 0.0)), offset_fit=float(c.get("C", 0.0)),
+        renders=int(renders), evaluations=fit["evaluations"], misalignment_px=tuple(fit["misalignment_px"]),
+        shift_applied=fit["shift_applied"], verify_rmse_rel=verify_rmse_rel, seconds=float(seconds), plan=dict(plan),
+        warnings=tuple(list(fit["warnings"]) + list(warnings) + cal_warn), seconds_verify=float(seconds_verify),
+        supersample=int(supersample),
+        profile_offsets_px=np.asarray(fit["offsets"]), profile_photo=np.asarray(fit["profile_photo"]),
+        profile_model=np.asarray(fit["profile_model"]), residuals=np.asarray(fit["residuals"]))

@@ -1,0 +1,104 @@
+"""The specular image of a :class:`~.geometry.Geometry` as a fast function of m (eq. 14)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+from scipy import sparse
+
+from ...optics import microfacet as mf
+
+if TYPE_CHECKING:
+    from .geometry import Geometry
+
+#: Smith Λ of Beckmann is below 1e-18 for a = cot θ / m ≥ 6 (Λ ≈ e^(−a²) / (4 a³ √π)): those
+#: samples (all but grazing ones) keep G = 1 and skip the erfcx.
+_LAMBDA_NEGLIGIBLE_A = 6.0
+
+@dataclass(frozen=True)
+class SpecularModel:
+    """``m ↦`` box-averaged specular image of a :class:`Geometry`, for a fast 1-D search.
+
+    Eq. 14 per sample is ``f_s (n·l) V / r² = F D G V / (4 (n·v) r²)``. Only the Beckmann
+    NDF ``D`` and the Smith term ``G`` depend on m, so the tan²θ of the half-vector, light
+    and view directions (from components), the Fresnel factor, ``V / (4 (n·v) r²)`` and the
+    m-free part of ``log D`` are computed once, on the samples that can contribute (object
+    hit, lit, facing the camera). Each evaluation is then one exponential per sample,
+    ``D = exp(ln D(1) + tan²θ_h − tan²θ_h/m² − 2 ln m)``
+    (:func:`urushi.core.optics.microfacet.log_beckmann_ndf` at m = 1 shifted to m), the Smith term
+    (:func:`urushi.core.optics.microfacet.smith_lambda_beckmann`) only where it is not 1 to double
+    precision (a = cot θ / m < 6), and a sparse product that box-averages the samples to
+    pixels (:func:`pixel_weights`).
+
+    Attributes
+    ----------
+    shape_px
+        (H, W) of the image it returns.
+    pixels
+        Flat indices (into H·W) of the pixels it computes; the others are returned as 0
+        (see :meth:`restrict`).
+    """
+
+    shape_px: tuple[int, int]
+    pixels: np.ndarray
+    pooling: sparse.csr_matrix          # (len(pixels), n) samples → pixels
+    log_amplitude: np.ndarray           # (n,) ln(F V / (4 (n·v) r²)) + ln D(m = 1) + tan²θ_h
+    tan2_h: np.ndarray
+    tan2_lv_max: np.ndarray             # (n,) max(tan²θ_l, tan²θ_v): where Smith Λ matters
+    tan2_l: np.ndarray
+    tan2_v: np.ndarray
+
+    @classmethod
+    def from_geometry(cls, geometry: Geometry, ior: float = 1.5) -> "SpecularModel":
+        g = geometry
+        l, v, r2, nl = g._directions()
+        n = g.normal
+        nv = np.sum(n * v, axis=-1)
+        h = l + v
+        lh = np.sum(l * h, axis=-1) / np.sqrt(np.sum(h * h, axis=-1))
+        t_h = mf.tan2_about(h, n)
+        fres = mf.fresnel_dielectric(lh, ior)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            amp = fres * g.visibility / (4.0 * nv * r2)
+        hh, ww = g.shape_px
+        s = g.supersample
+        live = g.coverage & (nl > 0.0) & (nv > 0.0) & (amp > 0.0) & np.isfinite(amp) & np.isfinite(t_h)
+        idx = np.flatnonzero(live[:hh * s, :ww * s])
+
+        def crop(a: np.ndarray) -> np.ndarray:
+            """The contributing samples of a (H·s, W·s) array, flat, in pooling order."""
+            return a[:hh * s, :ww * s].ravel()[idx]
+
+        t_h, t_l, t_v = crop(t_h), crop(mf.tan2_about(l, n)), crop(mf.tan2_about(v, n))
+        log_amp = np.log(crop(amp)) + mf.log_beckmann_ndf(t_h, 1.0) + t_h
+        return cls(shape_px=(hh, ww), pixels=np.arange(hh * ww), pooling=g.pooling()[:, idx].tocsr(),
+                   log_amplitude=log_amp, tan2_h=t_h, tan2_lv_max=np.maximum(t_l, t_v), tan2_l=t_l, tan2_v=t_v)
+
+    def restrict(self, pixels: np.ndarray) -> "SpecularModel":
+        """The same model computing only ``pixels`` ((H, W) bool) and the samples they use."""
+        keep = np.flatnonzero(np.asarray(pixels, bool).ravel()[self.pixels])
+        pool = self.pooling[keep]
+        cols = np.unique(pool.indices)
+        return SpecularModel(shape_px=self.shape_px, pixels=self.pixels[keep], pooling=pool[:, cols].tocsr(),
+                             log_amplitude=self.log_amplitude[cols], tan2_h=self.tan2_h[cols],
+                             tan2_lv_max=self.tan2_lv_max[cols], tan2_l=self.tan2_l[cols], tan2_v=self.tan2_v[cols])
+
+    def samples(self, m: float) -> np.ndarray:
+        """Per-sample ``f_s (n·l) V / r²`` at Beckmann m."""
+        m = float(m)
+        with np.errstate(over="ignore", under="ignore"):
+            vals = np.exp(self.log_amplitude - self.tan2_h / (m * m) - 2.0 * math.log(m))
+        shadowed = np.flatnonzero(self.tan2_lv_max * (m * m * _LAMBDA_NEGLIGIBLE_A ** 2) > 1.0)
+        if shadowed.size:
+            vals[shadowed] *= mf.smith_g2_height_correlated(mf.smith_lambda_beckmann(self.tan2_l[shadowed], m),
+                                                            mf.smith_lambda_beckmann(self.tan2_v[shadowed], m))
+        return vals
+
+    def __call__(self, m: float) -> np.ndarray:
+        """(H, W) box-averaged specular image at Beckmann m (0 outside :attr:`pixels`)."""
+        out = np.zeros(self.shape_px[0] * self.shape_px[1])
+        out[self.pixels] = self.pooling @ self.samples(m)
+        return out.reshape(self.shape_px)
