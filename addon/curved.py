@@ -191,20 +191,20 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
                                      progress=_scaled(progress, 0.1, 0.85))
             # Samples per pixel from the lobe's width in pixels at the fitted m, for a quadrature
             # bias below QUADRATURE_BIAS (a highlight narrower than a pixel needs more).
-            needed = curved.supersample_for(curved.pixel_footprint(geom, fit["m"]), QUADRATURE_BIAS)
+            needed = curved.supersample_for(curved.pixel_footprint(geom, fit.m), QUADRATURE_BIAS)
             if supersample or needed <= s:
                 break
             s = needed
             # The first fit's bias is a few % at most: search near it.
-            search_bounds = (max(bounds[0], fit["m"] / 1.25), min(bounds[1], fit["m"] * 1.25))
+            search_bounds = (max(bounds[0], fit.m / 1.25), min(bounds[1], fit.m * 1.25))
         verify_rmse = None
         if verify:
-            report(progress, 0.9, f"verification render at m = {fit['m']:.5g}")
+            report(progress, 0.9, f"verification render at m = {fit.m:.5g}")
             t_verify = time.perf_counter()
-            check = main(lambda: render_luminance(scene, plan, obj, specular_material(fit["m"], ior)))
+            check = main(lambda: render_luminance(scene, plan, obj, specular_material(fit.m, ior)))
             seconds_verify = time.perf_counter() - t_verify
             renders += 1
-            verify_rmse = curved.verify(check, spec(fit["m"]))
+            verify_rmse = curved.verify(check, spec(fit.m))
             if verify_rmse > 3.0 * noise_target:
                 warnings.append(f"the verification render differs from the analytic model by {100 * verify_rmse:.1f} % "
                                 "of the peak (more than 3x the noise target); prefer --method render for this scene")
@@ -225,7 +225,7 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
                                  curvature_step=None, progress=_scaled(progress, 0.05, 0.95))
         renders = count[0]
         verify_rmse = None
-    report(progress, 1.0, f"m = {fit['m']:.5g} ({renders} renders)")
+    report(progress, 1.0, f"m = {fit.m:.5g} ({renders} renders)")
     return curved.make_result(fit, method=method, amplitude=amplitude, renders=renders,
                               seconds=time.perf_counter() - started, plan=plan.to_dict(),
                               verify_rmse_rel=verify_rmse, calibration=calibration, warnings=warnings,

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
@@ -34,27 +36,27 @@ def _fit(photo, shape, **kw):
                                                      ("cylinder", "line", 0.03), ("cylinder", "mask", 0.01)])
 def test_analytic_fit_recovers_m(shape, profile, m_true) -> None:
     _, fit = _fit(_photo(shape, m_true), shape, profile=profile)
-    assert fit["m"] == pytest.approx(m_true, rel=0.01)
-    assert 0 < fit["m_stderr"] < 0.01 * m_true
-    assert fit["coef"][0] == pytest.approx(3.0, rel=0.03)
+    assert fit.m == pytest.approx(m_true, rel=0.01)
+    assert 0 < fit.m_stderr < 0.01 * m_true
+    assert fit.coefficients["A"] == pytest.approx(3.0, rel=0.03)
 
 
 def test_diffuse_colour_does_not_bias_m() -> None:
     photo = _photo("sphere", 0.02, diffuse=0.2)
     meas, fit = _fit(photo, "sphere")
-    assert meas.has_diffuse_floor and fit["background"] == "diffuse"
-    assert fit["m"] == pytest.approx(0.02, rel=0.01)
+    assert meas.has_diffuse_floor and fit.background == "diffuse"
+    assert fit.m == pytest.approx(0.02, rel=0.01)
     # Ignoring the floor biases the fit: the test would catch a fit that does not model it.
     _, naive = _fit(photo, "sphere", background="none")
-    assert abs(naive["m"] / 0.02 - 1) > 3 * abs(fit["m"] / 0.02 - 1)
+    assert abs(naive.m / 0.02 - 1) > 3 * abs(fit.m / 0.02 - 1)
 
 
 def test_absolute_amplitude_with_a_white_reference() -> None:
     white = curved.white_reference(CAP)
     photo = _photo("sphere", 0.02, amplitude=1.0 / white)
     _, fit = _fit(photo, "sphere", amplitude="absolute", white=white)
-    assert fit["m"] == pytest.approx(0.02, rel=0.01)
-    assert fit["coef"][0] == pytest.approx(1.0 / white)
+    assert fit.m == pytest.approx(0.02, rel=0.01)
+    assert fit.coefficients["A"] == pytest.approx(1.0 / white)
     with pytest.raises(UrushiInputError, match="white reference"):
         _fit(photo, "sphere", amplitude="absolute")
 
@@ -62,20 +64,26 @@ def test_absolute_amplitude_with_a_white_reference() -> None:
 def test_misalignment_is_reported_and_optionally_corrected() -> None:
     photo = _photo("sphere", 0.02, shift=(1.5, -1.0))
     _, fit = _fit(photo, "sphere")
-    dx, dy = fit["misalignment_px"]
+    dx, dy = fit.misalignment_px
     assert dx == pytest.approx(1.5, abs=0.3) and dy == pytest.approx(-1.0, abs=0.3)
-    assert any("px apart" in w for w in fit["warnings"])
+    assert any("px apart" in w for w in fit.warnings)
     _, fixed = _fit(photo, "sphere", register=True)
-    assert fixed["shift_applied"]
-    assert abs(fixed["m"] / 0.02 - 1) < 0.03
-    assert abs(fixed["m"] / 0.02 - 1) < abs(fit["m"] / 0.02 - 1)
+    assert fixed.shift_applied
+    assert abs(fixed.m / 0.02 - 1) < 0.03
+    assert abs(fixed.m / 0.02 - 1) < abs(fit.m / 0.02 - 1)
 
 
 def test_result_dataclass_plot_and_calibration(tmp_path) -> None:
     from urushi.core.calibration import regression
 
     _, fit = _fit(_photo("cylinder", 0.02), "cylinder")
+    assert isinstance(fit, curved.ProfileFit) and fit.profile == "line"
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        fit.m = 1.0
+    assert set(fit.coefficients) == {"A", "B", "C"} and fit.coefficients["C"] == 0.0
+    assert "coef" not in fit.to_dict() and fit.to_dict()["m"] == fit.m
     res = curved.make_result(fit, method="analytic", amplitude="free", renders=2, seconds=0.1, plan={})
+    assert res.amplitude_fit == fit.coefficients["A"] and res.profile == fit.profile
     d = res.to_dict()
     assert {"m", "m_stderr", "R"} <= set(d)
     # R from the paper's calibration, inverse of eq. 13: m = -0.0023 + 0.0831 R (no intervals published)
@@ -168,6 +176,6 @@ def test_supersample_from_the_highlight_width_meets_its_bias() -> None:
         s = curved.supersample_for(rho, bias)
         g = shapes.exact_geometry(cap, "sphere", 0.02, s, meas.border_px)
         fit = curved.fit_profile(meas, g.specular_model(), xatol=1e-5)
-        errors[bias] = abs(fit["m"] / m_true - 1)
+        errors[bias] = abs(fit.m / m_true - 1)
         assert errors[bias] < bias, (s, errors[bias])
     assert errors[1e-3] < errors[1e-2]

@@ -38,11 +38,11 @@ from .measurement import (LUMA, PROFILES, Measurement, ProfileSampler, highlight
 from .plot import plot_profiles
 from .quadrature import QUADRATURE_BIAS_K, pixel_footprint, pixel_weights, supersample_for
 from .result import METHODS, CurvedFit, calibration_R, make_result, verify
-from .search import AMPLITUDES, BACKGROUNDS, M_BOUNDS, Evaluation, fit_profile, search_log_m
+from .search import AMPLITUDES, BACKGROUNDS, M_BOUNDS, Evaluation, ProfileFit, fit_profile, search_log_m
 from .specular import SpecularModel
 
 __all__ = ["AMPLITUDES", "BACKGROUNDS", "LUMA", "METHODS", "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K",
-           "CurvedFit", "Evaluation", "Geometry", "Measurement", "ProfileSampler", "SpecularModel",
+           "CurvedFit", "Evaluation", "Geometry", "Measurement", "ProfileFit", "ProfileSampler", "SpecularModel",
            "calibration_R", "fit_profile", "geometry_from_passes", "highlight_centre", "luminance",
            "make_result", "make_sampler", "pixel_footprint", "pixel_weights", "plot_profiles", "prepare",
            "search_log_m", "supersample_for", "verify", "white_reference"]

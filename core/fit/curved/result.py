@@ -8,7 +8,7 @@ from typing import Optional, Sequence
 import numpy as np
 
 from ...util.results import ResultMixin
-from .search import Evaluation
+from .search import Evaluation, ProfileFit
 
 METHODS = ("analytic", "render")
 
@@ -92,21 +92,19 @@ def calibration_R(m: float, calibration=None) -> tuple[Optional[float], Optional
     return float(pred.R), (tuple(float(v) for v in pred.interval) if pred.interval else None), list(pred.warnings)
 
 
-def make_result(fit: dict, *, method: str, amplitude: str, renders: int, seconds: float, plan: dict,
+def make_result(fit: ProfileFit, *, method: str, amplitude: str, renders: int, seconds: float, plan: dict,
                 verify_rmse_rel: Optional[float] = None, calibration=None, warnings: Sequence[str] = (),
                 seconds_verify: float = 0.0, supersample: int = 0) -> CurvedFit:
-    """Assemble :class:`CurvedFit` from :func:`fit_profile`'s output."""
-    R, interval, cal_warn = calibration_R(fit["m"], calibration)
-    coef = list(fit["coef"])
-    names = ["A"] + (["B"] if fit["background"] == "diffuse" else []) + (["C"] if fit["background"] == "offset" else [])
-    c = dict(zip(names, coef))
+    """Assemble :class:`CurvedFit` from :func:`~.search.fit_profile`'s :class:`~.search.ProfileFit`."""
+    R, interval, cal_warn = calibration_R(fit.m, calibration)
+    c = fit.coefficients
     return CurvedFit(
-        m=fit["m"], m_stderr=fit["m_stderr"], R=R, R_interval=interval, method=method, amplitude=amplitude,
-        background=fit["background"], profile=fit["profile_kind"], rmse=fit["rmse"], rmse_rel=fit["rmse_rel"],
-        amplitude_fit=float(c.get("A", 0.0)), diffuse_fit=float(c.get("B", 0.0)), offset_fit=float(c.get("C", 0.0)),
-        renders=int(renders), evaluations=fit["evaluations"], misalignment_px=tuple(fit["misalignment_px"]),
-        shift_applied=fit["shift_applied"], verify_rmse_rel=verify_rmse_rel, seconds=float(seconds), plan=dict(plan),
-        warnings=tuple(list(fit["warnings"]) + list(warnings) + cal_warn), seconds_verify=float(seconds_verify),
-        supersample=int(supersample),
-        profile_offsets_px=np.asarray(fit["offsets"]), profile_photo=np.asarray(fit["profile_photo"]),
-        profile_model=np.asarray(fit["profile_model"]), residuals=np.asarray(fit["residuals"]))
+        m=fit.m, m_stderr=fit.m_stderr, R=R, R_interval=interval, method=method, amplitude=amplitude,
+        background=fit.background, profile=fit.profile, rmse=fit.rmse, rmse_rel=fit.rmse_rel,
+        amplitude_fit=c["A"], diffuse_fit=c["B"], offset_fit=c["C"],
+        renders=int(renders), evaluations=fit.evaluations, misalignment_px=tuple(fit.misalignment_px),
+        shift_applied=fit.shift_applied, verify_rmse_rel=verify_rmse_rel, seconds=float(seconds), plan=dict(plan),
+        warnings=tuple(list(fit.warnings) + list(warnings) + cal_warn), seconds_verify=float(seconds_verify),
+        supersample=int(supersample), profile_offsets_px=np.asarray(fit.offsets_px),
+        profile_photo=np.asarray(fit.profile_photo), profile_model=np.asarray(fit.profile_model),
+        residuals=np.asarray(fit.residuals))

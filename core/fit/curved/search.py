@@ -24,6 +24,7 @@ BACKGROUNDS = ("auto", "diffuse", "offset", "none")
 #: Default search interval of m (the paper's curved objects: 0.025-0.030).
 M_BOUNDS = (1e-3, 0.3)
 
+
 @dataclass(frozen=True)
 class Evaluation(ResultMixin):
     """One evaluation of the search: m, the residual RMS and its linear coefficients."""
@@ -112,17 +113,115 @@ def _stderr_from_curvature(points: list[tuple[float, float]], m_hat: float, rss_
     return float(m_hat * math.sqrt(2.0 * s2 / curv))
 
 
+@dataclass(frozen=True)
+class ProfileFit(ResultMixin):
+    """What :func:`fit_profile` found (assembled into :class:`~.result.CurvedFit` by :func:`~.result.make_result`).
+
+    Attributes
+    ----------
+    m, m_stderr
+        Fitted Beckmann m and its standard error (curvature of the RSS in ln m).
+    rmse, rmse_rel
+        Residual RMS (photo units) and relative to ``amplitude_peak``.
+    coef
+        The linear coefficients at m, in the order A, then B (``diffuse``) or C (``offset``).
+    background, profile
+        The background model used (``auto`` resolved) and the profile kind (``line``/``mask``).
+    evaluations
+        Every evaluation of the search.
+    misalignment_px, shift_applied
+        Highlight centre of photo minus model (dx, dy) [px]; whether the photo was shifted.
+    offsets_px, profile_photo, profile_model, residuals
+        The compared profile: positions [px] (or pixel indices for ``mask``), photo, model, photo − model.
+    warnings
+        What the user should know.
+    amplitude_peak
+        Peak of ``A·S(m)`` on the profile (photo units).
+    """
+
+    m: float
+    m_stderr: float
+    rmse: float
+    rmse_rel: float
+    coef: np.ndarray = field(metadata={"json": False})
+    background: str
+    profile: str
+    evaluations: tuple[Evaluation, ...]
+    misalignment_px: tuple[float, float]
+    shift_applied: bool
+    offsets_px: np.ndarray = field(metadata={"json": False})
+    profile_photo: np.ndarray = field(metadata={"json": False})
+    profile_model: np.ndarray = field(metadata={"json": False})
+    residuals: np.ndarray = field(metadata={"json": False})
+    warnings: tuple[str, ...]
+    amplitude_peak: float
+
+    @property
+    def coefficients(self) -> dict[str, float]:
+        """``{"A": …, "B": …, "C": …}``: the coefficients the background uses, 0 for the others."""
+        names = ["A"] + (["B"] if self.background == "diffuse" else []) + (["C"] if self.background == "offset" else [])
+        return {"A": 0.0, "B": 0.0, "C": 0.0} | {k: float(v) for k, v in zip(names, self.coef)}
+
+
+def _resolve_background(measurement: Measurement, lambert: Optional[np.ndarray], amplitude: str, background: str,
+                        white: Optional[float]) -> str:
+    """Check the options and resolve ``background="auto"`` (see :func:`fit_profile`)."""
+    if amplitude not in AMPLITUDES:
+        raise UrushiInputError(f"amplitude {amplitude!r}: use one of {', '.join(AMPLITUDES)}")
+    if background not in BACKGROUNDS:
+        raise UrushiInputError(f"background {background!r}: use one of {', '.join(BACKGROUNDS)}")
+    if background == "auto":
+        background = ("diffuse" if lambert is not None else "offset") if measurement.has_diffuse_floor else "none"
+    if background == "diffuse" and lambert is None:
+        raise UrushiInputError("background 'diffuse' needs the Lambertian image of the scene; use 'offset'")
+    if amplitude == "absolute" and not (white and white > 0):
+        raise UrushiInputError("absolute amplitude needs the white reference value (photo normalized by a white standard)")
+    return background
+
+
+def _shifted(measurement: Measurement, shift_xy: Optional[tuple[float, float]]) -> Measurement:
+    """The measurement with the photo moved by ``-shift_xy`` (onto the model's highlight)."""
+    if shift_xy is None:
+        return measurement
+    back = (-shift_xy[1], -shift_xy[0])
+    image = ndimage.shift(np.where(measurement.valid, measurement.image, 0.0), back, order=1, mode="nearest")
+    valid = ndimage.shift(measurement.valid.astype(float), back, order=0, mode="constant") > 0.5
+    return dataclasses.replace(measurement, image=image, valid=valid)
+
+
+def _profile_sampler(meas: Measurement, profile: str, warnings: list[str]):
+    """The profile sampler; a line that crosses invalid (clipped) pixels falls back to the mask."""
+    sampler = make_sampler(meas, profile)
+    if sampler.kind == "line":
+        ok_line = ndimage.map_coordinates(meas.valid.astype(float), sampler.points.reshape(-1, 2).T, order=0)
+        if ok_line.min() < 0.5:
+            warnings.append("the profile line crosses invalid (clipped) pixels; fitting every valid pixel instead")
+            sampler = make_sampler(meas, "mask")
+    return sampler
+
+
+def _m_stderr(search: _Search, m_hat: float, rss: float, curvature_step: Optional[float]) -> float:
+    """σ_m from three cheap evaluations around m̂ (``curvature_step`` in ln m) or the search's own."""
+    n = search.y.size
+    if curvature_step:
+        points = [(m_hat * math.exp(k * curvature_step), search.solve(m_hat * math.exp(k * curvature_step))[0])
+                  for k in (-1, 1)] + [(m_hat, rss)]
+    else:
+        points = [(e.m, e.rmse ** 2 * n) for e in search.evaluations]
+    return _stderr_from_curvature(points, m_hat, rss, n - search.n_linear - 1)
+
+
 def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], *,
                 lambert: Optional[np.ndarray] = None, amplitude: str = "free", background: str = "auto",
                 profile: str = "line", white: Optional[float] = None, bounds: tuple[float, float] = M_BOUNDS,
                 xatol: float = 2e-3, register: bool = False, curvature_step: Optional[float] = 0.03,
-                progress: Optional[ProgressCallback] = None) -> dict:
-    """Fit m: search ln m with the linear coefficients in closed form (see module docstring).
+                progress: Optional[ProgressCallback] = None) -> ProfileFit:
+    """Fit m: search ln m with the linear coefficients in closed form (see :mod:`urushi.core.fit.curved`).
 
     Parameters
     ----------
     measurement
-        From :func:`prepare`.
+        From :func:`~.measurement.prepare`.
     model
         ``model(m)`` → (H, W) predicted specular image on the measurement's crop (photo
         pixels, light of 1 W/sr): numpy (analytic) or a render (render method).
@@ -145,39 +244,23 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
 
     Returns
     -------
-    dict
-        ``m``, ``m_stderr``, ``rmse``, ``rmse_rel``, coefficients, evaluations, misalignment,
-        profiles and warnings (assembled into :class:`CurvedFit` by the caller).
+    ProfileFit
+
+    Examples
+    --------
+    >>> fit = fit_profile(prepare(photo), geometry.specular_model())   # doctest: +SKIP
+    >>> fit.m, fit.m_stderr, fit.coefficients["A"]                      # doctest: +SKIP
     """
-    if amplitude not in AMPLITUDES:
-        raise UrushiInputError(f"amplitude {amplitude!r}: use one of {', '.join(AMPLITUDES)}")
-    if background not in BACKGROUNDS:
-        raise UrushiInputError(f"background {background!r}: use one of {', '.join(BACKGROUNDS)}")
     warnings: list[str] = []
-    if background == "auto":
-        background = ("diffuse" if lambert is not None else "offset") if measurement.has_diffuse_floor else "none"
-    if background == "diffuse" and lambert is None:
-        raise UrushiInputError("background 'diffuse' needs the Lambertian image of the scene; use 'offset'")
-    if amplitude == "absolute" and not (white and white > 0):
-        raise UrushiInputError("absolute amplitude needs the white reference value (photo normalized by a white standard)")
+    background = _resolve_background(measurement, lambert, amplitude, background, white)
 
     def run(shift_xy: Optional[tuple[float, float]]):
-        image, valid = measurement.image, measurement.valid
-        if shift_xy is not None:
-            back = (-shift_xy[1], -shift_xy[0])
-            image = ndimage.shift(np.where(valid, image, 0.0), back, order=1, mode="nearest")
-            valid = ndimage.shift(valid.astype(float), back, order=0, mode="constant") > 0.5
-        meas = dataclasses.replace(measurement, image=image, valid=valid)
-        sampler = make_sampler(meas, profile)
-        if sampler.kind == "line":
-            # Invalid (clipped) pixels must not enter the line.
-            ok_line = ndimage.map_coordinates(valid.astype(float), sampler.points.reshape(-1, 2).T, order=0)
-            if ok_line.min() < 0.5:
-                warnings.append("the profile line crosses invalid (clipped) pixels; fitting every valid pixel instead")
-                sampler = make_sampler(meas, "mask")
+        meas = _shifted(measurement, shift_xy)
+        sampler = _profile_sampler(meas, profile, warnings)
         # A SpecularModel evaluates only the pixels the profile reads (the line's few dozen).
         local = model.restrict(sampler.pixels_used()) if isinstance(model, SpecularModel) else model
-        search = _Search(y=sampler(image), lambert=None if background != "diffuse" else sampler(lambert),
+        search = _Search(y=sampler(meas.image),
+                         lambert=None if background != "diffuse" else sampler(lambert),
                          offset=background == "offset", fixed_amplitude=None if amplitude == "free" else 1.0 / white,
                          model=lambda m: sampler(local(m)))
         return sampler, search, search_log_m(lambda m: search.solve(m)[0], bounds, xatol, progress)
@@ -200,18 +283,12 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
     rss, coef, resid = search.solve(m_hat)
     if m_hat <= bounds[0] * 1.01 or m_hat >= bounds[1] / 1.01:
         warnings.append(f"m = {m_hat:.4g} is at the edge of the search interval {bounds}; widen --m-min/--m-max")
-    dof = y.size - search.n_linear - 1
-    if curvature_step:
-        points = [(m_hat * math.exp(k * curvature_step), search.solve(m_hat * math.exp(k * curvature_step))[0])
-                  for k in (-1, 1)] + [(m_hat, rss)]
-    else:
-        points = [(e.m, e.rmse ** 2 * y.size) for e in search.evaluations]
-    m_stderr = _stderr_from_curvature(points, m_hat, rss, dof)
+    m_stderr = _m_stderr(search, m_hat, rss, curvature_step)
     amp = float(np.max(np.abs(coef[0] * search.model(m_hat)))) or 1.0
     rmse = math.sqrt(rss / y.size)
-    return {"m": m_hat, "m_stderr": m_stderr, "rmse": rmse, "rmse_rel": rmse / amp, "coef": coef,
-            "background": background, "evaluations": tuple(search.evaluations),
-            "misalignment_px": offset_xy, "shift_applied": shifted, "profile_kind": sampler.kind,
-            "offsets": sampler.offsets_px if sampler.kind == "line" else np.arange(y.size, dtype=float),
-            "profile_photo": y, "profile_model": y - resid, "residuals": resid, "warnings": warnings,
-            "amplitude_peak": amp}
+    return ProfileFit(m=m_hat, m_stderr=m_stderr, rmse=rmse, rmse_rel=rmse / amp, coef=np.asarray(coef),
+                      background=background, profile=sampler.kind, evaluations=tuple(search.evaluations),
+                      misalignment_px=offset_xy, shift_applied=shifted,
+                      offsets_px=sampler.offsets_px if sampler.kind == "line" else np.arange(y.size, dtype=float),
+                      profile_photo=y, profile_model=y - resid, residuals=resid, warnings=tuple(warnings),
+                      amplitude_peak=amp)
