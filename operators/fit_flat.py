@@ -57,8 +57,8 @@ class URUSHI_OT_fit_flat(bpy.types.Operator):
             return {'CANCELLED'}
         props.has_result = True
         props.m, props.m_stderr, props.rmse = res.m, res.m_stderr, res.rmse
-        props.grid_i, props.E_min = res.grid_i or 0, res.E_min or 0.0
-        props.hwhm_px, props.implied_f0 = res.hwhm_px, res.implied_f0 or 0.0
+        props.grid_i, props.E_min = res.grid.grid_i or 0, res.grid.E_min or 0.0
+        props.hwhm_px, props.implied_f0 = res.region.hwhm_px, res.linear.implied_f0 or 0.0
         props.result_model = res.model
         props.warnings = " | ".join(res.warnings)
         props.result_json = json.dumps(res.to_dict())

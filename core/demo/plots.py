@@ -94,9 +94,9 @@ def hdr_profiles(runs: Sequence, path: Path) -> Path:
     fig, axes = _grid(len(runs))
     for ax, s in zip(axes, runs):
         f = s.fit
-        phi = np.degrees(f.profile_phi)
-        ax.semilogy(phi, f.profile.mean, "k.", ms=2.5, label="HDR profile")
-        ax.semilogy(phi, f.profile_fit, "r-", lw=1.2, label=f"Beckmann m = {f.m:.4g}")
+        phi = np.degrees(f.curves.profile_phi)
+        ax.semilogy(phi, f.curves.profile.mean, "k.", ms=2.5, label="HDR profile")
+        ax.semilogy(phi, f.curves.profile_fit, "r-", lw=1.2, label=f"Beckmann m = {f.m:.4g}")
         ax.set_title(f"{s.sample.name}: m = {f.m:.4g} (true {s.m_true:.4g})", fontsize=9)
         ax.set_xlabel("φ (degrees)", fontsize=8)
         ax.set_ylabel("relative to white", fontsize=8)
@@ -110,12 +110,12 @@ def grid_errors(runs: Sequence, path: Path) -> Path:
     fig, axes = _grid(len(runs))
     for ax, s in zip(axes, runs):
         f = s.fit
-        if f.grid_curve_i is None or len(f.grid_curve_i) == 0:
+        if f.grid.curve_i is None or len(f.grid.curve_i) == 0:
             ax.set_title(f"{s.sample.name}: no grid", fontsize=9)
             continue
-        ax.plot(f.grid_curve_i, f.grid_curve_E, "b-", lw=1)
-        ax.plot([f.grid_i], [f.E_min], "ro", ms=4)
-        ax.set_title(f"{s.sample.name}: i = {f.grid_i} → m = {f.grid_m:.4g}", fontsize=9)
+        ax.plot(f.grid.curve_i, f.grid.curve_E, "b-", lw=1)
+        ax.plot([f.grid.grid_i], [f.grid.E_min], "ro", ms=4)
+        ax.set_title(f"{s.sample.name}: i = {f.grid.grid_i} → m = {f.grid.grid_m:.4g}", fontsize=9)
         ax.set_xlabel("i (m = 1/i)", fontsize=8)
         ax.set_ylabel("E(i)", fontsize=8)
         ax.tick_params(labelsize=7)

@@ -32,7 +32,7 @@ def sample_rows(run: DemoRun) -> list[dict[str, Any]]:
         rows.append({"sample": s.sample.name, "imitates": s.sample.description,
                      "R true": s.R_true, "R recovered": s.roughness.R, "R error": _rel(s.roughness.R, s.R_true),
                      "m true": s.m_true, "m recovered": s.fit.m, "m ± (1σ)": s.fit.m_stderr,
-                     "m error": _rel(s.fit.m, s.m_true), "paper grid m = 1/i": s.fit.grid_m})
+                     "m error": _rel(s.fit.m, s.m_true), "paper grid m = 1/i": s.fit.grid.grid_m})
     return rows
 
 
@@ -139,9 +139,10 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s2.table([{"sample": s.sample.name, "frames": len(s.raw_files),
                "exposures (s)": f"{s.hdr_truth['exposures_s'][0]:.3g} … {s.hdr_truth['exposures_s'][-1]:.3g}",
                "clipped": f"{100 * s.clipped_fraction:.2f} %", "m true": s.m_true, "m recovered": s.fit.m,
-               "± (1σ)": s.fit.m_stderr, "error": _rel(s.fit.m, s.m_true), "grid i": s.fit.grid_i,
-               "E(i) min": s.fit.E_min, "HWHM (px)": s.fit.hwhm_px, "amplitude (F0)": s.fit.amplitude,
-               "floor": s.fit.offset} for s in run.samples])
+               "± (1σ)": s.fit.m_stderr, "error": _rel(s.fit.m, s.m_true), "grid i": s.fit.grid.grid_i,
+               "E(i) min": s.fit.grid.E_min, "HWHM (px)": s.fit.region.hwhm_px,
+               "amplitude (F0)": s.fit.linear.amplitude,
+               "floor": s.fit.linear.offset} for s in run.samples])
     s2.figure(figs["hdr_images"], "Merged HDR images, log10 luminance relative to the white standard", out)
     s2.figure(figs["hdr_profiles"], "HDR profiles (black) and Beckmann fits (red) against φ", out)
     s2.figure(figs["grid"], "E(i) of the paper's grid m = 1/i (eq. 12), minimum in red", out)

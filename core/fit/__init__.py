@@ -4,7 +4,8 @@
 (docs/design.md). The forward model of the capture is :mod:`.model`, the plots :mod:`.plots`.
 """
 
-from .flat import AMPLITUDE_MODES, CHANNELS, METHODS, FlatFit, fit_flat, load_intensity
+from .flat import AMPLITUDE_MODES, CHANNELS, METHODS, fit_flat, load_intensity
+from .flat_result import FlatFit
 from .model import MODELS, Capture
 
 __all__ = ["AMPLITUDE_MODES", "CHANNELS", "METHODS", "MODELS", "Capture", "FlatFit", "fit_flat", "load_intensity"]

@@ -40,19 +40,20 @@ def plot_profile(res: FlatFit, path: str | os.PathLike) -> Path:
     other models of the comparison (thin lines), as in the paper's Fig. 13."""
     fig = _figure()
     ax = fig.add_subplot(1, 1, 1)
-    phi = np.degrees(res.profile_phi)
-    prof = res.profile
+    phi = np.degrees(res.curves.profile_phi)
+    prof = res.curves.profile
     ax.errorbar(phi, prof.mean, yerr=np.nan_to_num(prof.sem), fmt="o", ms=2.5, color="black", lw=0.6,
                 label="HDR profile (bin mean ± s.e.)")
-    for name, pred in (res.comparison_fits or {}).items():
+    for name, pred in (res.curves.comparison_fits or {}).items():
         if name != res.model:
             ax.plot(phi, pred, lw=0.9, ls="--", label=f"{name} (free amplitude)")
-    ax.plot(phi, res.profile_fit, color="red", lw=1.6,
+    ax.plot(phi, res.curves.profile_fit, color="red", lw=1.6,
             label=f"{res.model}: m = {res.m:.5g} ± {res.m_stderr:.2g}")
     ax.set_xlabel("φ, angle from the specular peak (°)")
     ax.set_ylabel("intensity (image units)")
-    opts = [f"{res.amplitude_mode} amplitude", "offset" if res.offset else "no offset",
-            "light model" if res.light_model else "point light", "pixel footprint" if res.footprint else "point pixels"]
+    opts = [f"{res.amplitude_mode} amplitude", "offset" if res.linear.offset else "no offset",
+            "light model" if res.setup.light_model else "point light",
+            "pixel footprint" if res.setup.footprint else "point pixels"]
     ax.set_title(f"Flat fit, {res.method}: RMSE {res.rmse:.3g} ({', '.join(opts)})", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -64,12 +65,12 @@ def plot_grid(res: FlatFit, path: str | os.PathLike) -> Path:
     """E(i) of the paper's grid m = 1/i (eq. 12), with its minimum, as in Fig. 12."""
     fig = _figure()
     ax = fig.add_subplot(1, 1, 1)
-    ax.plot(res.grid_curve_i, res.grid_curve_E, "-o", ms=2.5, color="black", lw=0.8)
-    ax.plot([res.grid_i], [res.E_min], "o", color="red", ms=6,
-            label=f"minimum i = {res.grid_i} (m = {res.grid_m:.6g}), E = {res.E_min:.4g}")
+    ax.plot(res.grid.curve_i, res.grid.curve_E, "-o", ms=2.5, color="black", lw=0.8)
+    ax.plot([res.grid.grid_i], [res.grid.E_min], "o", color="red", ms=6,
+            label=f"minimum i = {res.grid.grid_i} (m = {res.grid.grid_m:.6g}), E = {res.grid.E_min:.4g}")
     ax.set_xlabel("i  (m = 1/i)")
     ax.set_ylabel("E = Σ w (I − f)²")
-    ax.set_yscale("log" if res.grid_curve_E.max() > 30 * max(res.E_min, 1e-300) else "linear")
+    ax.set_yscale("log" if res.grid.curve_E.max() > 30 * max(res.grid.E_min, 1e-300) else "linear")
     ax.set_title("Grid search of eq. 12", fontsize=9)
     ax.legend(fontsize=8)
     ax.grid(alpha=0.3)
@@ -81,6 +82,6 @@ def write_plots(res: FlatFit, folder: str | os.PathLike, stem: str = "fit_flat")
     """Write ``STEM_profile.png`` and (for Beckmann/GGX) ``STEM_grid.png`` into ``folder``."""
     folder = Path(folder)
     out = [plot_profile(res, folder / f"{stem}_profile.png")]
-    if res.grid_curve_i is not None and res.grid_i is not None and math.isfinite(res.E_min or math.nan):
+    if res.grid.curve_i is not None and res.grid.grid_i is not None and math.isfinite(res.grid.E_min or math.nan):
         out.append(plot_grid(res, folder / f"{stem}_grid.png"))
     return out

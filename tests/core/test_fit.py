@@ -38,8 +38,8 @@ def rel(a, b):
 def test_recovers_m_noiseless_and_grid(m):
     res = fit.fit_flat(cached(m), DEG, compare=False)
     assert rel(res.m, m) < 0.005, res.m
-    assert abs(res.grid_i - 1 / m) <= 1.0
-    assert res.m_stderr < 0.005 * m and res.refined
+    assert abs(res.grid.grid_i - 1 / m) <= 1.0
+    assert res.m_stderr < 0.005 * m and res.grid.refined
 
 
 @pytest.mark.parametrize("m", PAPER_M)
@@ -49,16 +49,16 @@ def test_recovers_m_with_noise_and_offset(m):
     assert rel(res.m, m) < 0.005, res.m
     # the standard error is honest: the error is within a few σ
     assert abs(res.m - m) < 5 * res.m_stderr + 1e-4 * m
-    assert abs(res.offset - 0.002 / m**2) < 5 * res.offset_stderr
+    assert abs(res.linear.offset - 0.002 / m**2) < 5 * res.linear.offset_stderr
 
 
 @pytest.mark.parametrize("m", [0.0015, 0.00287, 0.011236])
 def test_light_model_within_one_percent_and_bias_reported_without(m):
     img = cached(m, light_radius_m=LIGHT)
     on = fit.fit_flat(img, DEG, distance_m=1.16, light_radius_m=LIGHT, compare=False)
-    assert on.light_model and rel(on.m, m) < 0.01, on.m
+    assert on.setup.light_model and rel(on.m, m) < 0.01, on.m
     off = fit.fit_flat(img, DEG, distance_m=1.16, light_radius_m=LIGHT, light_model=False, compare=False)
-    assert not off.light_model and off.light_bias_estimate > 0
+    assert not off.setup.light_model and off.light_bias_estimate > 0
     assert any("light model off" in w for w in off.warnings)
     assert off.m > on.m  # the blur widens the lobe: m biased high
     if m < 0.003:
@@ -68,10 +68,10 @@ def test_light_model_within_one_percent_and_bias_reported_without(m):
 def test_grid_only_is_one_over_i_and_full_grid_agrees():
     img = cached(0.00287)
     g = fit.fit_flat(img, DEG, refine=False, compare=False)
-    assert g.m == 1.0 / g.grid_i and not g.refined
+    assert g.m == 1.0 / g.grid.grid_i and not g.grid.refined
     full = fit.fit_flat(img, DEG, refine=False, compare=False, grid_full=True)
-    assert full.grid_i == g.grid_i
-    assert full.grid_curve_i.size > 100 and full.E_min == pytest.approx(full.grid_curve_E.min())
+    assert full.grid.grid_i == g.grid.grid_i
+    assert full.grid.curve_i.size > 100 and full.grid.E_min == pytest.approx(full.grid.curve_E.min())
 
 
 def test_invariances():
@@ -87,7 +87,7 @@ def test_invariances():
 def test_paper_amplitude_absolute_eq10():
     img = cached(0.002222)  # amplitude 1: the image is eq. 10 itself
     res = fit.fit_flat(img, DEG, amplitude="paper", compare=False)
-    assert res.amplitude == 1.0 and res.amplitude_stderr is None
+    assert res.linear.amplitude == 1.0 and res.linear.amplitude_stderr is None
     assert rel(res.m, 0.002222) < 0.005
 
 
@@ -95,8 +95,8 @@ def test_physical_amplitude_gives_f0():
     img = cached(0.00287, size=256, physical=True, amplitude=0.04, ior=1.5)
     res = fit.fit_flat(img, DEG, amplitude="physical", compare=False)
     assert rel(res.m, 0.00287) < 0.005
-    assert res.implied_f0 == pytest.approx(0.04, rel=0.005)
-    assert res.implied_ior == pytest.approx(1.5, rel=0.005)
+    assert res.linear.implied_f0 == pytest.approx(0.04, rel=0.005)
+    assert res.linear.implied_ior == pytest.approx(1.5, rel=0.005)
 
 
 def test_variance_weights_and_invalid_pixels():
@@ -104,22 +104,22 @@ def test_variance_weights_and_invalid_pixels():
     img = cached(m, noise_gain=2e-3 / m**2, noise_rel=1e-4, seed=3, clip=0.8 / m**2)
     assert not img.valid.all()
     res = fit.fit_flat(img, DEG, compare=False)
-    assert res.weighted_by_variance
+    assert res.data.weighted_by_variance
     assert rel(res.m, m) < 0.005
-    assert 0.6 < res.chi2_reduced < 1.6
-    assert res.n_pixels < np.pi * res.fit_radius_px**2  # the clipped core was left out
+    assert 0.6 < res.linear.chi2_reduced < 1.6
+    assert res.data.n_pixels < np.pi * res.region.fit_radius_px**2  # the clipped core was left out
 
 
 def test_direct_2d_fit():
     res = fit.fit_flat(cached(0.00287, light_radius_m=LIGHT), DEG, light_radius_m=LIGHT, method="2d", compare=False)
     assert res.method == "2d" and rel(res.m, 0.00287) < 0.01
-    assert res.n_points == res.n_pixels > 500
+    assert res.data.n_points == res.data.n_pixels > 500
 
 
 def test_tilted_sample_and_offset_light():
     tilted = cached(0.00287, normal=(0.002, -0.001, 1.0))
     res = fit.fit_flat(tilted, DEG, compare=False)
-    assert abs(res.peak_x - 255.5) > 3 and rel(res.m, 0.00287) < 0.005
+    assert abs(res.region.peak_x - 255.5) > 3 and rel(res.m, 0.00287) < 0.005
     pos = (0.03, 0.0, 1.16)
     side = cached(0.00287, light_position_m=pos)
     res2 = fit.fit_flat(side, DEG, light_position_m=pos, compare=False)
@@ -141,7 +141,7 @@ def test_fit_ggx_model_and_phong():
     res = fit.fit_flat(cached(0.011236, size=256, model="ggx"), DEG, model="ggx", compare=False)
     assert res.model == "ggx" and rel(res.m, 0.011236) < 0.005
     ph = fit.fit_flat(cached(0.011236, size=256), DEG, model="phong", compare=False)
-    assert ph.grid_i is None and ph.m == pytest.approx(0.5 / 0.011236**2, rel=0.1)
+    assert ph.grid.grid_i is None and ph.m == pytest.approx(0.5 / 0.011236**2, rel=0.1)
 
 
 def test_input_forms_and_exr_round_trip(tmp_path):
@@ -156,6 +156,16 @@ def test_input_forms_and_exr_round_trip(tmp_path):
     d = json.loads(json.dumps(res.to_dict()))
     assert {"m", "m_stderr", "rmse", "grid_i", "E_min", "comparison"} <= set(d)
     assert "profile" not in d and "grid_curve_E" not in d
+    # The grouped result flattens to the fit-flat --json keys of before the grouping, in their order.
+    assert list(d) == JSON_KEYS
+    assert d["grid_i"] == res.grid.grid_i and d["hwhm_px"] == res.region.hwhm_px and d["channel"] == res.setup.channel
+
+
+JSON_KEYS = ["m", "m_stderr", "rmse", "E_min", "grid_i", "grid_m", "refined", "model", "amplitude_mode", "amplitude",
+             "amplitude_stderr", "offset", "offset_stderr", "implied_f0", "implied_ior", "chi2_reduced", "method",
+             "n_points", "n_pixels", "weighted_by_variance", "peak_x", "peak_y", "peak_source", "hwhm_px",
+             "fit_radius_px", "deg_per_px", "distance_m", "light_radius_m", "light_model", "footprint", "quadrature",
+             "channel", "comparison", "light_bias_estimate", "warnings"]
 
 
 @pytest.mark.parametrize("case,match", [
