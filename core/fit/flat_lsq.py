@@ -13,6 +13,7 @@ from typing import Any, Dict, List, Optional, Tuple
 
 import numpy as np
 
+from ..optics import microfacet as mf
 from . import model as fm
 from . import varpro
 from .profile import RadialProfile
@@ -155,13 +156,9 @@ def compare_models(prof: RadialProfile, tables: fm.Tables, offset: bool,
         k = 1 + prob.n_linear
         rmse = math.sqrt(e / float(np.sum(prob.w_norm)))
         aic = n * math.log(max(e, 1e-300) / n) + 2 * k
-        rows.append({"model": name, "parameter": p, "parameter_name": _PARAM_NAMES[name], "rmse": rmse, "aic": aic})
+        rows.append({"model": name, "parameter": p, "parameter_name": mf.LOBES[name].parameter_name, "rmse": rmse, "aic": aic})
         fits[name] = pred
     best = min(r["aic"] for r in rows)
     for r in rows:
         r["delta_aic"] = r["aic"] - best
     return rows, fits
-
-
-_PARAM_NAMES = {"beckmann": "m (eq. 10)", "ggx": "m (eq. 11)", "phong": "exponent m (eq. 8)",
-                "gaussian": "m (eq. 9), 1/rad²"}

@@ -36,7 +36,8 @@ from numpy.typing import ArrayLike
 from ..capture import geometry as geo
 from ..optics import microfacet as mf
 
-MODELS = ("beckmann", "ggx", "phong", "gaussian")
+#: The lobes a flat fit can use: the registry of :mod:`urushi.core.optics.microfacet`.
+MODELS = tuple(mf.LOBES)
 
 #: Table entries (samples × quadrature points) per chunk when building tables (bounds memory for big fits).
 _CHUNK_ENTRIES = 1_500_000
@@ -210,38 +211,16 @@ def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike
 
 def width_to_param(model: str, m_equiv: ArrayLike) -> np.ndarray:
     """Parameter of ``model`` whose lobe matches a Beckmann lobe of roughness ``m_equiv`` near
-    its peak: Beckmann/GGX ``m``; Phong ``1/(2m²)``; Gaussian ``1/(4m²)`` (θ = 2φ)."""
-    m = np.asarray(m_equiv, dtype=np.float64)
-    if model in ("beckmann", "ggx"):
-        return m
-    if model == "phong":
-        return 0.5 / (m * m)
-    if model == "gaussian":
-        return 0.25 / (m * m)
-    raise ValueError(f"model {model!r}: use one of {', '.join(MODELS)}")
+    its peak (:attr:`urushi.core.optics.microfacet.Lobe.from_width`): Beckmann/GGX ``m``;
+    Phong ``1/(2m²)``; Gaussian ``1/(4m²)`` (θ = 2φ)."""
+    return mf.get_lobe(model).from_width(np.asarray(m_equiv, dtype=np.float64))
 
 
 def lobe(model: str, tan2: np.ndarray, p: float, with_derivative: bool = False
          ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
-    """Lobe values g(tan²φ_h; p) and, optionally, ∂g/∂p (analytic)."""
-    if model == "beckmann":
-        g = mf.beckmann_paper(tan2, p)
-        return g, (mf.d_beckmann_paper_dm(tan2, p) if with_derivative else None)
-    if model == "ggx":
-        g = mf.ggx_paper(tan2, p)
-        return g, (mf.d_ggx_paper_dm(tan2, p) if with_derivative else None)
-    theta = 2.0 * np.arctan(np.sqrt(tan2))
-    if model == "phong":
-        g = mf.phong(theta, p)
-        if not with_derivative:
-            return g, None
-        with np.errstate(invalid="ignore"):
-            dg = g * mf.log_cos(theta)
-        return g, np.where(g == 0.0, 0.0, dg)
-    if model == "gaussian":
-        g = mf.gaussian_lobe(theta, p)
-        return g, (-theta * theta * g if with_derivative else None)
-    raise ValueError(f"model {model!r}: use one of {', '.join(MODELS)}")
+    """Lobe values g(tan²φ_h; p) of the registry's lobe ``model`` and, optionally, ∂g/∂p (analytic)."""
+    lb = mf.get_lobe(model)
+    return lb.paper(tan2, p), (lb.d_paper_dp(tan2, p) if with_derivative else None)
 
 
 def evaluate(model: str, tables: Tables, p: float, physical: bool = False, white_reflectance: float = 1.0,
@@ -249,16 +228,12 @@ def evaluate(model: str, tables: Tables, p: float, physical: bool = False, white
     """Quadrature average of the lobe (times the physical factor) per sample, and ∂/∂p."""
     g, dg = lobe(model, tables.tan2_h, p, with_derivative)
     if physical:
-        if model == "beckmann":
-            lam_l, lam_v = mf.smith_lambda_beckmann(tables.tan2_l, p), mf.smith_lambda_beckmann(tables.tan2_v, p)
-            dlam = (mf.d_smith_lambda_beckmann_dm(tables.tan2_l, p) + mf.d_smith_lambda_beckmann_dm(tables.tan2_v, p)
-                    if with_derivative else None)
-        elif model == "ggx":
-            lam_l, lam_v = mf.smith_lambda_ggx(tables.tan2_l, p), mf.smith_lambda_ggx(tables.tan2_v, p)
-            dlam = (mf.d_smith_lambda_ggx_dm(tables.tan2_l, p) + mf.d_smith_lambda_ggx_dm(tables.tan2_v, p)
-                    if with_derivative else None)
-        else:
+        lb = mf.get_lobe(model)
+        if not lb.microfacet:
             raise ValueError(f"the physical amplitude needs a microfacet model (beckmann or ggx), not {model!r}")
+        lam_l, lam_v = lb.smith_lambda(tables.tan2_l, p), lb.smith_lambda(tables.tan2_v, p)
+        dlam = (lb.d_smith_lambda_dp(tables.tan2_l, p) + lb.d_smith_lambda_dp(tables.tan2_v, p)
+                if with_derivative else None)
         g2 = mf.smith_g2_height_correlated(lam_l, lam_v)
         factor = tables.fresnel_ratio * tables.inv_cos / white_reflectance
         if with_derivative:

@@ -22,7 +22,8 @@ Mitsuba's Beckmann α (a Cycles roughness input ``r`` maps to ``α = r²``).
 from __future__ import annotations
 
 import math
-from typing import Literal
+from dataclasses import dataclass
+from typing import Callable, Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -111,17 +112,8 @@ def d_log_beckmann_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
     return -2.0 / m + 2.0 * t / (m * m * m)
 
 
-def d_beckmann_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """∂f/∂m of eq. 10, ``f · ∂log f/∂m``; 0 at φ = 90°."""
-    f = beckmann_paper(tan2, m)
-    with np.errstate(invalid="ignore"):
-        d = f * d_log_beckmann_paper_dm(tan2, m)
-    return np.where(f == 0.0, 0.0, d)
 
 
-def d_beckmann_ndf_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """∂D/∂m of the normalized Beckmann NDF."""
-    return d_beckmann_paper_dm(tan2, m) / math.pi
 
 
 # --------------------------------------------------------------------------- GGX
@@ -153,9 +145,6 @@ def d_log_ggx_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
     return 2.0 / m - 4.0 * m / (m * m + t)
 
 
-def d_ggx_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """∂f/∂m of eq. 11."""
-    return ggx_paper(tan2, m) * d_log_ggx_paper_dm(tan2, m)
 
 
 # --------------------------------------------------------------------------- empirical lobes
@@ -297,6 +286,127 @@ def ior_from_f0(f0: ArrayLike) -> np.ndarray:
     return (1.0 + s) / (1.0 - s)
 
 
+# --------------------------------------------------------------------------- the lobe registry
+
+def _theta_mirror(tan2: ArrayLike) -> np.ndarray:
+    """θ = 2φ_h: mirror direction vs. view for co-located light and camera (eq. 8–9's angle)."""
+    return 2.0 * np.arctan(np.sqrt(_f64(tan2)))
+
+
+def _beckmann_m_free(tan2: ArrayLike) -> np.ndarray:
+    """The m-free part of ``log_beckmann_paper``: ``2 log(1 + tan²)``."""
+    return 2.0 * np.log1p(_f64(tan2))
+
+
+def _beckmann_m_part(tan2: ArrayLike, m: float) -> np.ndarray:
+    """The rest, ``−tan²/m² − 2 log m``: one multiply-add per sample for each new m."""
+    return -_f64(tan2) / (m * m) - 2.0 * math.log(m)
+
+
+def _no_m_free(tan2: ArrayLike) -> np.ndarray:
+    return np.zeros_like(_f64(tan2))
+
+
+@dataclass(frozen=True)
+class Lobe:
+    """One specular lobe of the paper (eq. 8–11): everything a fit needs, in one place.
+
+    Attributes
+    ----------
+    name, parameter_name
+        Registry key and the parameter's meaning (for reports).
+    log_paper, d_log_paper_dp
+        ``log f(tan²φ_h; p)`` of the paper's formula (no 1/π, peak ``1/m²`` for Beckmann
+        and GGX) and its ∂/∂p.
+    from_width
+        The parameter whose lobe matches a Beckmann lobe of RMS slope ``m`` near its peak
+        (Beckmann/GGX: m; Phong ``1/(2m²)``; Gaussian ``1/(4m²)``, with θ = 2φ_h).
+    smith_lambda, d_smith_lambda_dp
+        Smith Λ(tan²θ; p) and ∂Λ/∂p of the microfacet lobes; ``None`` for the empirical ones.
+    lambda_negligible
+        Below this ``p² tan²θ``, Λ < 1e-18 and G = 1 to double precision (fast paths skip it):
+        Beckmann ``Λ ≈ e^(−a²)/(4a³√π)`` with ``a = 1/(p tanθ)`` ≥ 6; GGX ``Λ ≈ p² tan²θ / 4``.
+    m_free, m_part
+        ``log_paper = m_free(tan²) + m_part(tan², p)``: a fit evaluating many p on fixed
+        samples computes ``m_free`` once (Beckmann: all the logs).
+
+    Examples
+    --------
+    >>> lobe = LOBES["ggx"]
+    >>> round(float(lobe.paper(0.0, 0.1)), 9)          # peak 1/m²
+    100.0
+    >>> round(float(LOBES["phong"].from_width(0.1)), 9)
+    50.0
+    """
+
+    name: str
+    parameter_name: str
+    log_paper: Callable[[ArrayLike, float], np.ndarray]
+    d_log_paper_dp: Callable[[ArrayLike, float], np.ndarray]
+    from_width: Callable[[ArrayLike], np.ndarray]
+    smith_lambda: Optional[Callable[[ArrayLike, float], np.ndarray]] = None
+    d_smith_lambda_dp: Optional[Callable[[ArrayLike, float], np.ndarray]] = None
+    lambda_negligible: float = 0.0
+    m_free: Callable[[ArrayLike], np.ndarray] = _no_m_free
+    m_part: Optional[Callable[[ArrayLike, float], np.ndarray]] = None
+
+    @property
+    def microfacet(self) -> bool:
+        """Whether the lobe is a microfacet NDF with a Smith term (Beckmann, GGX)."""
+        return self.smith_lambda is not None
+
+    def paper(self, tan2: ArrayLike, p: float) -> np.ndarray:
+        """The paper's lobe ``f`` (0 where its log is −inf)."""
+        return np.exp(self.log_paper(tan2, p))
+
+    def d_paper_dp(self, tan2: ArrayLike, p: float) -> np.ndarray:
+        """∂f/∂p = f · ∂log f/∂p, 0 where f = 0."""
+        f = self.paper(tan2, p)
+        with np.errstate(invalid="ignore"):
+            d = f * self.d_log_paper_dp(tan2, p)
+        return np.where(f == 0.0, 0.0, d)
+
+    def log_ndf(self, tan2: ArrayLike, p: float) -> np.ndarray:
+        """Log of the normalized NDF (``f/π``, ``∫ D cos θ dω = 1``) of a microfacet lobe."""
+        return self.log_paper(tan2, p) - _LOG_PI
+
+    def log_ndf_m_part(self, tan2: ArrayLike, p: float) -> np.ndarray:
+        """The part of ``log_ndf = m_free + log_ndf_m_part − log π`` a fit recomputes for each p."""
+        return self.m_part(tan2, p) if self.m_part is not None else self.log_paper(tan2, p)
+
+
+def _theta2_mirror(tan2: ArrayLike) -> np.ndarray:
+    th = _theta_mirror(tan2)
+    return th * th
+
+
+def _phong_log(tan2: ArrayLike, p: float) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return p * log_cos(_theta_mirror(tan2))
+
+
+LOBES: dict[str, Lobe] = {
+    "beckmann": Lobe("beckmann", "m (eq. 10)", log_beckmann_paper, d_log_beckmann_paper_dm, _f64,
+                     smith_lambda_beckmann, d_smith_lambda_beckmann_dm, 1.0 / 36.0, _beckmann_m_free, _beckmann_m_part),
+    "ggx": Lobe("ggx", "m (eq. 11)", log_ggx_paper, d_log_ggx_paper_dm, _f64,
+                smith_lambda_ggx, d_smith_lambda_ggx_dm, 4e-18),
+    "phong": Lobe("phong", "exponent m (eq. 8)", _phong_log, lambda t, p: log_cos(_theta_mirror(t)),
+                  lambda m: 0.5 / (_f64(m) * _f64(m))),
+    "gaussian": Lobe("gaussian", "m (eq. 9), 1/rad²", lambda t, p: -p * _theta_mirror(t) * _theta_mirror(t),
+                     lambda t, p: -_theta2_mirror(t), lambda m: 0.25 / (_f64(m) * _f64(m))),
+}
+
+
+def get_lobe(name: str, microfacet: bool = False) -> Lobe:
+    """The registered lobe ``name``; ``microfacet=True`` refuses the empirical ones (ValueError)."""
+    lobe = LOBES.get(name)
+    if lobe is None:
+        raise ValueError(f"model {name!r}: use one of {', '.join(LOBES)}")
+    if microfacet and not lobe.microfacet:
+        raise ValueError(f"{name!r} is not a microfacet distribution: use beckmann or ggx")
+    return lobe
+
+
 # --------------------------------------------------------------------------- full BRDF
 
 def cook_torrance_specular(n: ArrayLike, l: ArrayLike, v: ArrayLike, m: ArrayLike, ior: ArrayLike,
@@ -313,8 +423,8 @@ def cook_torrance_specular(n: ArrayLike, l: ArrayLike, v: ArrayLike, m: ArrayLik
     ior
         Relative index of refraction for the exact dielectric Fresnel ``F(l·h)``.
     distribution
-        ``"beckmann"`` or ``"ggx"``. ``D`` is the *normalized* NDF (with 1/π), ``G`` the
-        height-correlated Smith term of the same distribution.
+        A microfacet lobe of :data:`LOBES` (``"beckmann"`` or ``"ggx"``). ``D`` is the
+        *normalized* NDF (with 1/π), ``G`` the height-correlated Smith term of the same lobe.
 
     Returns
     -------
@@ -338,14 +448,9 @@ def cook_torrance_specular(n: ArrayLike, l: ArrayLike, v: ArrayLike, m: ArrayLik
     nv = np.sum(n * v, axis=-1)
     lh = np.sum(l * h_unit, axis=-1)
     t_h, t_l, t_v = tan2_about(h, n), tan2_about(l, n), tan2_about(v, n)
-    if distribution == "beckmann":
-        d = beckmann_ndf(t_h, m)
-        g = smith_g2_height_correlated(smith_lambda_beckmann(t_l, m), smith_lambda_beckmann(t_v, m))
-    elif distribution == "ggx":
-        d = ggx_ndf(t_h, m)
-        g = smith_g2_height_correlated(smith_lambda_ggx(t_l, m), smith_lambda_ggx(t_v, m))
-    else:
-        raise ValueError(f"distribution {distribution!r}: use 'beckmann' or 'ggx'")
+    lobe = get_lobe(distribution, microfacet=True)
+    d = np.exp(lobe.log_ndf(t_h, m))
+    g = smith_g2_height_correlated(lobe.smith_lambda(t_l, m), lobe.smith_lambda(t_v, m))
     f = fresnel_dielectric(lh, ior)
     with np.errstate(divide="ignore", invalid="ignore"):
         out = f * d * g / (4.0 * nl * nv)

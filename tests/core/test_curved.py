@@ -116,20 +116,36 @@ def test_prepare_errors() -> None:
         curved.prepare(np.ones((20, 20)), np.zeros((20, 20), bool))
 
 
-def _reference_samples(g, m: float) -> np.ndarray:
+def _reference_samples(g, m: float, lobe: str = "beckmann") -> np.ndarray:
     """Per-sample f_s (n·l) V / r² straight from core.optics.microfacet.cook_torrance_specular."""
     from urushi.core.optics import microfacet as mf
 
     l, v, r2, nl = g._directions()
-    fs = mf.cook_torrance_specular(g.normal, l, v, m, 1.5)
+    fs = mf.cook_torrance_specular(g.normal, l, v, m, 1.5, distribution=lobe)
     return np.where(g.coverage, fs * np.maximum(nl, 0.0) * g.visibility / r2, 0.0)
 
 
+@pytest.mark.parametrize("lobe", ["beckmann", "ggx"])
 @pytest.mark.parametrize("m", [0.003, 0.02, 1.5])   # 1.5: the Smith term is far from 1
-def test_specular_model_equals_cook_torrance(m) -> None:
+def test_specular_model_equals_cook_torrance(m, lobe) -> None:
     g = shapes.exact_geometry(CAP, "sphere", 0.02, 3, (50, 50, 70, 70))
-    ref = g.pixel_mean(_reference_samples(g, m))
-    assert np.max(np.abs(g.specular_model()(m) - ref)) <= 1e-12 * ref.max()
+    ref = g.pixel_mean(_reference_samples(g, m, lobe))
+    assert np.max(np.abs(g.specular_model(lobe=lobe)(m) - ref)) <= 1e-12 * ref.max()
+
+
+def test_curved_fit_runs_with_ggx() -> None:
+    # A GGX photo: the GGX model recovers its m; the Beckmann model (the default) does not fit it as well.
+    g = shapes.exact_geometry(CAP, "sphere", 0.02, 4)
+    photo = 3.0 * g.specular(0.02, lobe="ggx")
+    photo = photo + np.random.default_rng(1).normal(0.0, 0.003 * photo.max(), photo.shape)
+    meas = curved.prepare(photo)
+    local = shapes.exact_geometry(CAP, "sphere", 0.02, 4, meas.border_px)
+    ggx = curved.fit_profile(meas, local.specular_model(lobe="ggx"))
+    beckmann = curved.fit_profile(meas, local.specular_model())
+    assert ggx.m == pytest.approx(0.02, rel=0.01) and local.specular_model(lobe="ggx").lobe == "ggx"
+    assert ggx.rmse < 0.5 * beckmann.rmse
+    with pytest.raises(ValueError, match="not a microfacet"):
+        local.specular_model(lobe="phong")
 
 
 def test_restricted_model_computes_only_its_pixels() -> None:

@@ -206,3 +206,26 @@ def test_forward_model_finite_everywhere(m, radius, rho, model):
     p = float(fm.width_to_param(model, m))
     val, dval = fm.evaluate(model, t, p, physical=model in ("beckmann", "ggx"), with_derivative=True)
     assert np.all(np.isfinite(val)) and np.all(val >= 0) and np.all(np.isfinite(dval))
+
+
+PAPER_GRID = dict(amplitude="paper", refine=False, footprint=False, compare=False)
+
+
+@pytest.mark.parametrize("i_paper", [349, 89, 437])
+def test_paper_grid_procedure_reproduces_the_papers_i(i_paper):
+    """docs/fit.md: --amplitude paper --grid-only --no-footprint is the paper's eq. 12 procedure."""
+    m = 1.0 / i_paper
+    own_model = cached(m, 256, footprint=False)          # the paper's model: the lobe at pixel centres
+    assert fit.fit_flat(own_model, DEG, **PAPER_GRID).grid.grid_i == i_paper
+    assert 1e-4 < rel(fit.fit_flat(own_model, DEG, compare=False).m, m) < 4e-3   # the default differs
+    camera = cached(m, 256)                              # pixel-area integration
+    assert rel(fit.fit_flat(camera, DEG, compare=False).m, m) < 5e-4
+    assert abs(fit.fit_flat(camera, DEG, **PAPER_GRID).grid.grid_i - i_paper) <= 1
+
+
+def test_paper_grid_procedure_is_biased_by_a_finite_light():
+    m = 1.0 / 437
+    img = cached(m, light_radius_m=LIGHT, noise_rel=0.002, seed=1)
+    paper = fit.fit_flat(img, DEG, light_radius_m=LIGHT, light_model=False, **PAPER_GRID)
+    default = fit.fit_flat(img, DEG, light_radius_m=LIGHT, compare=False)
+    assert rel(default.m, m) < 1e-3 and paper.m / m - 1 > 0.10

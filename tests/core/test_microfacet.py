@@ -110,10 +110,9 @@ def test_fresnel():
 
 
 @pytest.mark.parametrize("fn,dfn", [(mf.log_beckmann_paper, mf.d_log_beckmann_paper_dm),
-                                    (mf.beckmann_paper, mf.d_beckmann_paper_dm),
-                                    (mf.beckmann_ndf, mf.d_beckmann_ndf_dm),
+                                    (mf.beckmann_paper, mf.LOBES["beckmann"].d_paper_dp),
                                     (mf.log_ggx_paper, mf.d_log_ggx_paper_dm),
-                                    (mf.ggx_paper, mf.d_ggx_paper_dm),
+                                    (mf.ggx_paper, mf.LOBES["ggx"].d_paper_dp),
                                     (mf.smith_lambda_beckmann, mf.d_smith_lambda_beckmann_dm),
                                     (mf.smith_lambda_ggx, mf.d_smith_lambda_ggx_dm)])
 @pytest.mark.parametrize("m", [0.002, 0.05, 0.5])
@@ -164,9 +163,9 @@ def test_cook_torrance_white_furnace_energy_bound():
 def test_everything_finite_over_the_valid_range(m, phi):
     t = tan2_of(phi)
     for fn in (mf.beckmann_paper, mf.beckmann_ndf, mf.ggx_paper, mf.ggx_ndf,
-               mf.smith_g1_beckmann, mf.smith_g1_ggx, mf.d_beckmann_paper_dm, mf.d_ggx_paper_dm):
+               mf.smith_g1_beckmann, mf.smith_g1_ggx, mf.LOBES["beckmann"].d_paper_dp, mf.LOBES["ggx"].d_paper_dp):
         val = fn(t, m)
-        assert np.isfinite(val) and val >= 0 or fn in (mf.d_beckmann_paper_dm, mf.d_ggx_paper_dm)
+        assert np.isfinite(val) and val >= 0 or fn in (mf.LOBES["beckmann"].d_paper_dp, mf.LOBES["ggx"].d_paper_dp)
         assert np.isfinite(val)
     lb = mf.log_beckmann_paper(t, m)
     # (1+t)² e^{-t/m²} peaks at t = 0 for m ≤ 1/√2, at t = 2m² − 1 above
@@ -183,3 +182,36 @@ def test_beckmann_log_domain_accuracy_near_peak(m, u):
     t = (u * m) ** 2
     expect = (1 + t) ** 2 * math.exp(-u * u)
     assert mf.beckmann_paper(t, m) * m * m == pytest.approx(expect, rel=1e-12)
+
+
+# --------------------------------------------------------------------------- the lobe registry
+
+@pytest.mark.parametrize("name", list(mf.LOBES))
+def test_registry_lobe_derivative_and_width(name) -> None:
+    lobe = mf.LOBES[name]
+    p = float(lobe.from_width(0.02))
+    t = np.array([0.0, 1e-6, 1e-4, 4e-4, 1e-3])
+    # ∂f/∂p against a central difference in p.
+    h = 1e-6 * p
+    fd = (lobe.paper(t, p + h) - lobe.paper(t, p - h)) / (2 * h)
+    assert np.allclose(lobe.d_paper_dp(t, p), fd, rtol=1e-6, atol=1e-9 * np.abs(fd).max())
+    # from_width: the log lobe falls like Beckmann's (−tan²/m²) near the peak; GGX keeps the
+    # paper's m (eq. 11), whose log falls twice as fast there (−2 tan²/m²).
+    tiny = 1e-8
+    slope = (lobe.log_paper(tiny, p) - lobe.log_paper(0.0, p)) / tiny
+    assert slope == pytest.approx((2.0 if name == "ggx" else 1.0) * (-1.0 / 0.02 ** 2 + 2.0), rel=2e-3)
+
+
+@pytest.mark.parametrize("name", ["beckmann", "ggx"])
+def test_registry_split_and_smith_shortcut(name) -> None:
+    lobe = mf.get_lobe(name, microfacet=True)
+    t = np.geomspace(1e-8, 1e3, 40)
+    for m in (1e-4, 0.02, 0.9):
+        split = lobe.m_free(t) + lobe.log_ndf_m_part(t, m) - math.log(math.pi)
+        assert np.allclose(split, lobe.log_ndf(t, m), rtol=1e-13, atol=1e-12)
+        # Below the threshold the Smith term is 1 to double precision (fast paths skip it).
+        edge = lobe.lambda_negligible / (m * m)
+        assert float(lobe.smith_lambda(np.array([edge]), m)[0]) < 1e-17
+    assert mf.LOBES["beckmann"].microfacet and not mf.LOBES["phong"].microfacet
+    with pytest.raises(ValueError, match="use one of"):
+        mf.get_lobe("cauchy")

@@ -77,13 +77,13 @@ class Geometry(ResultMixin):
         v = to_v / np.linalg.norm(to_v, axis=-1, keepdims=True)
         return l, v, r2, np.sum(self.normal * l, axis=-1)
 
-    def specular_model(self, ior: float = 1.5) -> SpecularModel:
+    def specular_model(self, ior: float = 1.5, lobe: str = "beckmann") -> SpecularModel:
         """The specular image as a function of m, with every m-independent term computed once."""
-        return SpecularModel.from_geometry(self, ior)
+        return SpecularModel.from_geometry(self, ior, lobe)
 
-    def specular(self, m: float, ior: float = 1.5) -> np.ndarray:
+    def specular(self, m: float, ior: float = 1.5, lobe: str = "beckmann") -> np.ndarray:
         """(H, W) specular radiance ``f_s(m) (n·l) V / r²`` (light of 1 W/sr), box-averaged."""
-        return self.specular_model(ior)(m)
+        return self.specular_model(ior, lobe)(m)
 
     def lambert(self) -> np.ndarray:
         """(H, W) radiance of a white Lambertian surface, ``(n·l) V / (π r²)``, box-averaged."""
