@@ -58,6 +58,7 @@ def run(plot_dir: Path, repeats: int) -> str:
         t, res = _time(lambda: fit.fit_flat(img, DEG, compare=False), max(repeats, 3))
         target_rows.append(f"| {m:g} | {100 * (res.m / m - 1):+.3f} | {1000 * t:.1f} |")
     tc, _ = _time(lambda: fit.fit_flat(images[0.00287], DEG, light_radius_m=LIGHT, compare=True), repeats)
+    ratio_rows = _light_model_ratio(images, max(repeats, 5))
     _plot(plot_dir / "fit_error_vs_time.png", errs, times)
     lines = [
         "## Flat fit (`bench_fit`)", "",
@@ -69,9 +70,30 @@ def run(plot_dir: Path, repeats: int) -> str:
         "Speed target (issue 5): peak + profile + refined fit, 512², point light, default options (footprint on):", "",
         "| true m | error (%) | time (ms) |", "|---|---|---|", *target_rows, "",
         f"Model comparison (4 models, light model on, m = 0.00287) adds: total {1000 * tc:.0f} ms.", "",
+        "Light-model path / light-off path (issue 17 target ≤ 2×), same image, interleaved rounds, medians:", "",
+        "| true m | light off (ms) | light model (ms) | ratio | light points × footprint |", "|---|---|---|---|---|",
+        *ratio_rows, "",
         "![error vs time](benchmarks/fit_error_vs_time.png)", "",
     ]
     return "\n".join(lines)
+
+
+def _light_model_ratio(images, rounds: int) -> list:
+    """Time of the light-model fit over the light-off fit on the same image, rounds interleaved."""
+    rows = []
+    for m in (0.0015, 0.00287):
+        off_t, on_t = [], []
+        for _ in range(rounds):
+            t_off, _ = _time(lambda: fit.fit_flat(images[m], DEG, light_radius_m=LIGHT, light_model=False,
+                                                  compare=False), 1)
+            t_on, res = _time(lambda: fit.fit_flat(images[m], DEG, light_radius_m=LIGHT, compare=False), 1)
+            off_t.append(t_off)
+            on_t.append(t_on)
+        q = res.setup.quadrature
+        off, on = statistics.median(off_t), statistics.median(on_t)
+        rows.append(f"| {m:g} | {1000 * off:.0f} | {1000 * on:.0f} | {on / off:.2f} | "
+                    f"{q['light_rings'] * q['light_angles']} × {q['footprint']}² |")
+    return rows
 
 
 def _plot(path: Path, errs, times) -> None:

@@ -50,6 +50,10 @@ _PROFILE_DIRECTIONS = np.radians([45.0, 135.0, 225.0, 315.0])
 
 _SQRT_2LN2 = math.sqrt(2.0 * math.log(2.0))
 
+#: The light rule of the coarse width scan when the fit's own rule is larger (light model on):
+#: one ring of 4 points, which already gets the light blur's variance right (model.quadrature_orders).
+SCOUT_QUADRATURE = fm.Quadrature(footprint=2, light_rings=1, light_angles=4)
+
 # --------------------------------------------------------------------------- input
 
 def _combine(arr: Any, coef: Tuple[float, float, float]) -> np.ndarray:
@@ -200,7 +204,13 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
     problem = Problem(prof.mean, prof.weight, tables, model, amplitude, offset, white_reflectance)
 
     report(progress, 0.3, "grid search (eq. 12)")
-    m_prof, scan_m = _search_width(problem, math.sqrt(2.0) * setup.sigma_int * capture.rad_per_px, pk)
+    scout = None
+    if setup.quad.light_rings * setup.quad.light_angles > SCOUT_QUADRATURE.light_rings * SCOUT_QUADRATURE.light_angles:
+        # Scan with 4 light points (they get the blur's variance right), refine with the full rule.
+        scout_tables = fm.build_tables(capture, px, py, normal, dataclasses.replace(SCOUT_QUADRATURE,
+                                       footprint=min(setup.quad.footprint, 2)), physical, ior)
+        scout = Problem(prof.mean, prof.weight, scout_tables, model, amplitude, offset, white_reflectance)
+    m_prof, scan_m = _search_width(problem, math.sqrt(2.0) * setup.sigma_int * capture.rad_per_px, pk, scout)
     grid = _grid_search(problem, m_prof, scan_m, grid_full, refine)
 
     report(progress, 0.6, "refining")
@@ -321,10 +331,11 @@ def _fit_region(pk: Peak, w: int, h: int, fit_radius_px: Optional[float], bin_px
     return r_fit, bin_w
 
 
-def _search_width(problem: Problem, m0: float, pk: Peak) -> Tuple[float, np.ndarray]:
-    """Coarse scan then Brent around the width guess ``m0``; (m, scanned m)."""
+def _search_width(problem: Problem, m0: float, pk: Peak, scout: Optional[Problem] = None) -> Tuple[float, np.ndarray]:
+    """Coarse scan (on ``scout`` if given) then Brent around the width guess ``m0``; (m, scanned m)."""
     try:
-        m_prof, scan_m, _ = coarse_then_brent(problem, max(m0 / 4.0, M_SEARCH[0]), min(4.0 * m0, M_SEARCH[1]))
+        m_prof, scan_m, _ = coarse_then_brent(problem, max(m0 / 4.0, M_SEARCH[0]), min(4.0 * m0, M_SEARCH[1]),
+                                              scout=scout)
     except AtBound as exc:
         raise UrushiInputError(
             f"the fit ran to m = {exc.m:.3g}, the end of the searchable range: the highlight does not determine m "

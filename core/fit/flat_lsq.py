@@ -30,9 +30,11 @@ class Problem:
         self.offset, self.white = offset, white_reflectance
         self.w_norm = weights / weights.mean()
         self.n_linear = (0 if self.paper else 1) + (1 if offset else 0)
+        # The lobe's m-free logs, once: each evaluation is then one multiply-add and exp per entry.
+        self.m_free = mf.get_lobe(model).m_free(tables.tan2_h)
 
     def shape(self, p: float, derivative: bool = False):
-        return fm.evaluate(self.model, self.tables, p, self.physical, self.white, derivative)
+        return fm.evaluate(self.model, self.tables, p, self.physical, self.white, derivative, self.m_free)
 
     def solve(self, p: float) -> Tuple[float, float, float, np.ndarray, np.ndarray]:
         """Amplitude, offset, E = Σ w̃ r², shape values and prediction at parameter p."""
@@ -79,14 +81,21 @@ M_SEARCH = (5e-6, 2.0)
 
 
 def coarse_then_brent(problem: Problem, m_lo: float, m_hi: float, n: int = 25,
-                       hard: Tuple[float, float] = M_SEARCH) -> Tuple[float, np.ndarray, np.ndarray]:
+                       hard: Tuple[float, float] = M_SEARCH, scout: Optional[Problem] = None
+                       ) -> Tuple[float, np.ndarray, np.ndarray]:
     """Geometric scan of the Beckmann-equivalent width, widened until the minimum is
-    interior, then Brent between the scan neighbours. Returns (m, scan m, scan E)."""
+    interior, then Brent between the scan neighbours. Returns (m, scan m, scan E).
+
+    ``scout``: a cheaper problem on the same samples (fewer light points) that does the scan;
+    Brent then runs on ``problem`` over two scan steps either side of the scout's minimum, so
+    that the scout's small bias of m (its coarser light rule) cannot leave the bracket.
+    """
+    scan = scout if scout is not None else problem
     param = lambda m: float(fm.width_to_param(problem.model, m))  # noqa: E731
     ms_all, es_all = [], []
     for _ in range(6):
         ms = np.geomspace(m_lo, m_hi, n)
-        es = np.array([problem.solve(param(m))[2] for m in ms])
+        es = np.array([scan.solve(param(m))[2] for m in ms])
         ms_all.append(ms)
         es_all.append(es)
         k = int(np.argmin(es))
@@ -104,7 +113,9 @@ def coarse_then_brent(problem: Problem, m_lo: float, m_hi: float, n: int = 25,
     k = int(np.argmin(es_cat))
     if k == 0 or k == ms_cat.size - 1:
         raise AtBound(float(ms_cat[k]))
-    return minimize_width(WidthProblem(problem), float(ms_cat[k - 1]), float(ms_cat[k + 1])), ms_cat, es_cat
+    reach = 1 if scout is None else 2
+    lo, hi = float(ms_cat[max(k - reach, 0)]), float(ms_cat[min(k + reach, ms_cat.size - 1)])
+    return minimize_width(WidthProblem(problem), lo, hi), ms_cat, es_cat
 
 
 class WidthProblem:

@@ -216,17 +216,23 @@ def width_to_param(model: str, m_equiv: ArrayLike) -> np.ndarray:
     return mf.get_lobe(model).from_width(np.asarray(m_equiv, dtype=np.float64))
 
 
-def lobe(model: str, tan2: np.ndarray, p: float, with_derivative: bool = False
-         ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
-    """Lobe values g(tan²φ_h; p) of the registry's lobe ``model`` and, optionally, ∂g/∂p (analytic)."""
+def lobe(model: str, tan2: np.ndarray, p: float, with_derivative: bool = False,
+         m_free: Optional[np.ndarray] = None) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+    """Lobe values g(tan²φ_h; p) of the registry's lobe ``model`` and, optionally, ∂g/∂p (analytic).
+
+    ``m_free``: the lobe's m-free log part of ``tan2`` (:attr:`urushi.core.optics.microfacet.Lobe.m_free`),
+    computed once by a caller that evaluates many p on the same tables (Beckmann: the logs).
+    """
     lb = mf.get_lobe(model)
-    return lb.paper(tan2, p), (lb.d_paper_dp(tan2, p) if with_derivative else None)
+    g = lb.paper(tan2, p) if m_free is None else lb.paper_prepared(tan2, p, m_free)
+    return g, (lb.d_paper_dp(tan2, p) if with_derivative else None)
 
 
 def evaluate(model: str, tables: Tables, p: float, physical: bool = False, white_reflectance: float = 1.0,
-             with_derivative: bool = False) -> Tuple[np.ndarray, Optional[np.ndarray]]:
-    """Quadrature average of the lobe (times the physical factor) per sample, and ∂/∂p."""
-    g, dg = lobe(model, tables.tan2_h, p, with_derivative)
+             with_derivative: bool = False, m_free: Optional[np.ndarray] = None
+             ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+    """Quadrature average of the lobe (times the physical factor) per sample, and ∂/∂p (``m_free``: see :func:`lobe`)."""
+    g, dg = lobe(model, tables.tan2_h, p, with_derivative, m_free)
     if physical:
         lb = mf.get_lobe(model)
         if not lb.microfacet:

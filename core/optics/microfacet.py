@@ -299,8 +299,10 @@ def _beckmann_m_free(tan2: ArrayLike) -> np.ndarray:
 
 
 def _beckmann_m_part(tan2: ArrayLike, m: float) -> np.ndarray:
-    """The rest, ``−tan²/m² − 2 log m``: one multiply-add per sample for each new m."""
-    return -_f64(tan2) / (m * m) - 2.0 * math.log(m)
+    """The rest, ``−tan²/m² − 2 log m``: one multiply-add per sample for each new m (a new array)."""
+    out = _f64(tan2) * (-1.0 / (m * m))
+    out -= 2.0 * math.log(m)
+    return out
 
 
 def _no_m_free(tan2: ArrayLike) -> np.ndarray:
@@ -373,6 +375,13 @@ class Lobe:
     def log_ndf_m_part(self, tan2: ArrayLike, p: float) -> np.ndarray:
         """The part of ``log_ndf = m_free + log_ndf_m_part − log π`` a fit recomputes for each p."""
         return self.m_part(tan2, p) if self.m_part is not None else self.log_paper(tan2, p)
+
+    def paper_prepared(self, tan2: np.ndarray, p: float, m_free: np.ndarray) -> np.ndarray:
+        """:meth:`paper` given ``m_free = self.m_free(tan2)`` computed once (in place, one exp)."""
+        out = self.log_ndf_m_part(tan2, p)
+        out += m_free
+        with np.errstate(under="ignore"):
+            return np.exp(out, out=out)
 
 
 def _theta2_mirror(tan2: ArrayLike) -> np.ndarray:
