@@ -14,7 +14,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     from ..core.fit import curved
     from .scene import add_scene_arguments
 
-    parser.add_argument("--hdr", required=True, metavar="IMAGE", help="linear HDR photo (EXR; A = 0 marks clipped)")
+    parser.add_argument("--hdr", required=True, metavar="IMAGE", nargs="+",
+                        help="linear HDR photo (EXR; A = 0 marks clipped); several photos of the same capture: one "
+                             "result per photo under 'results', Blender loaded and the scene built once")
     add_scene_arguments(parser)
     parser.add_argument("--method", choices=curved.METHODS, default="analytic",
                         help="analytic: one geometry render + numpy model (default); render: a render per step")
@@ -34,7 +36,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
-    from ..core.fit import curved
+    """Fit each photo; one photo gives its ``CurvedFit.to_dict()``, several ``{"count", "results"}``.
+
+    Every photo is read and checked (same size, the capture's) before the first render; a photo
+    that fails its fit fails the command, naming it, and no plot is written.
+    """
     from ..core import hdr
     from ..core.capture import mesh_io
     from ..core.util.errors import UrushiInputError
@@ -48,8 +54,12 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                                "(the interval the fit searches)")
     if not 1.0 < args.ior <= 3.0:
         raise UrushiInputError(f"--ior {args.ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ 1.5)")
-    image = hdr.read(args.hdr)
-    h, w = image.rgb.shape[:2]
+    images = [hdr.read(path) for path in args.hdr]
+    h, w = images[0].rgb.shape[:2]
+    for path, image in zip(args.hdr, images):
+        if image.rgb.shape[:2] != (h, w):
+            raise UrushiInputError(f"--hdr {path}: {image.rgb.shape[1]} x {image.rgb.shape[0]} px, but "
+                                   f"{args.hdr[0]} is {w} x {h}; photos fitted together share one capture")
     capture = capture_from_args(args, image_size=(w, h))
     mesh = mesh_io.read_mesh(args.mesh, args.mesh_units)
     from ..core.calibration.load import load_calibration
@@ -60,17 +70,40 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
 
     scene = scenes.fresh_capture_file()  # the capture scene alone: nothing else renders
     built = scenes.build_capture_scene(scene, capture, mesh=mesh)
-    result = fit.fit_curved(scene, capture, built.object, image.rgb, image.valid, method=args.method,
-                            amplitude=args.amplitude, background=args.background, profile=args.profile,
-                            ior=args.ior, mesh=mesh, noise_target=args.noise_target, register=args.register,
-                            bounds=(args.m_min, args.m_max), calibration=calibration, progress=ctx.progress)
-    for warning in result.warnings:
-        ctx.warn(warning)
+    results, many = [], len(images) > 1
+    for k, (path, image) in enumerate(zip(args.hdr, images)):
+        try:
+            result = fit.fit_curved(scene, capture, built.object, image.rgb, image.valid, method=args.method,
+                                    amplitude=args.amplitude, background=args.background, profile=args.profile,
+                                    ior=args.ior, mesh=mesh, noise_target=args.noise_target, register=args.register,
+                                    bounds=(args.m_min, args.m_max), calibration=calibration,
+                                    progress=_progress(ctx, k, len(images)))
+        except UrushiInputError as exc:
+            if not many:
+                raise
+            raise UrushiInputError(f"{path}: {exc}") from None
+        for warning in result.warnings:
+            ctx.warn(f"{path}: {warning}" if many else warning)
+        results.append((path, result))
+    outs = [_output(path, result, args) for path, result in results]
+    if len(outs) == 1:
+        return outs[0]
+    return {"count": len(outs), "results": [{"image": str(path), **out} for (path, _), out in zip(results, outs)]}
+
+
+def _progress(ctx: Any, k: int, n: int):
+    """Photo k of n's progress as a share of the whole command."""
+    return lambda f, msg: ctx.progress((k + f) / n, msg if n == 1 else f"photo {k + 1}/{n}: {msg}")
+
+
+def _output(path: str, result, args: argparse.Namespace) -> dict[str, Any]:
+    from ..core.fit import curved
+
     out = result.to_dict()
     if args.plot:
         folder = Path(args.plot)
         folder.mkdir(parents=True, exist_ok=True)
-        path = folder / f"{Path(args.hdr).stem}_fit_curved_{args.method}.png"
-        curved.plot_profiles(result, path, title=f"{Path(args.hdr).name}: {args.method} fit")
-        out["plot"] = str(path)
+        plot = folder / f"{Path(path).stem}_fit_curved_{args.method}.png"
+        curved.plot_profiles(result, plot, title=f"{Path(path).name}: {args.method} fit")
+        out["plot"] = str(plot)
     return out

@@ -11,7 +11,9 @@ HELP = "fit the Beckmann roughness m to the highlight in an HDR image of a flat 
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("image", metavar="IMAGE", help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present)")
+    parser.add_argument("image", metavar="IMAGE", nargs="+",
+                        help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present); several: one "
+                             "result per image, in order, under 'results'")
     parser.add_argument("--deg-per-px", type=float, required=True, metavar="DEG",
                         help="angle of one pixel at the image centre in degrees (the paper: 0.0246)")
     parser.add_argument("--distance-mm", type=float, default=1160.0, metavar="D",
@@ -43,34 +45,62 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ior", type=float, default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
     parser.add_argument("--white-reflectance", type=float, default=1.0,
                         help="physical mode: reflectance of the white reference (default 1.0)")
-    parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12)")
+    parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12); "
+                        "with several images IMAGE_profile.png and IMAGE_grid.png")
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
-    """Fit and optionally plot; the JSON keys are those of ``FlatFit.to_dict()`` (+ ``plots``)."""
-    from ..core import fit
+    """Fit each image and optionally plot; the JSON keys are those of ``FlatFit.to_dict()`` (+ ``plots``).
+
+    One image: that object. Several (one process, so imports are paid once): ``{"count": n, "results":
+    [...]}`` with each result's ``image``; any image's bad input fails the command (naming the image) and
+    nothing is written, as plots are written only after every fit succeeded.
+    """
     from ..core.util.errors import UrushiInputError
 
-    if not Path(args.image).is_file():
-        raise UrushiInputError(f"{args.image}: no such file; give the HDR EXR of the flat sample")
+    images = list(args.image)
+    for image in images:
+        if not Path(image).is_file():
+            raise UrushiInputError(f"{image}: no such file; give the HDR EXR of the flat sample")
     if args.distance_mm <= 0 or args.light_radius_mm < 0:
         raise UrushiInputError("--distance-mm must be > 0 and --light-radius-mm ≥ 0")
     if args.plot and not Path(args.plot).is_dir():
         raise UrushiInputError(f"--plot {args.plot}: folder does not exist; create it first")
+    if len(images) == 1:
+        return _output(_fit(images[0], args, ctx, ctx.progress), args, "fit_flat")
+    fits = []
+    for k, image in enumerate(images):
+        ctx.progress(k / len(images), f"image {k + 1} of {len(images)}: {image}")
+        try:
+            fits.append(_fit(image, args, ctx, None, prefix=f"{image}: "))
+        except UrushiInputError as exc:
+            raise UrushiInputError(f"{image}: {exc}") from None
+    results = [{"image": str(image), **_output(res, args, Path(image).stem)} for image, res in zip(images, fits)]
+    return {"count": len(results), "results": results}
+
+
+def _fit(image: str, args: argparse.Namespace, ctx: Any, progress: Any, prefix: str = ""):
+    """``fit_flat`` of one image with the command's options; its warnings go to ``ctx`` after ``prefix``."""
+    from ..core import fit
+
     res = fit.fit_flat(
-        args.image, args.deg_per_px, distance_m=args.distance_mm / 1000.0,
+        image, args.deg_per_px, distance_m=args.distance_mm / 1000.0,
         light_radius_m=args.light_radius_mm / 1000.0, light_shape=args.light_shape,
         light_position_m=None if args.light_position_mm is None else [v / 1000.0 for v in args.light_position_mm],
         light_model=not args.no_light_model, footprint=not args.no_footprint, model=args.model,
         amplitude=args.amplitude, offset=args.offset, method=args.method, refine=not args.grid_only,
         compare=not args.no_compare, weights=args.weights, channel=args.channel,
         peak=None if args.peak is None else tuple(args.peak), fit_radius_px=args.fit_radius_px, ior=args.ior,
-        white_reflectance=args.white_reflectance, progress=ctx.progress)
+        white_reflectance=args.white_reflectance, progress=progress)
     for line in res.warnings:
-        ctx.warn(line)
+        ctx.warn(prefix + line)
+    return res
+
+
+def _output(res, args: argparse.Namespace, stem: str) -> dict[str, Any]:
     out = res.to_dict()
     if args.plot:
         from ..core.fit import plots
 
-        out["plots"] = [str(p) for p in plots.write_plots(res, args.plot)]
+        out["plots"] = [str(p) for p in plots.write_plots(res, args.plot, stem=stem)]
     return out

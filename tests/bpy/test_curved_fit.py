@@ -108,3 +108,30 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     assert err_0 > 0.02 and err_0 > 2.0 * err_b and without.m > with_b.m
     print(f"\nV-grooves: m = {with_b.m:.5f} (rmse {with_b.rmse_rel:.4f} of peak) with {planned.glossy_bounces} "
           f"glossy bounces, {without.m:.5f} (rmse {without.rmse_rel:.4f}) with direct light only (true {m_true})")
+
+
+def test_cli_fits_several_photos_in_one_call(empty_scene, tmp_path, capfd) -> None:
+    """issue 17: `fit-curved --hdr A B`: Blender and the scene once, one result per photo, in order."""
+    import json
+
+    from urushi.cli import main
+    from urushi.core.capture import mesh_io
+    from urushi.core.hdr.io import HDRImage
+
+    mesh = shapes.sphere(0.02, 48, 96)
+    built = scenes.build_capture_scene(empty_scene, CAP, mesh=mesh)
+    box = sp.make_plan(CAP, concave=False, border_px=(8, 24, 40, 56))
+    paths = []
+    for m in (0.02, 0.03):
+        rgba = _photo(empty_scene, built.object, box, m=m, samples=32)
+        image = HDRImage(rgb=rgba[..., :3].copy(), valid=np.ones(rgba.shape[:2], bool),
+                         variance=np.full(rgba.shape[:2] + (3,), np.nan, np.float32), meta={})
+        paths.append(str(image.write(tmp_path / f"cup_{m:g}.exr", variance=False)))
+    obj = mesh_io.write_obj(mesh, tmp_path / "sphere.obj", units="m")
+    capfd.readouterr()
+    assert main(["fit-curved", "--hdr", *paths, "--mesh", str(obj), "--mesh-units", "m", "--preset", "sake-cup",
+                 "--width", "96", "--height", "96", "--json"]) == 0
+    out = json.loads(capfd.readouterr().out)
+    assert out["count"] == 2 and [r["image"] for r in out["results"]] == paths
+    for r, m in zip(out["results"], (0.02, 0.03)):
+        assert r["m"] == pytest.approx(m, rel=0.03)

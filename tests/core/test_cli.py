@@ -73,3 +73,24 @@ def test_core_warnings_become_one_warning_line(capfd) -> None:
     out, err = capfd.readouterr()
     assert json.loads(out) == {"ok": True}
     assert err.strip() == "urushi: warning: frame_2.dng: LibRaw: odd maker notes"
+
+
+def test_fit_flat_many_images_in_one_call(tmp_path) -> None:
+    """issue 17: one process fits several photos, one result each, in order; one bad image fails it all."""
+    from urushi.core.synthetic.highlight import flat_highlight
+
+    paths = []
+    for k, m in enumerate((0.00287, 0.011236)):
+        paths.append(str(flat_highlight(m, width=128, height=128, deg_per_px=0.1).write(tmp_path / f"s{k}.exr")))
+    plots = tmp_path / "plots"
+    plots.mkdir()
+    done = urushi("fit-flat", *paths, "--deg-per-px", "0.1", "--no-compare", "--plot", str(plots), "--json")
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["count"] == 2 and [r["image"] for r in payload["results"]] == paths
+    assert [round(r["m"], 4) for r in payload["results"]] == [0.0029, 0.0112]
+    assert {p.name for p in plots.iterdir()} >= {"s0_profile.png", "s1_profile.png"}
+    single = json.loads(urushi("fit-flat", paths[1], "--deg-per-px", "0.1", "--no-compare", "--json").stdout)
+    assert single["m"] == payload["results"][1]["m"] and "results" not in single
+    bad = urushi("fit-flat", paths[0], str(tmp_path / "gone.exr"), "--deg-per-px", "0.1", "--json")
+    assert bad.returncode == 2 and "gone.exr: no such file" in json.loads(bad.stdout)["error"]
