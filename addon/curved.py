@@ -10,7 +10,12 @@ scene renders):
   when the highlight is narrower than the first resolves) → numpy model for any m
   (:class:`urushi.core.fit.curved.SpecularModel`) → fit → one verification render at the final
   m with the simulation plan.
-* ``render``: one render per search evaluation (specular-only material with the trial m).
+* ``render``: one render per search evaluation (specular-only material with the trial m),
+  started from the analytic m (one geometry render): three renders around it and one at the
+  parabola's vertex (:func:`urushi.core.fit.curved.bracket_log_m`), or the whole interval by Brent
+  when that bracket does not hold (reported). ``bracket=False`` always runs Brent.
+
+Every render is logged (:class:`urushi.core.fit.curved.RenderRecord`: what, m, samples, seconds).
 
 Both render only the plan's border around the highlight, with the plan's bounces,
 samples and filter (:func:`urushi.addon.render.apply_plan`).
@@ -103,13 +108,44 @@ def specular_material(m: float, ior: float, existing: Optional[bpy.types.Materia
                                     base_color=(0.0, 0.0, 0.0), update_existing=existing)
 
 
+class _Renders:
+    """The fit's renders, on Blender's main thread (``main``), each logged as a RenderRecord."""
+
+    def __init__(self, main: Callable[[Callable[[], Any]], Any], scene: bpy.types.Scene, capture,
+                 plan: sp.SimulationPlan, obj: bpy.types.Object) -> None:
+        self.main, self.scene, self.capture, self.plan, self.obj = main, scene, capture, plan, obj
+        self.log: list[curved.RenderRecord] = []
+
+    def _timed(self, kind: str, m: Optional[float], samples: int, supersample: int, fn: Callable[[], Any]) -> Any:
+        started = time.perf_counter()
+        out = self.main(fn)
+        self.log.append(curved.RenderRecord(kind, m, int(samples), time.perf_counter() - started, supersample))
+        return out
+
+    def geometry(self, supersample: int, border_px: Optional[tuple[int, int, int, int]] = None) -> curved.Geometry:
+        """The geometry render, inside the plan's border (or ``border_px`` when the plan renders the frame)."""
+        plan = self.plan if self.plan.border_px is not None else self.plan.with_changes(border_px=border_px)
+        samples = 1 if plan.light_radius_m == 0 else 16
+        return self._timed("geometry", None, samples, supersample,
+                           lambda: render_geometry(self.scene, self.capture, plan, self.obj, supersample))
+
+    def lambert(self) -> np.ndarray:
+        return self._timed("lambert", None, self.plan.samples, 1,
+                           lambda: render_luminance(self.scene, self.plan, self.obj, _white_material()))
+
+    def specular(self, kind: str, m: float, ior: float, existing: Optional[bpy.types.Material] = None) -> np.ndarray:
+        def run() -> np.ndarray:
+            return render_luminance(self.scene, self.plan, self.obj, specular_material(m, ior, existing=existing))
+        return self._timed(kind, float(m), self.plan.samples, 1, run)
+
+
 def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object], photo: np.ndarray,
                valid: Optional[np.ndarray] = None, *, method: str = "analytic", amplitude: str = "free",
                background: str = "auto", profile: str = "line", ior: float = 1.5, mesh=None,
                concave: Optional[bool] = None, noise_target: float = 0.01, register: bool = False,
                bounds: tuple[float, float] = curved.M_BOUNDS, supersample: Optional[int] = None, calibration=None,
                plan: Optional[sp.SimulationPlan] = None, border_px: Optional[tuple[int, int, int, int]] = None,
-               progress: Optional[ProgressCallback] = None, verify: bool = True,
+               progress: Optional[ProgressCallback] = None, verify: bool = True, bracket: bool = True,
                on_main: Optional[Callable[[Callable[[], Any]], Any]] = None) -> curved.CurvedFit:
     """Fit Beckmann m to ``photo`` (linear, full frame of the capture camera) of ``obj``.
 
@@ -148,6 +184,9 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     verify
         Analytic: end with the verification render at the plan's samples (its time is
         reported as ``seconds_verify``); False skips it (``verify_rmse_rel`` is then None).
+    bracket
+        Render method: start from the analytic m (default, 5 renders where it holds); False
+        searches the whole interval by Brent (10–13 renders).
     """
     if method not in curved.METHODS:
         raise UrushiInputError(f"method {method!r}: use one of {', '.join(curved.METHODS)}")
@@ -155,7 +194,6 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     if obj is None or obj.name not in scene.objects:
         raise UrushiInputError(f"scene '{scene.name}' has no capture object to fit: build the capture scene first")
     started = time.perf_counter()
-    main = on_main or (lambda fn: fn())
     img = np.asarray(photo)
     if img.shape[:2] != (capture.height, capture.width):
         raise UrushiInputError(f"the photo is {img.shape[1]} x {img.shape[0]} px but the capture camera is "
@@ -167,69 +205,79 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
         plan = sp.make_plan(capture, mesh, concave=concave if mesh is None else None,
                             has_diffuse_floor=meas.has_diffuse_floor, noise_target=noise_target,
                             variance=variance, peak=meas.peak - meas.floor, border_px=meas.border_px)
-    warnings: list[str] = []
-    seconds_verify = 0.0
-    s = 0
-    white = curved.white_reference(capture) if amplitude == "absolute" else None
-    renders = 0
+    renders = _Renders(on_main or (lambda fn: fn()), scene, capture, plan, obj)
+    opts = dict(amplitude=amplitude, background=background, profile=profile, register=register,
+                white=curved.white_reference(capture) if amplitude == "absolute" else None)
     need_lambert = (background == "diffuse") or (background == "auto" and meas.has_diffuse_floor)
+    extra: dict[str, Any] = {"warnings": []}
     if method == "analytic":
         if plan.glossy_bounces > 0:
-            warnings.append("the plan found glossy interreflection, which the analytic model (direct light only) "
-                            "leaves out; compare with --method render")
-        s = supersample or FIRST_SUPERSAMPLE
-        search_bounds = bounds
-        while True:
-            report(progress, 0.05, f"geometry render ({s}x{s} samples per pixel: normals, positions, visibility)")
-            geom = main(lambda: render_geometry(scene, capture, plan, obj, s))
-            renders += 1
-            spec = geom.specular_model(ior)
-            # Each evaluation costs ~1 ms, so the search runs to 1e-4 in ln m, not the render's 2e-3.
-            fit = curved.fit_profile(meas, spec, lambert=geom.lambert() if need_lambert else None,
-                                     amplitude=amplitude, background=background, profile=profile, white=white,
-                                     bounds=search_bounds, xatol=ANALYTIC_XATOL, register=register,
-                                     progress=_scaled(progress, 0.1, 0.85))
-            # Samples per pixel from the lobe's width in pixels at the fitted m, for a quadrature
-            # bias below QUADRATURE_BIAS (a highlight narrower than a pixel needs more).
-            needed = curved.supersample_for(curved.pixel_footprint(geom, fit.m), QUADRATURE_BIAS)
-            if supersample or needed <= s:
-                break
-            s = needed
-            # The first fit's bias is a few % at most: search near it.
-            search_bounds = (max(bounds[0], fit.m / 1.25), min(bounds[1], fit.m * 1.25))
-        verify_rmse = None
+            extra["warnings"].append("the plan found glossy interreflection, which the analytic model (direct light "
+                                     "only) leaves out; compare with --method render")
+        fit, spec, s = _analytic(renders, meas, ior, need_lambert, bounds, supersample, opts,
+                                 _scaled(progress, 0.1, 0.85))
+        extra["supersample"] = s
         if verify:
             report(progress, 0.9, f"verification render at m = {fit.m:.5g}")
-            t_verify = time.perf_counter()
-            check = main(lambda: render_luminance(scene, plan, obj, specular_material(fit.m, ior)))
-            seconds_verify = time.perf_counter() - t_verify
-            renders += 1
-            verify_rmse = curved.verify(check, spec(fit.m))
-            if verify_rmse > 3.0 * noise_target:
-                warnings.append(f"the verification render differs from the analytic model by {100 * verify_rmse:.1f} % "
-                                "of the peak (more than 3x the noise target); prefer --method render for this scene")
+            check = renders.specular("verification", fit.m, ior)
+            extra["seconds_verify"] = renders.log[-1].seconds
+            extra["verify_rmse_rel"] = curved.verify(check, spec(fit.m))
+            if extra["verify_rmse_rel"] > 3.0 * noise_target:
+                extra["warnings"].append(f"the verification render differs from the analytic model by "
+                                         f"{100 * extra['verify_rmse_rel']:.1f} % of the peak (more than 3x the "
+                                         "noise target); prefer --method render for this scene")
     else:
-        mat = main(lambda: specular_material(0.01, ior))
-        lambert = None
-        if need_lambert:
-            lambert = main(lambda: render_luminance(scene, plan, obj, _white_material()))
-            renders += 1
-        count = [renders]
+        fit, extra["search"] = _render_method(renders, meas, ior, need_lambert, bounds, bracket, opts, progress)
+    report(progress, 1.0, f"m = {fit.m:.5g} ({len(renders.log)} renders)")
+    return curved.make_result(fit, method=method, amplitude=amplitude, renders=len(renders.log),
+                              seconds=time.perf_counter() - started, plan=plan.to_dict(), calibration=calibration,
+                              render_log=renders.log, **extra)
 
-        def model(m: float) -> np.ndarray:
-            count[0] += 1
-            return main(lambda: (specular_material(m, ior, existing=mat), render_luminance(scene, plan, obj, mat))[1])
 
-        fit = curved.fit_profile(meas, model, lambert=lambert, amplitude=amplitude, background=background,
-                                 profile=profile, white=white, bounds=bounds, register=register,
-                                 curvature_step=None, progress=_scaled(progress, 0.05, 0.95))
-        renders = count[0]
-        verify_rmse = None
-    report(progress, 1.0, f"m = {fit.m:.5g} ({renders} renders)")
-    return curved.make_result(fit, method=method, amplitude=amplitude, renders=renders,
-                              seconds=time.perf_counter() - started, plan=plan.to_dict(),
-                              verify_rmse_rel=verify_rmse, calibration=calibration, warnings=warnings,
-                              seconds_verify=seconds_verify, supersample=s if method == "analytic" else 0)
+def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
+              bounds: tuple[float, float], supersample: Optional[int], opts: dict,
+              progress: Optional[ProgressCallback]) -> tuple[curved.ProfileFit, curved.SpecularModel, int]:
+    """Geometry render(s) and the numpy fit; (fit, its specular model, samples per pixel axis used)."""
+    s = supersample or FIRST_SUPERSAMPLE
+    search_bounds = bounds
+    while True:
+        report(progress, 0.0, f"geometry render ({s}x{s} samples per pixel: normals, positions, visibility)")
+        geom = renders.geometry(s)
+        spec = geom.specular_model(ior)
+        # Each evaluation costs ~1 ms, so the search runs to 1e-4 in ln m, not the render's 2e-3.
+        fit = curved.fit_profile(meas, spec, lambert=geom.lambert() if need_lambert else None, bounds=search_bounds,
+                                 xatol=ANALYTIC_XATOL, progress=progress, **opts)
+        # Samples per pixel from the lobe's width in pixels at the fitted m, for a quadrature
+        # bias below QUADRATURE_BIAS (a highlight narrower than a pixel needs more).
+        needed = curved.supersample_for(curved.pixel_footprint(geom, fit.m), QUADRATURE_BIAS)
+        if supersample or needed <= s:
+            return fit, spec, s
+        s = needed
+        # The first fit's bias is a few % at most: search near it.
+        search_bounds = (max(bounds[0], fit.m / 1.25), min(bounds[1], fit.m * 1.25))
+
+
+def _render_method(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
+                   bounds: tuple[float, float], bracket: bool, opts: dict,
+                   progress: Optional[ProgressCallback]) -> tuple[curved.ProfileFit, str]:
+    """A render per evaluation, started from the analytic m when ``bracket``; (fit, how m was searched)."""
+    start = None
+    if bracket:
+        # The analytic m of one 4x4 geometry render (no re-render, no verification): a start within
+        # a few % wherever the analytic model holds, so 4 renders find the render method's minimum.
+        report(progress, 0.05, "analytic start: geometry render")
+        geom = renders.geometry(FIRST_SUPERSAMPLE, meas.border_px)
+        start = curved.fit_profile(meas, geom.specular_model(ior), lambert=geom.lambert() if need_lambert else None,
+                                   bounds=bounds, xatol=ANALYTIC_XATOL, **opts).m
+    lambert = renders.lambert() if need_lambert else None
+    mat = renders.main(lambda: specular_material(0.01, ior))
+    fit = curved.fit_profile(meas, lambda m: renders.specular("specular", m, ior, existing=mat), lambert=lambert,
+                             bounds=bounds, curvature_step=None, start=start,
+                             progress=_scaled(progress, 0.1, 0.95), **opts)
+    if not bracket:
+        return fit, "brent"
+    fell_back = any("searched the whole interval" in w for w in fit.warnings)
+    return fit, "bracket, then brent" if fell_back else "bracket"
 
 
 def _scaled(progress: Optional[ProgressCallback], lo: float, hi: float) -> Optional[ProgressCallback]:

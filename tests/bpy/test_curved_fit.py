@@ -44,8 +44,14 @@ def test_both_methods_recover_m_within_3_percent(empty_scene, shape) -> None:
         assert res.m == pytest.approx(M_TRUE, rel=0.03), (method, res.m)
         assert res.plan["glossy_bounces"] == 0
     a, r = results["analytic"], results["render"]
-    assert a.renders == 2 and r.renders >= 6
-    assert len(r.evaluations) >= 6 and all(e.m > 0 for e in r.evaluations)
+    # issue 17: the render method starts from the analytic m: 1 geometry + 4 specular renders.
+    print("\n", [(e.kind, e.m) for e in r.render_log])
+    assert a.renders == 2 and [e.kind for e in a.render_log] == ["geometry", "verification"]
+    assert r.search == "bracket" and r.renders <= 5 and r.renders == len(r.render_log)
+    assert [e.kind for e in r.render_log] == ["geometry"] + ["specular"] * 4
+    assert [e.m for e in r.render_log[1:]] == [e.m for e in r.evaluations]
+    assert all(e.seconds > 0 and e.samples > 0 for e in r.render_log)
+    assert len(r.evaluations) == 4 and all(e.m > 0 for e in r.evaluations)
     assert a.verify_rmse_rel < 0.02
     # m = 0.02 spans a few pixels here (ρ ≈ 0.55): the first 4×4-sample geometry suffices.
     assert a.supersample == 4 and r.supersample == 0

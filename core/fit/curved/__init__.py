@@ -37,12 +37,13 @@ from .measurement import (LUMA, PROFILES, Measurement, ProfileSampler, highlight
                           make_sampler, prepare)
 from .plot import plot_profiles
 from .quadrature import QUADRATURE_BIAS_K, pixel_footprint, pixel_weights, supersample_for
-from .result import METHODS, CurvedFit, calibration_R, make_result, verify
-from .search import AMPLITUDES, BACKGROUNDS, M_BOUNDS, Evaluation, ProfileFit, fit_profile, search_log_m
+from .result import METHODS, CurvedFit, RenderRecord, calibration_R, make_result, verify
+from .search import (AMPLITUDES, BACKGROUNDS, BRACKET_STEP, M_BOUNDS, Evaluation, ProfileFit, bracket_log_m,
+                     fit_profile, search_log_m)
 from .specular import SpecularModel
 
-__all__ = ["AMPLITUDES", "BACKGROUNDS", "LUMA", "METHODS", "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K",
-           "CurvedFit", "Evaluation", "Geometry", "Measurement", "ProfileFit", "ProfileSampler", "SpecularModel",
-           "calibration_R", "fit_profile", "geometry_from_passes", "highlight_centre", "luminance",
+__all__ = ["AMPLITUDES", "BACKGROUNDS", "BRACKET_STEP", "LUMA", "METHODS", "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K",
+           "CurvedFit", "Evaluation", "Geometry", "Measurement", "ProfileFit", "ProfileSampler", "RenderRecord", "SpecularModel",
+           "bracket_log_m", "calibration_R", "fit_profile", "geometry_from_passes", "highlight_centre", "luminance",
            "make_result", "make_sampler", "pixel_footprint", "pixel_weights", "plot_profiles", "prepare",
            "search_log_m", "supersample_for", "verify", "white_reference"]

@@ -13,6 +13,22 @@ from .search import Evaluation, ProfileFit
 METHODS = ("analytic", "render")
 
 @dataclass(frozen=True)
+class RenderRecord(ResultMixin):
+    """One Cycles render of a fit: what it was for, at which m, with how many samples, how long.
+
+    ``kind``: ``geometry`` (normals, positions, visibility at ``supersample``² samples per pixel),
+    ``lambert`` (white diffuse image), ``specular`` (a render-method evaluation at ``m``) or
+    ``verification`` (the analytic method's check at the final m).
+    """
+
+    kind: str
+    m: Optional[float]
+    samples: int
+    seconds: float
+    supersample: int = 1
+
+
+@dataclass(frozen=True)
 class CurvedFit(ResultMixin):
     """Result of fitting m to a photo of a curved object (``fit-curved --json`` keys).
 
@@ -46,6 +62,11 @@ class CurvedFit(ResultMixin):
         The simulation plan used (dict).
     warnings
         What the user should know.
+    render_log
+        Every render of the fit (:class:`RenderRecord`), in order; ``renders`` is its length.
+    search
+        How m was searched: ``brent`` (bounded Brent over the interval), ``bracket`` (the render
+        method's 4 renders around the analytic m) or ``bracket, then brent`` (the bracket did not hold).
     """
 
     m: float
@@ -71,6 +92,8 @@ class CurvedFit(ResultMixin):
     warnings: tuple[str, ...]
     seconds_verify: float = 0.0
     supersample: int = 0
+    render_log: tuple[RenderRecord, ...] = ()
+    search: str = "brent"
     profile_offsets_px: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
     profile_photo: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
     profile_model: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
@@ -94,7 +117,8 @@ def calibration_R(m: float, calibration=None) -> tuple[Optional[float], Optional
 
 def make_result(fit: ProfileFit, *, method: str, amplitude: str, renders: int, seconds: float, plan: dict,
                 verify_rmse_rel: Optional[float] = None, calibration=None, warnings: Sequence[str] = (),
-                seconds_verify: float = 0.0, supersample: int = 0) -> CurvedFit:
+                seconds_verify: float = 0.0, supersample: int = 0, render_log: Sequence[RenderRecord] = (),
+                search: str = "brent") -> CurvedFit:
     """Assemble :class:`CurvedFit` from :func:`~.search.fit_profile`'s :class:`~.search.ProfileFit`."""
     R, interval, cal_warn = calibration_R(fit.m, calibration)
     c = fit.coefficients
@@ -105,6 +129,7 @@ def make_result(fit: ProfileFit, *, method: str, amplitude: str, renders: int, s
         renders=int(renders), evaluations=fit.evaluations, misalignment_px=tuple(fit.misalignment_px),
         shift_applied=fit.shift_applied, verify_rmse_rel=verify_rmse_rel, seconds=float(seconds), plan=dict(plan),
         warnings=tuple(list(fit.warnings) + list(warnings) + cal_warn), seconds_verify=float(seconds_verify),
-        supersample=int(supersample), profile_offsets_px=np.asarray(fit.offsets_px),
+        supersample=int(supersample), render_log=tuple(render_log), search=search,
+        profile_offsets_px=np.asarray(fit.offsets_px),
         profile_photo=np.asarray(fit.profile_photo), profile_model=np.asarray(fit.profile_model),
         residuals=np.asarray(fit.residuals))

@@ -96,6 +96,52 @@ def search_log_m(objective: Callable[[float], float], bounds: tuple[float, float
     return varpro.minimize_log(f, bounds[0], bounds[1], xatol)
 
 
+#: Render method started from the analytic m: three renders at m₀·e^(−δ), m₀, m₀·e^(+δ) (δ in ln m),
+#: a parabola through their RSS, one render at its vertex. 4 % steps: wide enough for the Monte-Carlo
+#: noise of 64-spp renders not to swamp the curvature, narrow enough for RSS(ln m) to be a parabola.
+BRACKET_STEP = 0.04
+
+
+def bracket_log_m(objective: Callable[[float], float], start: float, bounds: tuple[float, float],
+                  step: float = BRACKET_STEP, xatol: float = 2e-3,
+                  progress: Optional[ProgressCallback] = None) -> tuple[float, Optional[str]]:
+    """Minimize ``objective(m)`` with 4 evaluations from a good start (the analytic m), else Brent.
+
+    Evaluates ``start·e^(−step)``, ``start``, ``start·e^(+step)``, fits a parabola in u = ln m and
+    evaluates its vertex. When the parabola opens downwards or its vertex lies more than two steps
+    from ``start`` (the start was not close), falls back to :func:`search_log_m` over ``bounds``.
+
+    Returns
+    -------
+    (m, why)
+        ``why`` is None when the bracket held, else the reason for the fallback.
+
+    Examples
+    --------
+    >>> m, why = bracket_log_m(lambda m: (math.log(m / 0.021)) ** 2, 0.02, (1e-3, 0.3))
+    >>> round(m, 6), why
+    (0.021, None)
+    """
+    lo, hi = math.log(bounds[0]), math.log(bounds[1])
+    u0 = min(max(math.log(start), lo + step), hi - step)
+    us = np.array([u0 - step, u0, u0 + step])
+    rss = []
+    for k, u in enumerate(us):
+        report(progress, 0.2 * (k + 1), f"evaluation {k + 1} of 4: m = {math.exp(u):.5g}")
+        rss.append(objective(math.exp(u)))
+    a, b, _ = np.polyfit(us - u0, np.array(rss), 2)
+    if not a > 0:
+        why = "the residual is not convex around the analytic m"
+    elif abs(b / (2.0 * a)) > 2.0 * step:
+        why = f"the minimum is {abs(b / (2.0 * a)) / step:.1f} steps of {100 * step:g} % from the analytic m"
+    else:
+        u_hat = min(max(u0 - b / (2.0 * a), lo), hi)
+        report(progress, 0.8, f"evaluation 4 of 4: m = {math.exp(u_hat):.5g} (vertex)")
+        objective(math.exp(u_hat))
+        return math.exp(u_hat), None
+    return search_log_m(objective, bounds, xatol, progress), why
+
+
 def _stderr_from_curvature(points: list[tuple[float, float]], m_hat: float, rss_min: float, dof: int) -> float:
     """σ_m from a parabola fitted to (ln m, RSS) near the minimum: σ_u² = 2 s² / RSS''(u)."""
     u_hat = math.log(m_hat)
@@ -200,6 +246,20 @@ def _profile_sampler(meas: Measurement, profile: str, warnings: list[str]):
     return sampler
 
 
+def _memoized(model: Callable[[float], np.ndarray]) -> Callable[[float], np.ndarray]:
+    """A render-method model that renders each m once (the search, the misalignment and the
+    amplitude all ask for the final m); a :class:`SpecularModel` is cheap and returned as is."""
+    if isinstance(model, SpecularModel):
+        return model
+    images: dict[float, np.ndarray] = {}
+
+    def cached(m: float) -> np.ndarray:
+        if float(m) not in images:
+            images[float(m)] = model(m)
+        return images[float(m)]
+    return cached
+
+
 def _m_stderr(search: _Search, m_hat: float, rss: float, curvature_step: Optional[float]) -> float:
     """σ_m from three cheap evaluations around m̂ (``curvature_step`` in ln m) or the search's own."""
     n = search.y.size
@@ -215,7 +275,7 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
                 lambert: Optional[np.ndarray] = None, amplitude: str = "free", background: str = "auto",
                 profile: str = "line", white: Optional[float] = None, bounds: tuple[float, float] = M_BOUNDS,
                 xatol: float = 2e-3, register: bool = False, curvature_step: Optional[float] = 0.03,
-                progress: Optional[ProgressCallback] = None) -> ProfileFit:
+                start: Optional[float] = None, progress: Optional[ProgressCallback] = None) -> ProfileFit:
     """Fit m: search ln m with the linear coefficients in closed form (see :mod:`urushi.core.fit.curved`).
 
     Parameters
@@ -241,6 +301,9 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
     curvature_step
         Step in ln m for the σ estimate from extra evaluations (analytic: cheap); None uses
         the search's own evaluations (render method).
+    start
+        A close first guess of m (the render method's analytic m): the search is then
+        :func:`bracket_log_m` (4 evaluations), falling back to Brent with a warning.
 
     Returns
     -------
@@ -253,6 +316,7 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
     """
     warnings: list[str] = []
     background = _resolve_background(measurement, lambert, amplitude, background, white)
+    model = _memoized(model)
 
     def run(shift_xy: Optional[tuple[float, float]]):
         meas = _shifted(measurement, shift_xy)
@@ -263,7 +327,13 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
                          lambert=None if background != "diffuse" else sampler(lambert),
                          offset=background == "offset", fixed_amplitude=None if amplitude == "free" else 1.0 / white,
                          model=lambda m: sampler(local(m)))
-        return sampler, search, search_log_m(lambda m: search.solve(m)[0], bounds, xatol, progress)
+        objective = lambda m: search.solve(m)[0]  # noqa: E731
+        if start is None:
+            return sampler, search, search_log_m(objective, bounds, xatol, progress)
+        m_hat, why = bracket_log_m(objective, start, bounds, xatol=xatol, progress=progress)
+        if why:
+            warnings.append(f"{why}: searched the whole interval instead ({len(search.evaluations)} evaluations)")
+        return sampler, search, m_hat
 
     sampler, search, m_hat = run(None)
     # Misalignment: highlight centres of photo and model at the fitted m.
