@@ -62,7 +62,9 @@ def _plot(rows, path) -> None:
         sel = [r for r in rows if r["shape"] == shape and r["m"] == m]
         ren = [r for r in sel if r["method"] == "render"]
         ana = [r for r in sel if r["method"] == "analytic"]
+        brk = [r for r in sel if r["method"] == "render, bracket"]
         ax.loglog([r["time"] for r in ren], [max(r["err"], 1e-5) for r in ren], "o-", label="render (16…4096 spp)")
+        ax.loglog([r["time"] for r in brk], [max(r["err"], 1e-5) for r in brk], "D", label="render from analytic m")
         for r in ren:
             ax.annotate(str(r["spp"]), (r["time"], max(r["err"], 1e-5)), fontsize=7)
         ax.loglog([r["time"] for r in ana], [max(r["err"], 1e-5) for r in ana], "s-", label="analytic, fit only (s=2,4,8,auto)")
@@ -106,15 +108,17 @@ def run(plot_dir: Path, repeats: int) -> str:
             base = sp.make_plan(cap, mesh, variance=sp.single_sample_variance(meas.image, cap),
                                 peak=meas.peak - meas.floor, border_px=meas.border_px)
             plans[(shape, m_true)] = base
-            cases = [("analytic", s, base) for s in SUPERSAMPLES]
-            cases += [("render", 4, base.with_changes(samples=spp)) for spp in RENDER_SPP]
-            for method, ss, plan in cases:
+            cases = [("analytic", s, base, True) for s in SUPERSAMPLES]
+            # The paper's render method (Brent over the interval), and the default that starts from the analytic m.
+            cases += [("render", 4, base.with_changes(samples=spp), False) for spp in RENDER_SPP]
+            cases += [("render, bracket", 4, base.with_changes(samples=spp), True) for spp in (256, 1024)]
+            for method, ss, plan, bracket in cases:
                 times, errs, verify_t = [], [], []
                 # A render-method fit is deterministic (seed 0) and already averages over its
                 # ~13 renders: one run; the cheap analytic rows get the repeats.
                 for _ in range(reps if method == "analytic" else 1):
-                    res = fit.fit_curved(scene, cap, obj, photo, method=method, plan=plan, supersample=ss,
-                                         verify=(method == "analytic" and ss == SUPERSAMPLES[-1]))
+                    res = fit.fit_curved(scene, cap, obj, photo, method=method.split(",")[0], plan=plan, supersample=ss,
+                                         verify=(method == "analytic" and ss == SUPERSAMPLES[-1]), bracket=bracket)
                     times.append(res.seconds - res.seconds_verify)
                     verify_t.append(res.seconds_verify)
                     errs.append(abs(res.m / m_true - 1))
@@ -127,8 +131,9 @@ def run(plot_dir: Path, repeats: int) -> str:
     lines = ["## Curved-object fit (`bench_curved`)", "",
              f"{SIZE}² Cycles photos ({PHOTO_SPP} spp, seed {PHOTO_SEED}) of a sphere and a cylinder (radius 20 mm, "
              "sake-cup geometry, 0.0246°/px) with known m, fitted by both methods; median of "
-             f"{reps} run(s) for analytic (search tolerance 1e-4 in ln m), one for render (deterministic, seed 0, ~13 renders each, "
-             "tolerance 2e-3). `time` excludes the analytic verification render, "
+             f"{reps} run(s) for analytic (search tolerance 1e-4 in ln m), one for render (deterministic, seed 0; the paper's "
+             "Brent search over the interval, ~13 renders, tolerance 2e-3; `render, bracket`: the default, 4 renders "
+             "around the analytic m of one geometry render). `time` excludes the analytic verification render, "
              "which is listed separately (at the plan's spp, noise target 1 %). Plot: "
              "`curved_accuracy_vs_time.png`.", "",
              "| object | m | border (px) | method | s² or spp | renders | \\|m error\\| | time (s) | verify (s) |",
