@@ -62,6 +62,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                                    f"{args.hdr[0]} is {w} x {h}; photos fitted together share one capture")
     capture = capture_from_args(args, image_size=(w, h))
     mesh = mesh_io.read_mesh(args.mesh, args.mesh_units)
+    for note in mesh.notes:  # the reader rewound faces (file normals, or a consistent winding): say so
+        ctx.warn(note)
     from ..core.calibration.load import load_calibration
 
     calibration = load_calibration(args.calibration)
@@ -85,7 +87,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         for warning in result.warnings:
             ctx.warn(f"{path}: {warning}" if many else warning)
         results.append((path, result))
-    outs = [_output(path, result, args) for path, result in results]
+    outs = [_output(path, result, args, mesh.notes) for path, result in results]
     if len(outs) == 1:
         return outs[0]
     return {"count": len(outs), "results": [{"image": str(path), **out} for (path, _), out in zip(results, outs)]}
@@ -96,10 +98,11 @@ def _progress(ctx: Any, k: int, n: int):
     return lambda f, msg: ctx.progress((k + f) / n, msg if n == 1 else f"photo {k + 1}/{n}: {msg}")
 
 
-def _output(path: str, result, args: argparse.Namespace) -> dict[str, Any]:
+def _output(path: str, result, args: argparse.Namespace, notes: tuple[str, ...] = ()) -> dict[str, Any]:
     from ..core.fit import curved
 
     out = result.to_dict()
+    out["warnings"] = list(notes) + out["warnings"]
     if args.plot:
         folder = Path(args.plot)
         folder.mkdir(parents=True, exist_ok=True)

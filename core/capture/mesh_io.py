@@ -15,9 +15,11 @@ from __future__ import annotations
 import os
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Optional
 
 import numpy as np
 
+from . import mesh_orient
 from ..util.atomic import atomic_path
 from ..util.errors import UrushiInputError
 from ..util.results import ResultMixin
@@ -38,11 +40,15 @@ class Mesh(ResultMixin):
         (F, 3) int64 vertex indices of counter-clockwise triangles (outward normals).
     name
         Object name (the file stem for meshes read from disk).
+    notes
+        What the reader changed to make the winding follow the file's normals or be
+        consistent (:mod:`urushi.core.capture.mesh_orient`); empty when nothing was.
     """
 
     vertices: np.ndarray = field(metadata={"json": False})
     faces: np.ndarray = field(metadata={"json": False})
     name: str = "mesh"
+    notes: tuple[str, ...] = ()
 
     @property
     def n_vertices(self) -> int:
@@ -68,8 +74,15 @@ class Mesh(ResultMixin):
         return self.vertices.min(axis=0), self.vertices.max(axis=0)
 
 
-def make_mesh(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh", source: str = "mesh") -> Mesh:
-    """Validate arrays and build a :class:`Mesh` (``source`` names the input in error messages)."""
+def make_mesh(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh", source: str = "mesh",
+              corner_normals: Optional[np.ndarray] = None, has_normals: Optional[np.ndarray] = None,
+              orient: bool = False) -> Mesh:
+    """Validate arrays and build a :class:`Mesh` (``source`` names the input in error messages).
+
+    ``orient``: make the winding follow ``corner_normals`` ((F, 3, 3) file normals of each face's
+    corners, for the faces where ``has_normals``) or consistent (:func:`mesh_orient.orient`); the
+    readers do, so a file's winding errors cannot flip the shading normals.
+    """
     v = np.asarray(vertices, dtype=np.float64)
     f = np.asarray(faces)
     if v.ndim != 2 or v.shape[1] != 3 or v.shape[0] < 3:
@@ -90,7 +103,10 @@ def make_mesh(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh", sourc
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
         raise UrushiInputError(f"{source}: {bad} vertices have NaN or infinite coordinates; "
                                "repair the scan (e.g. remove unreferenced/invalid vertices)")
-    return Mesh(vertices=v, faces=f, name=name)
+    notes: list[str] = []
+    if orient:
+        f, notes = mesh_orient.orient(v, f, corner_normals, has_normals, source)
+    return Mesh(vertices=v, faces=f, name=name, notes=tuple(notes))
 
 
 def _scale(units: str, source: str) -> float:
@@ -104,7 +120,9 @@ def _fan(polygon: list[int]) -> list[tuple[int, int, int]]:
 
 
 def read_obj(path: str | os.PathLike, units: str = "mm") -> Mesh:
-    """Read a Wavefront OBJ (``v`` and ``f`` records; ``f a/b/c`` and negative indices allowed).
+    """Read a Wavefront OBJ (``v``, ``vn`` and ``f`` records; ``f a/b/c``, ``f a//c`` and negative
+    indices allowed). Faces are wound to follow the ``vn`` normals, or consistently without them
+    (:func:`urushi.core.capture.mesh_orient.orient`; what changed is in :attr:`Mesh.notes`).
 
     Parameters
     ----------
@@ -116,13 +134,21 @@ def read_obj(path: str | os.PathLike, units: str = "mm") -> Mesh:
     path = Path(path)
     scale = _scale(units, str(path))
     verts: list[list[float]] = []
+    norms: list[list[float]] = []
     tris: list[tuple[int, int, int]] = []
+    tri_normals: list[tuple[int, int, int]] = []
     with open(path, encoding="utf-8", errors="replace") as fh:
         for lineno, line in enumerate(fh, 1):
             parts = line.split()
             if not parts:
                 continue
-            if parts[0] == "v":
+            if parts[0] == "vn" and len(parts) >= 4:
+                try:
+                    norms.append([float(x) for x in parts[1:4]])
+                except ValueError as exc:
+                    raise UrushiInputError(f"{path}:{lineno}: bad normal {line.strip()!r}; "
+                                           "expected `vn x y z`") from exc
+            elif parts[0] == "v":
                 try:
                     verts.append([float(x) for x in parts[1:4]])
                 except ValueError as exc:
@@ -141,10 +167,34 @@ def read_obj(path: str | os.PathLike, units: str = "mm") -> Mesh:
                 # OBJ indices are 1-based; negative ones count back from the latest vertex.
                 idx = [i - 1 if i > 0 else n + i for i in idx]
                 tris.extend(_fan(idx))
+                tri_normals.extend(_fan(_obj_normal_indices(parts[1:], len(norms))))
     if not verts:
         raise UrushiInputError(f"{path}: no vertices (`v` lines) found; is this an OBJ file?")
+    corner, has = _corner_normals(np.asarray(norms, dtype=np.float64).reshape(-1, 3),
+                                  np.asarray(tri_normals, dtype=np.int64).reshape(-1, 3))
     return make_mesh(np.asarray(verts) * scale, np.asarray(tris, dtype=np.int64).reshape(-1, 3),
-                     name=path.stem, source=str(path))
+                     name=path.stem, source=str(path), corner_normals=corner, has_normals=has, orient=True)
+
+
+def _obj_normal_indices(corners: list[str], n_normals: int) -> list[int]:
+    """0-based ``vn`` index of each face corner (``v/vt/vn`` or ``v//vn``), −1 where a corner has none."""
+    out = []
+    for corner in corners:
+        fields = corner.split("/")
+        try:
+            i = int(fields[2]) if len(fields) >= 3 and fields[2] else 0
+        except ValueError:
+            i = 0
+        out.append(i - 1 if i > 0 else (n_normals + i if i < 0 else -1))
+    return out
+
+
+def _corner_normals(normals: np.ndarray, index: np.ndarray) -> tuple[Optional[np.ndarray], Optional[np.ndarray]]:
+    """(F, 3, 3) normals of each face's corners and (F,) whether all three exist; (None, None) if none do."""
+    if normals.size == 0 or index.size == 0:
+        return None, None
+    has = np.all((index >= 0) & (index < normals.shape[0]), axis=1)
+    return normals[np.clip(index, 0, normals.shape[0] - 1)], has
 
 
 _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "i2", "int16": "i2",
@@ -187,7 +237,8 @@ def _ply_header(fh, path: Path) -> tuple[str, list[tuple[str, int, list[tuple]]]
 
 
 def read_ply(path: str | os.PathLike, units: str = "mm") -> Mesh:
-    """Read a PLY mesh (``ascii`` or ``binary_little_endian``): vertex x y z and face index lists."""
+    """Read a PLY mesh (``ascii`` or ``binary_little_endian``): vertex x y z (and nx ny nz, which the
+    winding then follows; else it is made consistent, as for OBJ) and face index lists."""
     path = Path(path)
     scale = _scale(units, str(path))
     with open(path, "rb") as fh:
@@ -249,6 +300,11 @@ def read_ply(path: str | os.PathLike, units: str = "mm") -> Mesh:
     else:
         cols = [names.index(c) for c in "xyz"]
         verts = np.asarray([[row[c] for c in cols] for row in vdata], dtype=np.float64).reshape(-1, 3)
+    vn = None
+    if {"nx", "ny", "nz"} <= set(names):
+        vn = (np.stack([vdata[c].astype(np.float64) for c in ("nx", "ny", "nz")], axis=1)
+              if isinstance(vdata, np.ndarray) else
+              np.asarray([[row[names.index(c)] for c in ("nx", "ny", "nz")] for row in vdata], dtype=np.float64))
     tris: list[tuple[int, int, int]] = []
     if "face" in data:
         fprops, fdata = data["face"]
@@ -260,8 +316,11 @@ def read_ply(path: str | os.PathLike, units: str = "mm") -> Mesh:
             if len(poly) < 3:
                 raise UrushiInputError(f"{path}: a PLY face has fewer than 3 vertices")
             tris.extend(_fan([int(i) for i in poly]))
-    return make_mesh(verts * scale, np.asarray(tris, dtype=np.int64).reshape(-1, 3),
-                     name=path.stem, source=str(path))
+    faces = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+    corner, has = (None, None) if vn is None or faces.size == 0 or faces.max() >= vn.shape[0] else \
+        (vn[faces], np.ones(faces.shape[0], bool))
+    return make_mesh(verts * scale, faces, name=path.stem, source=str(path), corner_normals=corner,
+                     has_normals=has, orient=True)
 
 
 def read_mesh(path: str | os.PathLike, units: str = "mm") -> Mesh:

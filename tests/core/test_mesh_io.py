@@ -95,3 +95,75 @@ def test_ray_hits_against_a_known_triangle() -> None:
     hit, t = mesh_io.ray_hits(tri, [[0.2, 0.2, 1.0], [2.0, 2.0, 1.0]], [[0, 0, -2.0], [0, 0, -1.0]])
     assert hit.tolist() == [True, False]
     assert t[0] == pytest.approx(0.5)
+
+
+# --------------------------------------------------------------------------- winding and file normals (issue 21)
+
+def _bowl(n: int = 24) -> mesh_io.Mesh:
+    """An open hemispherical bowl (radius 20 mm, rim at z = 20 mm), its inside facing +Z (the camera)."""
+    theta = np.linspace(0.0, np.pi / 2, n // 2)
+    return shapes.revolve(0.02 * np.sin(theta), 0.02 * (1 - np.cos(theta)), n, name="bowl")
+
+
+def _write_obj_with_normals(mesh: mesh_io.Mesh, normals: np.ndarray, path, faces=None) -> None:
+    faces = mesh.faces if faces is None else faces
+    lines = [f"v {x:.9g} {y:.9g} {z:.9g}" for x, y, z in mesh.vertices * 1e3]
+    lines += [f"vn {x:.9g} {y:.9g} {z:.9g}" for x, y, z in normals]
+    lines += [f"f {a + 1}//{a + 1} {b + 1}//{b + 1} {c + 1}//{c + 1}" for a, b, c in faces]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def _up_fraction(mesh: mesh_io.Mesh) -> float:
+    return float(np.mean(mesh.face_normals()[:, 2] > 0))
+
+
+def test_bowl_inside_faces_the_camera() -> None:
+    bowl = _bowl()
+    assert _up_fraction(bowl) > 0.99            # the fixture itself: inside (concave side) up
+
+
+def test_obj_winding_follows_the_files_normals_and_says_so(tmp_path) -> None:
+    bowl = _bowl()
+    inward = np.array([0.0, 0.0, 0.02]) - bowl.vertices          # towards the bowl's centre: the visible side
+    reversed_faces = bowl.faces[:, [0, 2, 1]]
+    _write_obj_with_normals(bowl, inward, tmp_path / "bowl.obj", reversed_faces)
+    back = mesh_io.read_mesh(tmp_path / "bowl.obj")
+    assert _up_fraction(back) > 0.99
+    assert len(back.notes) == 1 and "disagree with the face winding" in back.notes[0] and "100.0 %" in back.notes[0]
+    # Agreeing normals: nothing changed, nothing said.
+    _write_obj_with_normals(bowl, inward, tmp_path / "good.obj")
+    good = mesh_io.read_mesh(tmp_path / "good.obj")
+    assert np.array_equal(good.faces, bowl.faces) and good.notes == ()
+
+
+def test_ply_vertex_normals_are_used(tmp_path) -> None:
+    bowl = _bowl()
+    flipped = mesh_io.Mesh(bowl.vertices, bowl.faces[:, [0, 2, 1]], "bowl")
+    inward = np.array([0.0, 0.0, 0.02]) - bowl.vertices
+    path = mesh_io.write_ply(flipped, tmp_path / "bowl.ply", binary=False)
+    text = path.read_text().replace("property double z\n", "property double z\nproperty double nx\n"
+                                    "property double ny\nproperty double nz\n")
+    head, body = text.split("end_header\n")
+    rows = body.splitlines()
+    rows[:bowl.n_vertices] = [f"{r} {x:.9g} {y:.9g} {z:.9g}" for r, (x, y, z) in zip(rows[:bowl.n_vertices], inward)]
+    path.write_text(head + "end_header\n" + "\n".join(rows) + "\n")
+    back = mesh_io.read_mesh(path)
+    assert _up_fraction(back) > 0.99 and "disagree" in back.notes[0]
+
+
+def test_without_normals_the_winding_is_made_consistent(tmp_path) -> None:
+    # An open bowl written reversed: turned towards the camera (+Z), with a note.
+    bowl = _bowl()
+    mesh_io.write_obj(mesh_io.Mesh(bowl.vertices, bowl.faces[:, [0, 2, 1]], "bowl"), tmp_path / "rev.obj")
+    back = mesh_io.read_mesh(tmp_path / "rev.obj")
+    assert _up_fraction(back) > 0.99 and "towards +Z" in back.notes[0]
+    # A closed sphere with a third of its faces flipped at random: consistent and outwards again.
+    sphere = shapes.sphere(0.02, 12, 24)
+    faces = sphere.faces.copy()
+    pick = np.random.default_rng(3).random(len(faces)) < 0.33
+    faces[pick] = faces[pick][:, [0, 2, 1]]
+    mesh_io.write_obj(mesh_io.Mesh(sphere.vertices, faces, "s"), tmp_path / "mixed.obj")
+    fixed = mesh_io.read_mesh(tmp_path / "mixed.obj")
+    assert np.array_equal(fixed.faces, sphere.faces)
+    assert f"{int(pick.sum())} of {len(faces)} faces were rewound" in fixed.notes[0] and "outwards" in fixed.notes[0]
+    assert _signed_volume(fixed) > 0
