@@ -12,7 +12,9 @@ Decisions
 * **Bounces.** One light + a convex object: a camera ray that hits the object sees the
   light directly or not at all, so direct light only (0 bounces). If any face's mirror
   direction (of the view or the light direction) hits the mesh again, light can reach the
-  camera via a second glossy reflection (grooves, the inside of a cup): glossy bounces on.
+  camera via a second glossy reflection (grooves, the inside of a cup or bowl): glossy
+  bounces on — decided by the faces the camera sees inside the fit border when one is given
+  (:func:`mirror_paths`), since paths elsewhere do not change the fitted pixels.
 * **Diffuse** only where the measured profile has a diffuse floor (the material keeps its
   diffuse term and the fit models it); otherwise the material is purely specular.
 * **Caustics, volumes, transparency, subsurface, transmission**: off, a dielectric
@@ -113,11 +115,13 @@ class SimulationPlan(ResultMixin):
         return dataclasses.replace(self, **changes)
 
 
-def _off_hull_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500) -> np.ndarray:
-    """Indices of faces with a vertex inside the convex hull by more than ``rel_tol`` of the size.
+def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500) -> np.ndarray:
+    """Faces whose mirror rays might hit the mesh: off the convex hull, or on it but facing inwards.
 
-    A face on the hull cannot send an outward ray back onto the mesh (the whole mesh lies
-    behind its plane), so only these faces need the ray test; none means the mesh is convex.
+    A face on the hull whose normal points out of the hull cannot send a ray back onto the
+    mesh (the whole mesh lies behind its plane). Faces with a vertex inside the hull by more
+    than ``rel_tol`` of the size, and hull faces that face the hull's inside (the visible side
+    of an open bowl: every vertex of a hemisphere is on its hull, issue 21), are candidates.
     Interreflection is scale-free (a 0.2 mm V-groove on a 16 cm plate reflects like a 2 cm
     one), so the size is capped by the mesh's own detail: 20 × the median shortest edge of
     a face; a scanner's noise, well below its edge length, stays below the tolerance.
@@ -143,22 +147,55 @@ def _off_hull_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500)
     depth = -np.max(v[others] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
     inside = np.zeros(len(v), dtype=bool)
     inside[others[depth > rel_tol * size]] = True
-    return np.flatnonzero(inside[mesh.faces].any(axis=1))
+    # Facing inwards: the face normal points towards the hull's centre (beyond the tolerance).
+    centre = v[hull.vertices].mean(axis=0)
+    inward = np.sum(mesh.face_normals() * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
+    return np.flatnonzero(inside[mesh.faces].any(axis=1) | inward)
 
 
-def mirror_interreflection_fraction(mesh: Mesh, camera: np.ndarray, light: np.ndarray,
-                                    max_faces: int = 512, chunk: int = 32, seed: int = 0) -> float:
-    """Fraction of tested faces (lit, seen, off the convex hull) whose mirror direction of the
-    view or of the light hits the mesh again; 0 for a convex mesh.
+def project_to_pixels(points: np.ndarray, capture: Capture) -> np.ndarray:
+    """(N, 2) pixel coordinates (x = column, y = row from the top) of world points [m] in the capture camera."""
+    from .geometry import camera_basis
 
-    A positive value means light can reach the camera after two glossy reflections. Faces
-    on the convex hull are skipped (they cannot), up to ``max_faces`` of the others
-    (seeded random order) are ray-tested in chunks, stopping at the first chunk with a hit:
-    the plan needs to know *whether*, and the fraction is then that of the tested chunks.
+    cam = capture.camera_position_m()
+    right, up, fwd = camera_basis(cam)
+    d = np.asarray(points, dtype=np.float64) - cam
+    depth = d @ fwd
+    f = capture.focal_px()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        x = f * (d @ right) / depth + 0.5 * (capture.width - 1)
+        y = 0.5 * (capture.height - 1) - f * (d @ up) / depth
+    return np.stack([x, y], axis=1)
+
+
+@dataclass(frozen=True)
+class MirrorPaths(ResultMixin):
+    """What the mirror-path test found: faces tested, how many send the view or light direction
+    onto the mesh again, and of those, how many the camera sees inside the fit border."""
+
+    tested: int
+    hits: int
+    tested_in_border: int
+    hits_in_border: int
+
+    @property
+    def fraction(self) -> float:
+        return self.hits / self.tested if self.tested else 0.0
+
+
+def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: Optional[Capture] = None,
+                 border_px: Optional[Sequence[int]] = None, max_faces: int = 512, chunk: int = 64,
+                 seed: int = 0) -> MirrorPaths:
+    """Ray-test the mirror directions of lit, seen candidate faces (:func:`_candidate_faces`).
+
+    Up to ``max_faces`` faces (seeded random order; those whose centre projects inside
+    ``border_px`` first, when a capture and a border are given) are tested in chunks, stopping
+    after the first chunk with a hit inside the border (or anywhere, without one). A hit means
+    light can reach the camera after two glossy reflections.
     """
-    candidates = _off_hull_faces(mesh)
+    candidates = _candidate_faces(mesh)
     if candidates.size == 0:
-        return 0.0
+        return MirrorPaths(0, 0, 0, 0)
     n = mesh.face_normals()[candidates]
     c = mesh.triangles()[candidates].mean(axis=1)
     v = camera[None, :] - c
@@ -167,23 +204,37 @@ def mirror_interreflection_fraction(mesh: Mesh, camera: np.ndarray, light: np.nd
     l /= np.linalg.norm(l, axis=1, keepdims=True)
     nv = np.sum(n * v, axis=1)
     nl = np.sum(n * l, axis=1)
-    keep = np.flatnonzero((nv > 0) & (nl > 0))
-    if keep.size == 0:
-        return 0.0
-    keep = np.random.default_rng(seed).permutation(keep)[:max_faces]
+    keep = np.random.default_rng(seed).permutation(np.flatnonzero((nv > 0) & (nl > 0)))
+    in_border = np.zeros(candidates.size, bool)
+    if capture is not None and border_px is not None:
+        x0, y0, x1, y1 = border_px
+        xy = project_to_pixels(c, capture)
+        in_border = (xy[:, 0] >= x0) & (xy[:, 0] < x1) & (xy[:, 1] >= y0) & (xy[:, 1] < y1)
+        keep = np.concatenate([keep[in_border[keep]], keep[~in_border[keep]]])
+    keep = keep[:max_faces]
     scale = float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
-    hits = tested = 0
+    hits = tested = hits_b = tested_b = 0
     for s in range(0, keep.size, chunk):
         k = keep[s:s + chunk]
         mirror_v = 2.0 * nv[k, None] * n[k] - v[k]
         mirror_l = 2.0 * nl[k, None] * n[k] - l[k]
         hit, _ = ray_hits(mesh, np.vstack([c[k], c[k]]), np.vstack([mirror_v, mirror_l]),
                           skip_faces=np.concatenate([candidates[k], candidates[k]]), t_min=1e-9 * scale)
-        hits += int(np.count_nonzero(hit[:k.size] | hit[k.size:]))
+        hit = hit[:k.size] | hit[k.size:]
+        hits += int(np.count_nonzero(hit))
         tested += k.size
-        if hits:
+        hits_b += int(np.count_nonzero(hit & in_border[k]))
+        tested_b += int(np.count_nonzero(in_border[k]))
+        if hits_b or (hits and not in_border.any()):
             break
-    return hits / tested
+    return MirrorPaths(tested, hits, tested_b, hits_b)
+
+
+def mirror_interreflection_fraction(mesh: Mesh, camera: np.ndarray, light: np.ndarray,
+                                    max_faces: int = 512, chunk: int = 32, seed: int = 0) -> float:
+    """Fraction of tested faces (lit, seen, candidates) whose mirror direction of the view or of
+    the light hits the mesh again; 0 for a convex mesh (:func:`mirror_paths` without a border)."""
+    return mirror_paths(mesh, camera, light, max_faces=max_faces, chunk=chunk, seed=seed).fraction
 
 
 def single_sample_variance(image: np.ndarray, capture: Capture) -> np.ndarray:
@@ -266,9 +317,17 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
     if concave is None:
         if mesh is None:
             raise UrushiInputError("the plan needs the mesh or an explicit `concave` flag to decide on bounces")
-        fraction = mirror_interreflection_fraction(mesh, capture.camera_position_m(), capture.light_position_m())
-        concave = fraction > 0.0
-        how = f"{100 * fraction:.1f} % of lit, visible faces reflect the view or light direction onto the mesh"
+        found = mirror_paths(mesh, capture.camera_position_m(), capture.light_position_m(), capture=capture,
+                             border_px=border_px)
+        fraction = found.fraction
+        how = (f"{found.hits} of {found.tested} lit, visible faces tested ({100 * fraction:.1f} %) reflect the view "
+               "or light direction onto the mesh")
+        if border_px is not None and found.tested_in_border:
+            # Paths outside the fitted region do not change the photo the fit sees.
+            concave = found.hits_in_border > 0
+            how += f", {found.hits_in_border} of the {found.tested_in_border} inside the fit border"
+        else:
+            concave = found.hits > 0
     else:
         fraction = float("nan")
         how = "concavity given by the caller"
@@ -276,6 +335,10 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
         glossy = INTERREFLECTION_GLOSSY_BOUNCES
         reasons["bounces"] = (f"{how}: light reaches the camera via a second glossy reflection, "
                               f"so {glossy} glossy bounces")
+    elif fraction > 0.0:
+        glossy = 0
+        reasons["bounces"] = (f"{how}: the second glossy reflections land outside the fitted region, "
+                              "so 0 bounces (direct light only)")
     else:
         glossy = 0
         reasons["bounces"] = (f"{how}: one light and a convex object, every visible path is direct, "

@@ -99,3 +99,35 @@ def test_scanner_noise_on_a_flat_plate_is_not_concavity() -> None:
     mesh = make_mesh(np.stack([x, y, z], -1).reshape(-1, 3), shapes._grid_faces(21, 21, wrap_cols=False))
     plan = sp.make_plan(SAKE, mesh)
     assert plan.concave_fraction == 0.0 and plan.glossy_bounces == 0
+
+
+def test_bowl_is_concave_and_its_reasons_say_why() -> None:
+    """issue 21: every vertex of a hemispherical bowl is on its convex hull, yet its inside reflects
+    onto itself; the plan must find those mirror paths (it called the bowl convex before)."""
+    theta = np.linspace(0.0, np.pi / 2, 16)
+    bowl = shapes.revolve(0.02 * np.sin(theta), 0.02 * (1 - np.cos(theta)), 48, name="bowl")
+    cap = capture.preset("sake-cup")
+    found = sp.mirror_paths(bowl, cap.camera_position_m(), cap.light_position_m())
+    assert found.hits > 0 and found.fraction > 0
+    plan = sp.make_plan(cap, bowl)
+    assert plan.glossy_bounces > 0 and plan.concave_fraction > 0
+    assert "glossy reflection" in plan.reasons["bounces"]
+    # The fit border decides: on the wall the mirror paths hit the bowl again; around the floor,
+    # where the direct highlight is, they leave it, and the plan says where they went.
+    def around(point):
+        x, y = sp.project_to_pixels(np.array([point]), cap)[0]
+        return (int(x) - 20, int(y) - 20, int(x) + 20, int(y) + 20)
+
+    wall = sp.mirror_paths(bowl, cap.camera_position_m(), cap.light_position_m(), capture=cap,
+                           border_px=around([0.015, 0.0, 0.0068]))
+    assert wall.tested_in_border > 0 and wall.hits_in_border > 0
+    floor = sp.make_plan(cap, bowl, border_px=around([0.0, 0.0, 0.0]))
+    assert floor.glossy_bounces == 0 and "outside the fitted region" in floor.reasons["bounces"]
+    sphere = sp.make_plan(cap, shapes.sphere(0.02, 16, 32))
+    assert sphere.glossy_bounces == 0 and "convex" in sphere.reasons["bounces"]
+
+
+def test_projection_matches_the_camera_convention() -> None:
+    cap = capture.preset("sake-cup", width=101, height=81)
+    centre = sp.project_to_pixels(np.zeros((1, 3)), cap)[0]
+    assert centre == pytest.approx([50.0, 40.0], abs=1e-9)     # the origin is at the principal point
