@@ -10,6 +10,11 @@ scene renders):
   when the highlight is narrower than the first resolves) → numpy model for any m
   (:class:`urushi.core.fit.curved.SpecularModel`) → fit → one verification render at the final
   m with the simulation plan.
+* ``interreflection``: the analytic fit, then the indirect light (Glossy Indirect × Glossy
+  Color passes with the plan's bounces) rendered at its m and held fixed while the direct part
+  is refitted, once more if m moved (:mod:`urushi.core.fit.curved.interreflection`).
+* ``auto`` (default): ``interreflection`` where the plan found glossy interreflection inside
+  the fit region, else ``analytic``.
 * ``render``: one render per search evaluation (specular-only material with the trial m),
   started from the analytic m (one geometry render): three renders around it and one at the
   parabola's vertex (:func:`urushi.core.fit.curved.bracket_log_m`), or the whole interval by Brent
@@ -133,6 +138,19 @@ class _Renders:
         return self._timed("lambert", None, self.plan.samples, 1,
                            lambda: render_luminance(self.scene, self.plan, self.obj, _white_material()))
 
+    def indirect(self, m: float, ior: float) -> np.ndarray:
+        """(H, W) luminance of Glossy Indirect × Glossy Color at m with the plan's bounces: the light
+        that reached the camera after more than one reflection."""
+        plan = self.plan.with_changes(passes=("combined", "glossy_indirect", "glossy_color"))
+
+        def run() -> np.ndarray:
+            render.apply_plan(self.scene, plan)
+            with _MaterialSwap(self.obj, specular_material(m, ior)):
+                out = render.render_passes(self.scene, plan.passes)
+            # Cycles splits light from colour: the indirect glossy radiance is light x colour (Fresnel).
+            return curved.luminance(out["glossy_indirect"] * out["glossy_color"])
+        return self._timed("indirect", float(m), plan.samples, 1, run)
+
     def specular(self, kind: str, m: float, ior: float, existing: Optional[bpy.types.Material] = None) -> np.ndarray:
         def run() -> np.ndarray:
             return render_luminance(self.scene, self.plan, self.obj, specular_material(m, ior, existing=existing))
@@ -140,7 +158,7 @@ class _Renders:
 
 
 def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object], photo: np.ndarray,
-               valid: Optional[np.ndarray] = None, *, method: str = "analytic", amplitude: str = "free",
+               valid: Optional[np.ndarray] = None, *, method: str = "auto", amplitude: str = "free",
                background: str = "auto", profile: str = "line", ior: float = 1.5, mesh=None,
                concave: Optional[bool] = None, noise_target: float = 0.01, register: bool = False,
                bounds: tuple[float, float] = curved.M_BOUNDS, supersample: Optional[int] = None, calibration=None,
@@ -160,7 +178,9 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     photo, valid
         (H, W[, 3|4]) linear photo of the capture's size and its valid mask (A = 1).
     method
-        ``analytic`` or ``render`` (see the module docstring).
+        ``auto`` (default: ``interreflection`` where the plan finds glossy interreflection inside
+        the fit region, else ``analytic``; the reason is ``method_reason``), ``analytic``,
+        ``interreflection`` or ``render`` (see the module docstring).
     amplitude, background, profile, register, bounds
         See :func:`urushi.core.fit.curved.fit_profile`.
     mesh, concave
@@ -205,16 +225,21 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
         plan = sp.make_plan(capture, mesh, concave=concave if mesh is None else None,
                             has_diffuse_floor=meas.has_diffuse_floor, noise_target=noise_target,
                             variance=variance, peak=meas.peak - meas.floor, border_px=meas.border_px)
+    method, why = curved.choose_method(method, plan.glossy_bounces, plan.reasons.get("bounces", ""))
+    report(progress, 0.04, f"method {method} ({why})")
     renders = _Renders(on_main or (lambda fn: fn()), scene, capture, plan, obj)
     opts = dict(amplitude=amplitude, background=background, profile=profile, register=register,
                 white=curved.white_reference(capture) if amplitude == "absolute" else None)
     need_lambert = (background == "diffuse") or (background == "auto" and meas.has_diffuse_floor)
-    extra: dict[str, Any] = {"warnings": []}
-    if method == "analytic":
+    extra: dict[str, Any] = {"warnings": [], "method_reason": why}
+    if method == "interreflection":
+        fit, extra["indirect_share"], extra["supersample"] = _interreflection(
+            renders, meas, ior, need_lambert, bounds, opts, _scaled(progress, 0.1, 0.95))
+    elif method == "analytic":
         if plan.glossy_bounces > 0:
             extra["warnings"].append("the plan found glossy interreflection, which the analytic model (direct light "
                                      "only) leaves out; compare with --method render")
-        fit, spec, s = _analytic(renders, meas, ior, need_lambert, bounds, supersample, opts,
+        fit, spec, s, _ = _analytic(renders, meas, ior, need_lambert, bounds, supersample, opts,
                                  _scaled(progress, 0.1, 0.85))
         extra["supersample"] = s
         if verify:
@@ -236,13 +261,14 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
 
 def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
               bounds: tuple[float, float], supersample: Optional[int], opts: dict,
-              progress: Optional[ProgressCallback]) -> tuple[curved.ProfileFit, curved.SpecularModel, int]:
-    """Geometry render(s) and the numpy fit; (fit, its specular model, samples per pixel axis used)."""
+              progress: Optional[ProgressCallback]
+              ) -> tuple[curved.ProfileFit, curved.SpecularModel, int, curved.Geometry]:
+    """Geometry render(s) and the numpy fit; (fit, its specular model, samples per pixel axis used, geometry)."""
     s = supersample or FIRST_SUPERSAMPLE
     search_bounds = bounds
     while True:
         report(progress, 0.0, f"geometry render ({s}x{s} samples per pixel: normals, positions, visibility)")
-        geom = renders.geometry(s)
+        geom = renders.geometry(s, meas.border_px)
         spec = geom.specular_model(ior)
         # Each evaluation costs ~1 ms, so the search runs to 1e-4 in ln m, not the render's 2e-3.
         fit = curved.fit_profile(meas, spec, lambert=geom.lambert() if need_lambert else None, bounds=search_bounds,
@@ -251,10 +277,34 @@ def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lamb
         # bias below QUADRATURE_BIAS (a highlight narrower than a pixel needs more).
         needed = curved.supersample_for(curved.pixel_footprint(geom, fit.m), QUADRATURE_BIAS)
         if supersample or needed <= s:
-            return fit, spec, s
+            return fit, spec, s, geom
         s = needed
         # The first fit's bias is a few % at most: search near it.
         search_bounds = (max(bounds[0], fit.m / 1.25), min(bounds[1], fit.m * 1.25))
+
+
+def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
+                     bounds: tuple[float, float], opts: dict, progress: Optional[ProgressCallback]
+                     ) -> tuple[curved.ProfileFit, float, int]:
+    """Analytic direct light + rendered indirect light (``core.fit.curved.interreflection``).
+
+    Geometry render and analytic fit (m₀, direct only); the indirect light rendered at m₀ and
+    held fixed while the direct part is refitted; once more at the new m when it moved by
+    more than ``INDIRECT_RERENDER`` (the fixed point of "indirect at m ↔ fit" is the full
+    model's optimum, and each round shrinks the distance to it by about the indirect share).
+    2–3 renders besides the geometry. Returns (fit, indirect share in the fitted region, s).
+    """
+    fit, spec, s, geom = _analytic(renders, meas, ior, need_lambert, bounds, None, opts, progress)
+    lambert = geom.lambert() if need_lambert else None
+    indirect = None
+    for _ in range(curved.INDIRECT_ROUNDS):
+        m_render = fit.m
+        indirect = renders.indirect(m_render, ior)
+        fit = curved.fit_profile(meas, curved.WithIndirect(spec, curved.FixedIndirect(indirect)), lambert=lambert,
+                                 bounds=bounds, xatol=ANALYTIC_XATOL, progress=progress, **opts)
+        if abs(math.log(fit.m / m_render)) <= curved.INDIRECT_RERENDER:
+            break
+    return fit, curved.indirect_share(indirect, spec(fit.m)), s
 
 
 def _render_method(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,

@@ -79,6 +79,8 @@ _PASSES: dict[str, tuple[str | None, tuple[str, ...], int]] = {
     "normal": ("use_pass_normal", ("Normal",), 3),
     "position": ("use_pass_position", ("Position",), 3),
     "diffuse_direct": ("use_pass_diffuse_direct", ("DiffDir", "Diffuse Direct"), 3),
+    "glossy_indirect": ("use_pass_glossy_indirect", ("GlossInd", "Glossy Indirect"), 3),
+    "glossy_color": ("use_pass_glossy_color", ("GlossCol", "Glossy Color"), 3),
 }
 
 

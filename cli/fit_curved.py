@@ -18,8 +18,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="linear HDR photo (EXR; A = 0 marks clipped); several photos of the same capture: one "
                              "result per photo under 'results', Blender loaded and the scene built once")
     add_scene_arguments(parser)
-    parser.add_argument("--method", choices=curved.METHODS, default="analytic",
-                        help="analytic: one geometry render + numpy model (default); render: a render per step")
+    parser.add_argument("--method", choices=curved.METHODS, default="auto",
+                        help="auto (default): interreflection where the plan finds glossy interreflection, else "
+                             "analytic; analytic: one geometry render + numpy model (direct light); "
+                             "interreflection: analytic + rendered indirect light (3-4 renders); "
+                             "render: a render per step")
     parser.add_argument("--amplitude", choices=curved.AMPLITUDES, default="free",
                         help="free (default) or absolute (photo normalized by a white reference)")
     parser.add_argument("--background", choices=curved.BACKGROUNDS, default="auto",

@@ -114,6 +114,35 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     assert err_0 > 0.02 and err_0 > 2.0 * err_b and without.m > with_b.m
     print(f"\nV-grooves: m = {with_b.m:.5f} (rmse {with_b.rmse_rel:.4f} of peak) with {planned.glossy_bounces} "
           f"glossy bounces, {without.m:.5f} (rmse {without.rmse_rel:.4f}) with direct light only (true {m_true})")
+    # issue 21: the default (auto) picks the interreflection-aware method here: analytic direct light
+    # plus the rendered indirect light (Glossy Indirect x Glossy Color), a few renders, not one per step.
+    auto = fit.fit_curved(empty_scene, cap, built.object, photo, plan=planned, profile="mask",
+                          border_px=(0, 0, cap.width, cap.height), method="auto")
+    err_i = abs(auto.m / m_true - 1)
+    print(f"interreflection: m = {auto.m:.5f} ({auto.renders} renders, indirect share {auto.indirect_share:.3f}, "
+          f"{auto.seconds:.2f} s); render m = {with_b.m:.5f} ({with_b.renders} renders, {with_b.seconds:.2f} s)")
+    assert auto.method == "interreflection" and "glossy reflection" in auto.method_reason
+    assert auto.renders <= 4 and "indirect" in [e.kind for e in auto.render_log]
+    # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
+    assert 0.1 < auto.indirect_share < 0.3
+    # Measured −2.9 %: on facets far below a pixel the analytic direct part (s capped at 24) limits it,
+    # not the indirect term (docs/capture.md); the render method remains the reference here.
+    assert err_i < 0.05
+
+
+def test_bowl_auto_runs_analytic_when_its_interreflections_miss_the_fit_region(empty_scene) -> None:
+    """issue 21: a bowl's inside reflects onto itself, but not inside the highlight's border; the plan
+    says so and auto keeps the analytic method, which recovers m (all-paths photo)."""
+    theta = np.linspace(0.0, np.pi / 2, 24)
+    bowl = shapes.revolve(0.02 * np.sin(theta), 0.02 * (1 - np.cos(theta)), 96, name="bowl")
+    built = scenes.build_capture_scene(empty_scene, CAP, mesh=bowl)
+    render.apply_plan(empty_scene, sp.all_effects_plan(CAP, 128))
+    with fit._MaterialSwap(built.object, fit.specular_material(M_TRUE, 1.5)):
+        photo = render.render_passes(empty_scene)["combined"][..., :3]
+    res = fit.fit_curved(empty_scene, CAP, built.object, photo, mesh=bowl)
+    assert res.method == "analytic" and "outside the fitted region" in res.method_reason
+    assert res.m == pytest.approx(M_TRUE, rel=0.01) and res.renders == 2
+    assert res.plan["concave_fraction"] > 0
 
 
 def test_cli_fits_several_photos_in_one_call(empty_scene, tmp_path, capfd) -> None:

@@ -27,12 +27,15 @@ radiant intensity 1 W/sr (``addon.scenes.LIGHT_POWER_W``): ``L = f_s (n·l) V / 
 
 The package, by job: :mod:`.quadrature` (sub-pixel samples → pixel averages),
 :mod:`.geometry` (one render's normals, positions, visibility), :mod:`.specular` (the
-specular image as a function of m), :mod:`.measurement` (the photo, its fit region and
+specular image as a function of m), :mod:`.interreflection` (the rendered indirect term of
+concave objects and the ``auto`` method choice), :mod:`.measurement` (the photo, its fit region and
 profile), :mod:`.search` (the 1-D fit), :mod:`.result` (:class:`CurvedFit`) and
 :mod:`.plot`. ``from urushi.core.fit import curved; curved.X`` reaches every public name.
 """
 
 from .geometry import Geometry, geometry_from_passes, white_reference
+from .interreflection import (INDIRECT_RERENDER, INDIRECT_ROUNDS, INDIRECT_STEP, FixedIndirect, LinearizedIndirect,
+                              WithIndirect, choose_method, indirect_share)
 from .measurement import (LUMA, PROFILES, Measurement, ProfileSampler, highlight_centre, luminance,
                           make_sampler, prepare)
 from .plot import plot_profiles
@@ -42,7 +45,9 @@ from .search import (AMPLITUDES, BACKGROUNDS, BRACKET_STEP, M_BOUNDS, Evaluation
                      fit_profile, search_log_m)
 from .specular import SpecularModel
 
-__all__ = ["AMPLITUDES", "BACKGROUNDS", "BRACKET_STEP", "LUMA", "METHODS", "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K",
+__all__ = ["AMPLITUDES", "BACKGROUNDS", "BRACKET_STEP", "INDIRECT_RERENDER", "INDIRECT_ROUNDS", "INDIRECT_STEP",
+           "FixedIndirect", "LinearizedIndirect", "WithIndirect",
+           "choose_method", "indirect_share", "LUMA", "METHODS", "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K",
            "CurvedFit", "Evaluation", "Geometry", "Measurement", "ProfileFit", "ProfileSampler", "RenderRecord", "SpecularModel",
            "bracket_log_m", "calibration_R", "fit_profile", "geometry_from_passes", "highlight_centre", "luminance",
            "make_result", "make_sampler", "pixel_footprint", "pixel_weights", "plot_profiles", "prepare",

@@ -10,7 +10,10 @@ import numpy as np
 from ...util.results import ResultMixin
 from .search import Evaluation, ProfileFit
 
-METHODS = ("analytic", "render")
+#: ``auto`` (the plan decides: ``interreflection`` where it finds glossy interreflection, else
+#: ``analytic``), ``analytic`` (direct light in numpy), ``interreflection`` (analytic direct light +
+#: rendered indirect light, :mod:`.interreflection`), ``render`` (a Cycles render per step, the paper's).
+METHODS = ("auto", "analytic", "interreflection", "render")
 
 @dataclass(frozen=True)
 class RenderRecord(ResultMixin):
@@ -67,6 +70,11 @@ class CurvedFit(ResultMixin):
     search
         How m was searched: ``brent`` (bounded Brent over the interval), ``bracket`` (the render
         method's 4 renders around the analytic m) or ``bracket, then brent`` (the bracket did not hold).
+    method_reason
+        Why this method ran (``auto``: the plan's bounce decision).
+    indirect_share
+        Interreflection method: share of the model's light in the fitted region that arrived after
+        more than one reflection (None for the other methods).
     """
 
     m: float
@@ -94,6 +102,8 @@ class CurvedFit(ResultMixin):
     supersample: int = 0
     render_log: tuple[RenderRecord, ...] = ()
     search: str = "brent"
+    method_reason: str = ""
+    indirect_share: Optional[float] = None
     profile_offsets_px: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
     profile_photo: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
     profile_model: np.ndarray = field(default_factory=lambda: np.zeros(0), metadata={"json": False})
@@ -118,7 +128,7 @@ def calibration_R(m: float, calibration=None) -> tuple[Optional[float], Optional
 def make_result(fit: ProfileFit, *, method: str, amplitude: str, renders: int, seconds: float, plan: dict,
                 verify_rmse_rel: Optional[float] = None, calibration=None, warnings: Sequence[str] = (),
                 seconds_verify: float = 0.0, supersample: int = 0, render_log: Sequence[RenderRecord] = (),
-                search: str = "brent") -> CurvedFit:
+                search: str = "brent", method_reason: str = "", indirect_share: Optional[float] = None) -> CurvedFit:
     """Assemble :class:`CurvedFit` from :func:`~.search.fit_profile`'s :class:`~.search.ProfileFit`."""
     R, interval, cal_warn = calibration_R(fit.m, calibration)
     c = fit.coefficients
@@ -129,7 +139,8 @@ def make_result(fit: ProfileFit, *, method: str, amplitude: str, renders: int, s
         renders=int(renders), evaluations=fit.evaluations, misalignment_px=tuple(fit.misalignment_px),
         shift_applied=fit.shift_applied, verify_rmse_rel=verify_rmse_rel, seconds=float(seconds), plan=dict(plan),
         warnings=tuple(list(fit.warnings) + list(warnings) + cal_warn), seconds_verify=float(seconds_verify),
-        supersample=int(supersample), render_log=tuple(render_log), search=search,
+        supersample=int(supersample), render_log=tuple(render_log), search=search, method_reason=method_reason,
+        indirect_share=indirect_share,
         profile_offsets_px=np.asarray(fit.offsets_px),
         profile_photo=np.asarray(fit.profile_photo), profile_model=np.asarray(fit.profile_model),
         residuals=np.asarray(fit.residuals))

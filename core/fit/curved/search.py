@@ -16,7 +16,6 @@ from ...util.progress import ProgressCallback, report
 from ...util.results import ResultMixin
 from .. import varpro
 from .measurement import Measurement, highlight_centre, make_sampler
-from .specular import SpecularModel
 
 AMPLITUDES = ("free", "absolute")
 BACKGROUNDS = ("auto", "diffuse", "offset", "none")
@@ -248,8 +247,9 @@ def _profile_sampler(meas: Measurement, profile: str, warnings: list[str]):
 
 def _memoized(model: Callable[[float], np.ndarray]) -> Callable[[float], np.ndarray]:
     """A render-method model that renders each m once (the search, the misalignment and the
-    amplitude all ask for the final m); a :class:`SpecularModel` is cheap and returned as is."""
-    if isinstance(model, SpecularModel):
+    amplitude all ask for the final m); a :class:`~.specular.SpecularModel` (anything that restricts) is cheap
+    and returned as is."""
+    if hasattr(model, "restrict"):
         return model
     images: dict[float, np.ndarray] = {}
 
@@ -322,7 +322,7 @@ def fit_profile(measurement: Measurement, model: Callable[[float], np.ndarray], 
         meas = _shifted(measurement, shift_xy)
         sampler = _profile_sampler(meas, profile, warnings)
         # A SpecularModel evaluates only the pixels the profile reads (the line's few dozen).
-        local = model.restrict(sampler.pixels_used()) if isinstance(model, SpecularModel) else model
+        local = model.restrict(sampler.pixels_used()) if hasattr(model, "restrict") else model
         search = _Search(y=sampler(meas.image),
                          lambert=None if background != "diffuse" else sampler(lambert),
                          offset=background == "offset", fixed_amplitude=None if amplitude == "free" else 1.0 / white,
