@@ -295,16 +295,8 @@ def read_ply(path: str | os.PathLike, units: str = "mm") -> Mesh:
     names = [p[0] for p in vprops]
     if not {"x", "y", "z"} <= set(names):
         raise UrushiInputError(f"{path}: PLY vertices lack x, y, z properties")
-    if isinstance(vdata, np.ndarray):
-        verts = np.stack([vdata[c].astype(np.float64) for c in "xyz"], axis=1)
-    else:
-        cols = [names.index(c) for c in "xyz"]
-        verts = np.asarray([[row[c] for c in cols] for row in vdata], dtype=np.float64).reshape(-1, 3)
-    vn = None
-    if {"nx", "ny", "nz"} <= set(names):
-        vn = (np.stack([vdata[c].astype(np.float64) for c in ("nx", "ny", "nz")], axis=1)
-              if isinstance(vdata, np.ndarray) else
-              np.asarray([[row[names.index(c)] for c in ("nx", "ny", "nz")] for row in vdata], dtype=np.float64))
+    verts = _ply_columns(vdata, names, ("x", "y", "z"))
+    vn = _ply_columns(vdata, names, ("nx", "ny", "nz")) if {"nx", "ny", "nz"} <= set(names) else None
     tris: list[tuple[int, int, int]] = []
     if "face" in data:
         fprops, fdata = data["face"]
@@ -321,6 +313,14 @@ def read_ply(path: str | os.PathLike, units: str = "mm") -> Mesh:
         (vn[faces], np.ones(faces.shape[0], bool))
     return make_mesh(verts * scale, faces, name=path.stem, source=str(path), corner_normals=corner,
                      has_normals=has, orient=True)
+
+
+def _ply_columns(vdata, names: list[str], columns: tuple[str, ...]) -> np.ndarray:
+    """(N, len(columns)) float64 of the named vertex properties (binary record array or ASCII rows)."""
+    if isinstance(vdata, np.ndarray):
+        return np.stack([vdata[c].astype(np.float64) for c in columns], axis=1)
+    idx = [names.index(c) for c in columns]
+    return np.asarray([[row[i] for i in idx] for row in vdata], dtype=np.float64).reshape(-1, len(columns))
 
 
 def read_mesh(path: str | os.PathLike, units: str = "mm") -> Mesh:
