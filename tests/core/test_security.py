@@ -130,7 +130,7 @@ def test_xml_is_parsed_only_where_doctype_is_refused() -> None:
                     parsers.add(rel)
     assert parsers <= XML_PARSERS, f"new XML parsers must refuse DOCTYPE/entities first: {parsers - XML_PARSERS}"
     source = (REPO / "core/heightmap/x3p.py").read_text(encoding="utf-8")
-    assert "<!doctype" in source and "<!entity" in source  # the refusal (tested on a hostile file in the corpus)
+    assert "StartDoctypeDeclHandler = refuse" in source and "EntityDeclHandler = refuse" in source  # the refusal (tested on a hostile file in the corpus)
 
 
 def test_manifest_asks_for_file_access_only() -> None:
