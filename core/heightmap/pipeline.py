@@ -1,4 +1,20 @@
-"""``roughness()``: crop → detrend → normals → R (paper §3), with every setting recorded."""
+"""``roughness()``: crop → detrend → normals → R over the analysis region (paper §3), every setting recorded.
+
+Order of operations (the paper's, §3.2): ``crop`` cuts the map *before* anything else (the
+detrend then sees only the crop); the detrend's base surface is computed over what is left;
+normals are estimated over the whole detrended map; R, Sdq, Sq and Sa are then evaluated on
+the analysis ``region`` only (default: the whole map). A region therefore changes which
+points count, not the base surface nor the neighbours a normal sees.
+
+Recipes (:data:`RECIPES`) bundle a detrend, border rule and region under one name:
+
+``paper``
+    The paper's measurement: a 251 × 251 scan at 2 µm, the base surface a moving average over
+    the whole scan, R on a 201 × 101 subset. The window is not stated in the paper; Urushi uses
+    W = 51 points (102 µm at 2 µm), the largest odd window whose dropped border (25 points per
+    side) still leaves the paper's 201-point width of a 251-point scan, so the 201 × 101 region
+    (centred, unless ``region`` is given) lies entirely where the moving average is exact.
+"""
 
 from __future__ import annotations
 
@@ -23,22 +39,84 @@ PLAUSIBLE_SDQ = (1e-4, 1.0)
 #: Peak memory of ``roughness`` per grid point (the normals are computed in bands of rows): 155 B
 #: measured with tracemalloc for pca at 2000 x 2000 (docs/reliability.md), rounded up.
 BYTES_PER_POINT = 200
+#: Named recipes: detrend, border rule and the default region size (W, H) in points, centred.
+RECIPES: dict[str, dict[str, Any]] = {
+    "paper": {"detrend": "moving-average:51", "border": "drop", "region_size": (201, 101),
+              "about": "Tominaga et al. 2025 §3.2: moving average (W = 51) over the whole scan, R on a 201 x 101 "
+                       "region (centred unless --region is given)"},
+}
+
+
+def _box(values: Optional[Sequence[int]], flag: str, shape: tuple[int, int]) -> Optional[tuple[int, int, int, int]]:
+    """Validate ``(x0, y0, width, height)`` grid points against a map of ``shape`` (ny, nx)."""
+    if values is None:
+        return None
+    try:
+        x0, y0, w, h = (int(v) for v in values)
+    except (TypeError, ValueError):
+        raise UrushiInputError(f"{flag} {values!r}: need four integers X0 Y0 W H (grid points)") from None
+    ny, nx = shape
+    if x0 < 0 or y0 < 0 or w < 3 or h < 3 or x0 + w > nx or y0 + h > ny:
+        raise UrushiInputError(f"{flag} {x0} {y0} {w} {h} does not fit the {nx} x {ny} map (or is under 3 x 3); "
+                               f"use 0 <= X0, X0+W <= {nx}, 0 <= Y0, Y0+H <= {ny}")
+    return x0, y0, w, h
 
 
 def crop_map(hm: HeightMap, crop: Optional[Sequence[int]]) -> HeightMap:
     """The region ``(x0, y0, width, height)`` in grid points (column, row); None keeps all."""
-    if crop is None:
+    box = _box(crop, "--crop", hm.shape)
+    if box is None:
         return hm
-    try:
-        x0, y0, w, h = (int(v) for v in crop)
-    except (TypeError, ValueError):
-        raise UrushiInputError(f"crop {crop!r}: need four integers X0 Y0 W H (grid points)") from None
-    ny, nx = hm.shape
-    if x0 < 0 or y0 < 0 or w < 3 or h < 3 or x0 + w > nx or y0 + h > ny:
-        raise UrushiInputError(f"crop {x0} {y0} {w} {h} does not fit the {nx} x {ny} map (or is under 3 x 3); "
-                               f"use 0 <= X0, X0+W <= {nx}, 0 <= Y0, Y0+H <= {ny}")
+    x0, y0, w, h = box
     return HeightMap(z=hm.z[y0:y0 + h, x0:x0 + w], pitch=hm.pitch, mask=hm.mask[y0:y0 + h, x0:x0 + w],
                      source=hm.source)
+
+
+def region_mask(shape: tuple[int, int], region: Optional[Sequence[int]]) -> np.ndarray:
+    """Boolean mask of the analysis region ``(x0, y0, width, height)`` (grid points); None: all.
+
+    Examples
+    --------
+    >>> int(region_mask((5, 6), (1, 1, 3, 3)).sum())
+    9
+    """
+    box = _box(region, "--region", shape)
+    inside = np.zeros(shape, dtype=bool)
+    if box is None:
+        inside[:] = True
+    else:
+        x0, y0, w, h = box
+        inside[y0:y0 + h, x0:x0 + w] = True
+    return inside
+
+
+def resolve_recipe(recipe: Optional[str], detrend: Optional[str], border: Optional[str],
+                   region: Optional[Sequence[int]], shape: tuple[int, int]) -> tuple[str, str, Optional[tuple], dict]:
+    """Detrend, border and region after applying ``recipe`` (see the module docstring).
+
+    Raises
+    ------
+    UrushiInputError
+        Unknown recipe, a detrend or border given beside a recipe, or a map too small for the
+        recipe's region.
+    """
+    if recipe is None:
+        return detrend or "plane", border or "drop", None if region is None else tuple(region), {}
+    if recipe not in RECIPES:
+        raise UrushiInputError(f"--recipe {recipe!r} unknown; use one of {', '.join(RECIPES)}")
+    spec = RECIPES[recipe]
+    if detrend is not None or border is not None:
+        raise UrushiInputError(f"--recipe {recipe} sets --detrend {spec['detrend']} and --border {spec['border']}; "
+                               "do not pass --detrend or --border with it")
+    if region is None:
+        ny, nx = shape
+        (w, h), half = spec["region_size"], int(spec["detrend"].rsplit(":", 1)[1]) // 2
+        if nx - 2 * half < w or ny - 2 * half < h:
+            raise UrushiInputError(f"--recipe {recipe}: the {nx} x {ny} map is too small for a centred {w} x {h} "
+                                   f"region inside the {half}-point border of the moving average (need "
+                                   f"{w + 2 * half} x {h + 2 * half}); give --region X0 Y0 W H")
+        region = ((nx - w) // 2, (ny - h) // 2, w, h)
+    return spec["detrend"], spec["border"], tuple(region), {"recipe": recipe, "recipe_about": spec["about"]}
 
 
 def _unit_warnings(sdq: float, hm: HeightMap) -> list[str]:
@@ -67,9 +145,49 @@ def _unit_warnings(sdq: float, hm: HeightMap) -> list[str]:
     return [what + hint + "; check --height-unit and --pitch-um"]
 
 
+def _as_heightmap(hm_or_z: Any, pitch: Any, height_unit: str, pitch_unit: str, mask: Any) -> HeightMap:
+    """A :class:`HeightMap` as given, or built from an array of heights in ``height_unit``."""
+    if isinstance(hm_or_z, HeightMap):
+        if pitch is not None or mask is not None:
+            raise UrushiInputError("roughness: a HeightMap carries its pitch and mask; do not pass pitch or mask")
+        return hm_or_z
+    if pitch is None:
+        raise UrushiInputError("roughness: an array of heights needs pitch=(dx, dy) (and pitch_unit)")
+    zscale, pscale = unit_factor(height_unit, "height_unit"), unit_factor(pitch_unit, "pitch_unit")
+    try:
+        p = np.asarray(pitch, dtype=np.float64) * pscale
+    except (TypeError, ValueError):
+        raise UrushiInputError(f"roughness: pitch {pitch!r} is not one or two numbers") from None
+    # Scale in float64: a float32 input is widened before anything is subtracted.
+    z = np.asarray(hm_or_z)
+    if z.dtype.kind not in "fiu":
+        raise UrushiInputError(f"roughness: heights of dtype {z.dtype} are not numbers; pass a numeric array")
+    return make_heightmap(z.astype(np.float64) * zscale, p, mask,
+                          {"format": "array", "height_unit": height_unit, "dtype": str(z.dtype)}, "roughness")
+
+
+def _noise(det: _detrend.Detrended, inside: np.ndarray, hm: HeightMap, gain: float, R: float, opts: dict[str, Any],
+           noise_sigma: Optional[float], noise_reference: Optional[HeightMap],
+           warnings: list[str]) -> tuple[float, float, str]:
+    """(σz, R_noise floor, source): from a reference scan, a given σz, or local quadratic residuals."""
+    if noise_reference is not None:
+        ref = roughness(noise_reference, **opts, noise_sigma=0.0, keep_arrays=False)
+        if tuple(ref.settings["pitch_m"]) != hm.pitch:
+            warnings.append(f"the noise reference has pitch {ref.settings['pitch_m']} m, the map {list(hm.pitch)} m: "
+                            "its noise floor does not transfer exactly")
+        return ref.R / math.sqrt(gain), ref.R, "reference-scan"
+    if noise_sigma is not None:
+        return float(noise_sigma), float(noise_sigma) * math.sqrt(gain), "given"
+    sigma, n_fit = _stats.noise_sigma_from_residuals(det.deviation, inside)
+    if not n_fit:
+        return sigma, float("nan"), "none"
+    return sigma, sigma * math.sqrt(gain), "local-quadratic-residuals"
+
+
 def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], pitch: Any = None, *,
               height_unit: str = "m", pitch_unit: str = "m", mask: Any = None, crop: Optional[Sequence[int]] = None,
-              detrend: str = "plane", border: str = "drop", normals: str = "pca", k: int = 6,
+              region: Optional[Sequence[int]] = None, recipe: Optional[str] = None, detrend: Optional[str] = None,
+              border: Optional[str] = None, normals: str = "pca", k: int = 6, sdq_differences: str = "central",
               noise_sigma: Optional[float] = None, noise_reference: Optional[HeightMap] = None,
               keep_arrays: bool = True, progress: Optional[ProgressCallback] = None) -> RoughnessResult:
     """Roughness R of a height map: the standard deviation of its surface normals (paper §3, eqs. 1–7).
@@ -87,16 +205,24 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     mask
         Optional boolean array, False marks invalid points (array input only).
     crop
-        ``(x0, y0, width, height)`` in grid points, applied first.
+        ``(x0, y0, width, height)`` in grid points, applied first (before detrending).
+    region
+        ``(x0, y0, width, height)`` in grid points of the (cropped) map: the analysis region,
+        applied after detrending and normal estimation (module docstring).
+    recipe
+        A name from :data:`RECIPES` (``paper``): sets ``detrend``, ``border`` and a default region.
     detrend
         ``none``, ``plane`` (default), ``poly:N``, ``moving-average:W``, ``gaussian:λc`` (see
         :mod:`.detrend`).
     border
         ``drop`` (default) or ``keep``: points within the filter's half window of the border.
     normals
-        ``pca`` (default, k nearest neighbours as MATLAB pcnormals), ``gradient``, ``plane3x3``.
+        A name from :data:`.normals.NORMAL_METHODS`: ``pca`` (default, k nearest neighbours as
+        MATLAB pcnormals), ``gradient``, ``plane3x3``.
     k
         Neighbours for ``pca`` (the query point counts), default 6.
+    sdq_differences
+        ``central`` (default) or ``forward`` (surfalize's Sdq), see :data:`.statistics.SDQ_METHODS`.
     noise_sigma
         Height noise σz in metres, if known; else it is estimated (see ``noise_reference``).
     noise_reference
@@ -112,44 +238,36 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     RoughnessResult
         R, Sdq, n_valid, angles, Sq, Sa, noise floor and noise-corrected R (labelled),
         counts and settings.
+
+    Examples
+    --------
+    >>> z = 1e-7 * np.sin(np.arange(40)[None, :] / 3.0) * np.ones((40, 1))
+    >>> round(roughness(z, 1e-6, normals="gradient", region=(5, 5, 30, 30)).R, 4)
+    0.0233
     """
-    if isinstance(hm_or_z, HeightMap):
-        if pitch is not None or mask is not None:
-            raise UrushiInputError("roughness: a HeightMap carries its pitch and mask; do not pass pitch or mask")
-        hm = hm_or_z
-    else:
-        if pitch is None:
-            raise UrushiInputError("roughness: an array of heights needs pitch=(dx, dy) (and pitch_unit)")
-        zscale, pscale = unit_factor(height_unit, "height_unit"), unit_factor(pitch_unit, "pitch_unit")
-        try:
-            p = np.asarray(pitch, dtype=np.float64) * pscale
-        except (TypeError, ValueError):
-            raise UrushiInputError(f"roughness: pitch {pitch!r} is not one or two numbers") from None
-        # Scale in float64: a float32 input is widened before anything is subtracted.
-        z = np.asarray(hm_or_z)
-        if z.dtype.kind not in "fiu":
-            raise UrushiInputError(f"roughness: heights of dtype {z.dtype} are not numbers; pass a numeric array")
-        hm = make_heightmap(z.astype(np.float64) * zscale, p, mask,
-                            {"format": "array", "height_unit": height_unit, "dtype": str(z.dtype)}, "roughness")
+    hm = _as_heightmap(hm_or_z, pitch, height_unit, pitch_unit, mask)
     n_total = int(np.prod(hm.shape))
     hm = crop_map(hm, crop)
+    detrend, border, region, recipe_settings = resolve_recipe(recipe, detrend, border, region, hm.shape)
     ny, nx = hm.shape
-    n_points = ny * nx
-    n_invalid = n_points - hm.n_valid
-    if hm.n_valid == 0:
-        raise UrushiInputError("roughness: the crop holds no valid height; move or enlarge the crop")
-    check_memory(BYTES_PER_POINT * n_points, f"roughness of the {nx} x {ny} height map ({normals} normals)")
+    inside = region_mask(hm.shape, region)
+    n_points = int(np.count_nonzero(inside))
+    n_invalid = n_points - int(np.count_nonzero(hm.mask & inside))
+    if n_invalid == n_points:
+        raise UrushiInputError("roughness: the crop/region holds no valid height; move or enlarge --crop or --region")
+    check_memory(BYTES_PER_POINT * ny * nx, f"roughness of the {nx} x {ny} height map ({normals} normals)")
     report(progress, 0.02, "detrending")
     det = _detrend.detrend(hm.z, hm.mask, hm.pitch, detrend, border)
+    inside &= det.mask
     report(progress, 0.1, f"normals ({normals})")
     zx, zy = _normals.central_slopes(det.deviation, det.mask, hm.pitch)
     n_map, n_ok = _normals.estimate(det.deviation, det.mask, hm.pitch, normals, k,
                                     None if progress is None else (lambda f, m: report(progress, 0.1 + 0.8 * f, m)),
                                     slopes=(zx, zy))
-    used = n_ok & det.mask
+    used = n_ok & inside
     sp = _stats.spread(n_map[used])
-    sdq = _stats.sdq(zx, zy, det.mask)
-    sq, sa = _stats.height_stats(det.deviation, det.mask)
+    sdq = _stats.sdq(det.deviation, inside, hm.pitch, sdq_differences, slopes=(zx, zy))
+    sq, sa = _stats.height_stats(det.deviation, inside)
     tilt, azimuth = _stats.tilt_deg(sp.n0)
     warnings = _unit_warnings(sdq, hm)
     if sq == 0.0:
@@ -157,20 +275,8 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
 
     stencil = _normals.stencil(normals, hm.pitch, k)
     gain = _normals.noise_gain(stencil, hm.pitch)
-    if noise_reference is not None:
-        ref = roughness(noise_reference, crop=None, detrend=detrend, border=border, normals=normals, k=k,
-                        noise_sigma=0.0, keep_arrays=False)
-        if tuple(ref.settings["pitch_m"]) != hm.pitch:
-            warnings.append(f"the noise reference has pitch {ref.settings['pitch_m']} m, the map {list(hm.pitch)} m: "
-                            "its noise floor does not transfer exactly")
-        floor, sigma, source = ref.R, ref.R / math.sqrt(gain), "reference-scan"
-    elif noise_sigma is not None:
-        sigma, source = float(noise_sigma), "given"
-        floor = sigma * math.sqrt(gain)
-    else:
-        sigma, n_fit = _stats.noise_sigma_from_residuals(det.deviation, det.mask)
-        source = "local-quadratic-residuals" if n_fit else "none"
-        floor = sigma * math.sqrt(gain) if n_fit else float("nan")
+    opts = dict(crop=None, region=None, recipe=None, detrend=detrend, border=border, normals=normals, k=k)
+    sigma, floor, source = _noise(det, inside, hm, gain, sp.R, opts, noise_sigma, noise_reference, warnings)
     corrected = math.sqrt(max(sp.R ** 2 - floor ** 2, 0.0)) if math.isfinite(floor) else None
     if corrected is not None and floor >= sp.R > 0:
         warnings.append(f"the noise floor R_noise = {floor:.3g} reaches R = {sp.R:.3g}: R is dominated by height "
@@ -180,10 +286,11 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
         "estimator": normals, "k": k if normals == "pca" else None,
         "stencil_offsets": stencil.tolist(), "pitch_m": list(hm.pitch), "shape": [ny, nx],
         "crop": None if crop is None else [int(v) for v in crop], "map_points_before_crop": n_total,
+        "region": None if region is None else [int(v) for v in region], **recipe_settings,
         **det.settings,
         "n0": "normalized vector mean of +z-oriented unit normals (eqs. 2-3)",
         "R_formula": "sqrt(mean |n_i x n0|^2) = sqrt(1 - n0' T n0) (eqs. 5-7), no cancellation",
-        "Sdq_method": "central differences (one-sided next to invalid points) of the detrended heights",
+        "sdq_differences": sdq_differences, "Sdq_method": _stats.SDQ_METHODS[sdq_differences][1],
         "Sq_Sa_reference": "mean of the detrended valid heights",
         "noise_gain": gain,
         "noise_model": "R_noise^2 = gain * sigma_z^2, gain = trace((X'X)^-1) of the stencil (white noise, first order)",
@@ -196,6 +303,6 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
         noise_sigma_m=sigma if math.isfinite(sigma) else None, noise_source=source,
         R_noise_floor=floor if math.isfinite(floor) else None, R_noise_corrected=corrected,
         n_points=n_points, n_invalid_heights=n_invalid, n_border_dropped=det.n_border_dropped,
-        n_without_normal=int(np.count_nonzero(det.mask & ~n_ok)), settings=settings, warnings=tuple(warnings),
+        n_without_normal=int(np.count_nonzero(inside & ~n_ok)), settings=settings, warnings=tuple(warnings),
         normals=n_map if keep_arrays else None, deviation=det.deviation if keep_arrays else None,
         normal_mask=used if keep_arrays else None)

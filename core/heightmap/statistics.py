@@ -10,11 +10,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable, Optional
 
 import numpy as np
 from scipy import ndimage
 
 from ..util.errors import UrushiInputError
+from .normals import central_slopes
 
 
 @dataclass(frozen=True)
@@ -66,12 +68,67 @@ def height_stats(deviation: np.ndarray, mask: np.ndarray) -> tuple[float, float]
     return float(np.sqrt(np.mean(d * d))), float(np.mean(np.abs(d)))
 
 
-def sdq(zx: np.ndarray, zy: np.ndarray, mask: np.ndarray) -> float:
-    """ISO 25178-2 RMS gradient √⟨z_x² + z_y²⟩ over points of ``mask`` with both slopes finite."""
+def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
+                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
+    zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
     ok = mask & np.isfinite(zx) & np.isfinite(zy)
     if not ok.any():
         return float("nan")
     return float(np.sqrt(np.mean(zx[ok] ** 2 + zy[ok] ** 2)))
+
+
+def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
+                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
+    n = int(np.count_nonzero(mask))
+    if n == 0:
+        return float("nan")
+    zero = np.where(mask, z, 0.0)
+    total = 0.0
+    for axis, h in ((1, pitch[0]), (0, pitch[1])):
+        d = np.diff(zero, axis=axis) / h
+        both = np.logical_and(mask[:, 1:], mask[:, :-1]) if axis == 1 else np.logical_and(mask[1:], mask[:-1])
+        total += float(np.sum(d[both] ** 2))
+    return float(np.sqrt(total / n))
+
+
+#: Sdq methods: name → (function, description recorded in the settings).
+SDQ_METHODS: dict[str, tuple[Callable[..., float], str]] = {
+    "central": (_sdq_central, "central differences (one-sided next to invalid points) of the detrended heights, "
+                              "mean of z_x^2 + z_y^2 over the points"),
+    "forward": (_sdq_forward, "forward differences within the region, (sum dx^2 + sum dy^2) / number of points "
+                              "(surfalize's Sdq)"),
+}
+
+
+def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences: str = "central",
+        slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> float:
+    """ISO 25178-2 RMS gradient Sdq of heights ``z`` over the points of ``mask`` (dimensionless).
+
+    ISO 25178-2 leaves the difference scheme to the implementation; on noisy real scans the
+    two differ by up to 2x, because central differences average out noise at the pitch scale.
+
+    Parameters
+    ----------
+    z, mask
+        Heights in metres and the points that count.
+    pitch
+        ``(dx, dy)`` in metres.
+    differences
+        ``central`` (default): √⟨z_x² + z_y²⟩ with central differences (one-sided next to an
+        invalid point). ``forward``: √((Σ Δx² + Σ Δy²)/N) with forward differences between
+        pairs of points inside ``mask`` and N the number of points, as surfalize computes it.
+    slopes
+        Precomputed central slopes ``(z_x, z_y)`` (central only).
+
+    Examples
+    --------
+    >>> z = np.tile(np.arange(4.0), (4, 1)) * 1e-6
+    >>> sdq(z, np.ones((4, 4), bool), (1e-6, 1e-6), "forward")  # 12 unit steps over 16 points
+    0.8660254037844386
+    """
+    if differences not in SDQ_METHODS:
+        raise UrushiInputError(f"--sdq-differences {differences!r} unknown; use {' or '.join(SDQ_METHODS)}")
+    return SDQ_METHODS[differences][0](z, mask, pitch, slopes)
 
 
 def _quadratic_residual_filters() -> np.ndarray:

@@ -35,6 +35,16 @@ ROWS = [
          ref="peer", rel=1e-7, expect={"Sq_m": 5.4686415e-6}),
     dict(file="x3ptools_sample-land.x3p", args=[], ref="urushi",
          expect={"n_points": 235008, "n_invalid_heights": 25292}),
+    # How much the detrend choice moves R on a real scan (docs/roughness.md, "Detrending"): pca k=6.
+    *[dict(file="x3ptools_sample-land.x3p", args=["--crop", "112", "0", "304", "213", "--detrend", spec],
+           ref="urushi", rel=1e-4, expect={"R": value})
+      for spec, value in (("plane", 0.1388979), ("poly:2", 0.1285759), ("moving-average:51", 0.1295092),
+                          ("gaussian:80", 0.1126218), ("gaussian:25", 0.0909828))],
+    # Sdq: central (default) against forward differences (surfalize's scheme) on the same region.
+    dict(file="x3ptools_sample-land.x3p", args=["--crop", "112", "0", "304", "213", "--sdq-differences", "forward"],
+         ref="urushi", rel=1e-6, expect={"Sdq": 0.1967935}),
+    dict(file="x3ptools_sample-land.x3p", args=["--crop", "112", "0", "304", "213"],
+         ref="urushi", rel=1e-6, expect={"Sdq": 0.1480999}),
     # XML data with one empty <Datum/>, and its binary twin with NaN and a valid-points mask.
     dict(file="openfmc_ISO5436-sample1.x3p", args=["--normals", "gradient"], ref="urushi",
          expect={"R": 0.7321782447576154, "Sq_m": 0.4409824326431509, "n_invalid_heights": 1},
