@@ -142,9 +142,24 @@ class RoughnessResult(ResultMixin):
         Grid points after the crop; points without a valid height; valid points dropped
         at the border by the detrending filter; valid points where no normal could be
         estimated (too few valid neighbours).
+    R_u, R_v
+        Anisotropic R (issue 19): with (u, v) the tangent basis of n0 (u along the scan's +x
+        projected), aᵢ = nᵢ·u, bᵢ = nᵢ·v, the eigenvalues λ1 ≥ λ2 of C = mean [aᵢ bᵢ]ᵀ[aᵢ bᵢ]
+        give R_u = √λ1, R_v = √λ2; R² = R_u² + R_v².
+    anisotropy_angle_deg
+        Direction of the R_u axis from u (the scan's +x), towards v, in [0°, 180°).
+    anisotropy
+        R_u / R_v (≥ 1; infinite when R_v = 0, e.g. a 1-D profile).
+    R_tie_range
+        ``[min, max]`` of R over every equally near choice of the k-th PCA neighbours (k = 6 on a
+        square grid: the four diagonals), a systematic uncertainty of R; None without a tie
+        (other estimators, or k whose shell is whole). See :mod:`.ties` (estimated on a row
+        subsample of large maps; ``settings["tie"]`` has every choice and the step).
+    R_tie_choice
+        The neighbour choice used for R (``(+1,+1)``: the +x+y diagonal), or None.
     settings
         Everything needed to reproduce R: estimator, k, neighbour offsets, pitch, detrend
-        and its cutoff, border handling, crop, units, source.
+        and its cutoff, border handling, crop, region, recipe, units, source.
     warnings
         Implausible combinations (e.g. units) and other caveats, one sentence each.
     normals, deviation, normal_mask
@@ -169,6 +184,12 @@ class RoughnessResult(ResultMixin):
     n_invalid_heights: int
     n_border_dropped: int
     n_without_normal: int
+    R_u: float
+    R_v: float
+    anisotropy_angle_deg: float
+    anisotropy: float
+    R_tie_range: list[float] | None
+    R_tie_choice: str | None
     settings: dict[str, Any]
     warnings: tuple[str, ...] = ()
     normals: np.ndarray | None = dataclasses.field(default=None, metadata={"json": False}, repr=False)

@@ -30,6 +30,7 @@ from ..util.progress import ProgressCallback, report
 from . import detrend as _detrend
 from . import normals as _normals
 from . import statistics as _stats
+from . import ties as _ties
 from .model import UNITS, HeightMap, RoughnessResult, make_heightmap, unit_factor
 
 #: RMS slopes outside this range are implausible for a laser scan of a glossy surface. The low end is
@@ -243,7 +244,7 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     --------
     >>> z = 1e-7 * np.sin(np.arange(40)[None, :] / 3.0) * np.ones((40, 1))
     >>> round(roughness(z, 1e-6, normals="gradient", region=(5, 5, 30, 30)).R, 4)
-    0.0233
+    0.0217
     """
     hm = _as_heightmap(hm_or_z, pitch, height_unit, pitch_unit, mask)
     n_total = int(np.prod(hm.shape))
@@ -264,9 +265,12 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     n_map, n_ok = _normals.estimate(det.deviation, det.mask, hm.pitch, normals, k,
                                     None if progress is None else (lambda f, m: report(progress, 0.1 + 0.8 * f, m)),
                                     slopes=(zx, zy))
-    used = n_ok & inside
-    sp = _stats.spread(n_map[used])
     sdq = _stats.sdq(det.deviation, inside, hm.pitch, sdq_differences, slopes=(zx, zy))
+    del zx, zy  # peak memory: the slopes are not needed any more
+    used = n_ok & inside
+    sp = _stats.spread(n_map, used)
+    tie = (_ties.tie_range(det.deviation, det.mask, hm.pitch, k, n_map, used, inside, sp.R)
+           if normals == "pca" else None)
     sq, sa = _stats.height_stats(det.deviation, inside)
     tilt, azimuth = _stats.tilt_deg(sp.n0)
     warnings = _unit_warnings(sdq, hm)
@@ -292,6 +296,8 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
         "R_formula": "sqrt(mean |n_i x n0|^2) = sqrt(1 - n0' T n0) (eqs. 5-7), no cancellation",
         "sdq_differences": sdq_differences, "Sdq_method": _stats.SDQ_METHODS[sdq_differences][1],
         "Sq_Sa_reference": "mean of the detrended valid heights",
+        "anisotropy_basis": "u = scan +x projected onto the plane normal to n0, v = n0 x u; angle of R_u from u",
+        "tie": tie,
         "noise_gain": gain,
         "noise_model": "R_noise^2 = gain * sigma_z^2, gain = trace((X'X)^-1) of the stencil (white noise, first order)",
         "source": hm.source, "urushi": __version__,
@@ -303,6 +309,10 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
         noise_sigma_m=sigma if math.isfinite(sigma) else None, noise_source=source,
         R_noise_floor=floor if math.isfinite(floor) else None, R_noise_corrected=corrected,
         n_points=n_points, n_invalid_heights=n_invalid, n_border_dropped=det.n_border_dropped,
-        n_without_normal=int(np.count_nonzero(inside & ~n_ok)), settings=settings, warnings=tuple(warnings),
+        n_without_normal=int(np.count_nonzero(inside & ~n_ok)),
+        R_u=sp.R_u, R_v=sp.R_v, anisotropy_angle_deg=sp.angle_deg,
+        anisotropy=sp.R_u / sp.R_v if sp.R_v > 0 else float("inf"),
+        R_tie_range=None if tie is None else tie["range"], R_tie_choice=None if tie is None else tie["choice"],
+        settings=settings, warnings=tuple(warnings),
         normals=n_map if keep_arrays else None, deviation=det.deviation if keep_arrays else None,
         normal_mask=used if keep_arrays else None)

@@ -21,38 +21,89 @@ from .normals import central_slopes
 
 @dataclass(frozen=True)
 class Spread:
-    """Spread of a set of unit normals about their mean direction."""
+    """Spread of a set of unit normals about their mean direction, in total and per tangent axis."""
 
-    R: float                              #: √J, eq. 7
+    R: float                              #: √J, eq. 7; R² = R_u² + R_v²
     J: float                              #: mean sin²θᵢ
     n0: tuple[float, float, float]        #: normalized mean normal, eqs. 2–3
     n: int                                #: number of normals
+    R_u: float = 0.0                      #: √λ1 of the tangent second moments (largest spread)
+    R_v: float = 0.0                      #: √λ2 (smallest spread)
+    angle_deg: float = 0.0                #: direction of R_u from the projected +x axis, [0°, 180°)
 
 
-def spread(normals: np.ndarray) -> Spread:
-    """R = √J of unit normals ``(N, 3)`` about their normalized mean n0 (eqs. 2, 3, 7).
+#: Rows of normals handled at once by :func:`spread` (bounds its temporaries).
+SPREAD_ROWS = 128
+
+
+def _chunks(normals: np.ndarray, used: Optional[np.ndarray]):
+    """Unit normals ``(m, 3)`` chunk by chunk: rows of an ``(N, 3)`` list or the ``used`` points of a map."""
+    if used is None:
+        flat = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        blocks = (flat[s:s + (1 << 18)] for s in range(0, flat.shape[0], 1 << 18))
+    else:
+        blocks = (normals[r:r + SPREAD_ROWS][used[r:r + SPREAD_ROWS]] for r in range(0, used.shape[0], SPREAD_ROWS))
+    for b in blocks:
+        yield b / np.sqrt(np.einsum("ij,ij->i", b, b))[:, None]  # eq. 3 requires |n_i| = 1
+
+
+def tangent_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal (u, v) ⟂ n0: u along the scan's +x projected onto the tangent plane, v = n0 × u."""
+    axis = np.array([1.0, 0.0, 0.0]) if abs(n0[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = axis - (axis @ n0) * n0
+    u /= np.linalg.norm(u)
+    return u, np.cross(n0, u)
+
+
+def spread(normals: np.ndarray, used: Optional[np.ndarray] = None) -> Spread:
+    """R = √J of unit normals about their normalized mean n0 (eqs. 2, 3, 7), and its anisotropy.
 
     Normals are renormalized first (eq. 3 requires ‖nᵢ‖ = 1). n0 is the normalized vector
     mean, as in the paper (eq. 2 with eq. 3) and Gwyddion's facet analysis; orient the
     normals consistently (+z) before calling, because the mean depends on their sign.
+
+    With (u, v) the tangent basis of n0 (:func:`tangent_basis`), aᵢ = nᵢ·u, bᵢ = nᵢ·v and
+    C = mean [aᵢ bᵢ]ᵀ[aᵢ bᵢ]: J = trace C = mean (aᵢ² + bᵢ²) = mean |nᵢ × n0|² = mean sin²θᵢ
+    (eq. 7, never 1 − n0ᵀTn0, so tiny spreads keep their digits); the eigenvalues λ1 ≥ λ2 of C
+    give R_u = √λ1, R_v = √λ2 (R² = R_u² + R_v²) and the angle of R_u's axis from u (issue 19).
+
+    Parameters
+    ----------
+    normals
+        ``(N, 3)`` normals, or an ``(ny, nx, 3)`` map with ``used`` ``(ny, nx)`` selecting points.
+    used
+        Points of the map that count (None: all rows of an ``(N, 3)`` list).
+
+    Examples
+    --------
+    >>> sp = spread(np.array([[0.1, 0.0, 1.0], [-0.1, 0.0, 1.0], [0.0, 0.05, 1.0], [0.0, -0.05, 1.0]]))
+    >>> round(sp.R_u / sp.R_v, 3), sp.angle_deg
+    (1.993, 0.0)
     """
-    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-    if n.shape[0] == 0:
-        raise UrushiInputError("roughness: no valid normal to average; check the mask, the crop and the detrend border")
-    x, y, z = n[:, 0], n[:, 1], n[:, 2]
-    inv = 1.0 / np.sqrt(x * x + y * y + z * z)
-    x, y, z = x * inv, y * inv, z * inv
-    total = np.array([x.sum(), y.sum(), z.sum()])
+    total, count = np.zeros(3), 0
+    for b in _chunks(normals, used):
+        total += b.sum(axis=0)
+        count += b.shape[0]
+    if count == 0:
+        raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
+                               "detrend border")
     length = float(np.linalg.norm(total))
     if not length > 0:
         raise UrushiInputError("roughness: the normals cancel (no mean direction); orient them to one hemisphere")
     n0 = total / length
-    # |nᵢ × n0|² = sin²θᵢ, component by component (np.cross is slow on millions of rows).
-    cx = y * n0[2] - z * n0[1]
-    cy = z * n0[0] - x * n0[2]
-    cz = x * n0[1] - y * n0[0]
-    J = float(np.mean(cx * cx + cy * cy + cz * cz))
-    return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=int(n.shape[0]))
+    u, v = tangent_basis(n0)
+    caa = cbb = cab = 0.0
+    for b in _chunks(normals, used):
+        a_, b_ = b @ u, b @ v
+        caa, cbb, cab = caa + float(a_ @ a_), cbb + float(b_ @ b_), cab + float(a_ @ b_)
+    caa, cbb, cab = caa / count, cbb / count, cab / count
+    J = caa + cbb
+    half = math.hypot(0.5 * (caa - cbb), cab)
+    lam1 = 0.5 * J + half
+    lam2 = max(J - lam1, 0.0)  # so that λ1 + λ2 = J exactly: R² = R_u² + R_v²
+    angle = 0.5 * math.degrees(math.atan2(2.0 * cab, caa - cbb)) % 180.0
+    return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=count,
+                  R_u=math.sqrt(lam1), R_v=math.sqrt(lam2), angle_deg=angle)
 
 
 def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:

@@ -266,7 +266,7 @@ ERRORS: tuple[Row, ...] = (
         r"pitch .* must be one or two positive lengths"),
     Row("roughness:units-on-x3p", lambda d, k: ["roughness", str(k.x3p(d)), "--height-unit", "um"],
         r"x3p files carry their units .*do not pass"),
-    Row("roughness:k-too-small", lambda d, k: hm(k.grid(d), "--k", "2"), r"k = 2 .*use k >= 3"),
+    Row("roughness:k-too-small", lambda d, k: hm(k.grid(d), "--k", "2"), r"--k 2: .*use --k 3 or more"),
     Row("roughness:crop-outside", lambda d, k: hm(k.grid(d), "--crop", "40", "40", "20", "20"),
         r"crop 40 40 20 20 does not fit the 48 x 48 map"),
     Row("roughness:unknown-format", lambda d, k: hm(text(d / "scan.dat", "1 2 3\n")),

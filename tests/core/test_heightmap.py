@@ -143,7 +143,7 @@ def test_neighbour_choice_is_deterministic_and_physical() -> None:
     assert N.neighbour_offsets((1.0, 1.0), 6).tolist() == [[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1], [1, 1]]
     # dy = 1.5 dx: the x neighbours (1.0) come before the y neighbours (1.5), +x before −x.
     assert N.neighbour_offsets((1.0, 1.5), 5).tolist() == [[0, 0], [1, 0], [-1, 0], [0, 1], [0, -1]]
-    with pytest.raises(UrushiInputError, match="lie on one line.*k >= 9"):
+    with pytest.raises(UrushiInputError, match="lie on one line.*use --k 9 or more"):
         N.pca_normals(np.zeros((20, 20)), np.ones((20, 20), bool), (1.0, 4.0), k=6)
 
 
@@ -175,7 +175,7 @@ def test_constant_map_gives_zero_with_a_warning_and_bad_options_fail() -> None:
     z = S.sinusoids((20, 20)).z
     for kwargs, message in [({"detrend": "wavelet"}, "unknown specification"),
                             ({"detrend": "moving-average:4"}, "odd number"),
-                            ({"normals": "magic"}, "unknown estimator"), ({"k": 2}, "k >= 3"),
+                            ({"normals": "magic"}, "--normals .magic. unknown"), ({"k": 2}, "use --k 3 or more"),
                             ({"crop": (0, 0, 50, 5)}, "does not fit"), ({"height_unit": "inch"}, "unknown unit"),
                             ({"detrend": "moving-average:31"}, "needs a border")]:
         with pytest.raises(UrushiInputError, match=message):

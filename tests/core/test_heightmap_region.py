@@ -30,7 +30,7 @@ def test_region_counts_only_its_points_of_the_whole_map_computation(scan) -> Non
     inside = np.zeros(z.shape, bool)
     inside[60:150, 40:190] = True
     expected = St.spread(full.normals[full.normal_mask & inside])
-    assert res.R == expected.R and res.n_valid == 150 * 90 == res.n_points
+    assert res.R == pytest.approx(expected.R, rel=1e-13) and res.n_valid == 150 * 90 == res.n_points
     assert res.settings["region"] == list(region) and res.settings["detrend"] == "moving-average:51"
     cropped = heightmap.roughness(z, pitch, detrend="moving-average:51", crop=region, keep_arrays=False)
     assert cropped.n_valid < res.n_valid  # a crop is detrended on its own and loses its border
