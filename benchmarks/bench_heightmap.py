@@ -21,6 +21,12 @@ from urushi.core.util.atomic import atomic_path
 from urushi.core.heightmap import normals as N
 from urushi.core.synthetic import surfaces as S
 
+import floors_heightmap as F
+
+#: Grids of the floor comparison (issue 17: the targets are stated at 2001²).
+FLOOR_SIZES = (501, 1001, 2001)
+REAL_SCANS = Path(__file__).resolve().parents[1] / "tests" / "data" / "realdata" / "heightmaps"
+
 CASES = (("pca", 6), ("pca", 9), ("gradient", 6), ("plane3x3", 6))
 SIZES = (251, 1001, 2001)
 
@@ -54,6 +60,89 @@ def _row(surf: S.Surface, est: str, k: int, repeats: int) -> dict:
             "rel_err": res.R / exact - 1, "angle_rms": _angle_rms_deg(n, surf.normals, ok & surf.mask),
             "t_est": statistics.median(times), "t_full": t_full, "peak_mib": peak / 2 ** 20,
             "repeats": repeats, "noise_corrected": res.R_noise_corrected}
+
+
+def _timed(fn, *args, **kwargs) -> tuple[float, object]:
+    t = time.perf_counter()
+    out = fn(*args, **kwargs)
+    return time.perf_counter() - t, out
+
+
+def _peak_bytes(fn, *args, **kwargs) -> int:
+    tracemalloc.start()
+    try:
+        fn(*args, **kwargs)
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def floor_rows(repeats: int) -> list[dict]:
+    """``roughness()`` against its floor, interleaved rounds in one process, medians (issue 17)."""
+    rows = []
+    for size in FLOOR_SIZES:
+        surf = S.random_surface((size, size), target_R=S.PAPER_R["lacquer C"], correlation_length=20e-6, seed=7)
+        hm = heightmap.make_heightmap(surf.z, surf.pitch)
+        for est, floor in (("pca", F.pca_floor), ("gradient", F.gradient_floor)):
+            t_floor, t_full = [], []
+            for _ in range(max(3, repeats if size <= 1001 else 3)):
+                t, _ = _timed(floor, surf.z, surf.pitch)
+                t_floor.append(t)
+                t, res = _timed(heightmap.roughness, hm, normals=est, keep_arrays=True)
+                t_full.append(t)
+            inner, ref = res.normals[1:-1, 1:-1], floor(res.deviation, surf.pitch)  # the floor on the same heights
+            angle = float(np.max(np.arctan2(np.linalg.norm(np.cross(inner, ref), axis=-1),
+                                            np.einsum("...i,...i->...", inner, ref))))
+            peak = _peak_bytes(heightmap.roughness, hm, normals=est, keep_arrays=False)
+            rows.append({"label": "pca k=6" if est == "pca" else est, "n": size, "t_floor": statistics.median(t_floor),
+                         "t_full": statistics.median(t_full), "angle": angle, "bytes_per_point": peak / size ** 2,
+                         "rounds": len(t_full)})
+    return rows
+
+
+def _exponent(rows: list[dict], key: str) -> float:
+    pts = np.log([r["n"] ** 2 for r in rows])
+    return float(np.polyfit(pts, np.log([r[key] for r in rows]), 1)[0])
+
+
+def floor_section(repeats: int) -> list[str]:
+    rows = floor_rows(repeats)
+    lines = ["", "### `roughness()` against its floor (issue 17)", "",
+             "Floors (`benchmarks/floors_heightmap.py`): pca = the closed-form 3 × 3 covariance of the k = 6 stencil and "
+             "its analytic smallest eigenvector at every interior point; gradient = central differences and unit "
+             "normals; both band by band, no masks, detrend or statistics. `roughness()` (plane detrend, normals, R "
+             "with R_u/R_v, Sdq, Sq/Sa, the noise estimate and, for pca, the tie range) runs in the same process, "
+             "interleaved with its floor; times are medians of the rounds. Angle = largest angle between its normals "
+             "and the floor's applied to the same detrended heights (interior). Peak = tracemalloc peak of `roughness(keep_arrays=False)` per grid point. "
+             "Targets: ratio ≤ 2, angle ≤ 1e-12 rad, ≤ 80 B/point.", "",
+             "| estimator | grid | floor (s) | roughness() (s) | ratio | max angle (rad) | peak (B/point) | rounds |",
+             "|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        lines.append(f"| {r['label']} | {r['n']}² | {r['t_floor']:.3f} | {r['t_full']:.3f} | "
+                     f"{r['t_full'] / r['t_floor']:.2f} | {r['angle']:.1e} | {r['bytes_per_point']:.0f} | {r['rounds']} |")
+    lines += ["", "Growth with size (time ∝ points^e, fitted over the three grids): " + ", ".join(
+        f"{label}: floor e = {_exponent(sel, 't_floor'):.2f}, roughness() e = {_exponent(sel, 't_full'):.2f}"
+        for label in ("pca k=6", "gradient") for sel in [[r for r in rows if r["label"] == label]]) + "."]
+    return lines + real_scan_lines()
+
+
+def real_scan_lines() -> list[str]:
+    """The largest real scan in tests/data/realdata that Urushi reads: load and roughness() time, memory."""
+    for path in sorted(REAL_SCANS.glob("*"), key=lambda p: p.stat().st_size, reverse=True):
+        try:
+            t_load, hm = _timed(heightmap.load, path)
+        except Exception:  # noqa: BLE001 - a format this build does not read: try the next largest
+            continue
+        t_r, res = _timed(heightmap.roughness, hm, keep_arrays=False)
+        peak = _peak_bytes(heightmap.roughness, hm, keep_arrays=False)
+        ny, nx = hm.shape
+        return ["", f"Real scan: `{path.name}` ({path.stat().st_size / 1e6:.2f} MB, {nx} × {ny} points, "
+                    f"{hm.n_valid} valid), the largest shared scan this build reads.", "",
+                "| step | time (s) | peak (MiB) | R | R_tie_range |", "|---|---|---|---|---|",
+                f"| load | {t_load:.3f} | — | — | — |",
+                f"| roughness() pca k=6, plane | {t_r:.3f} | {peak / 2 ** 20:.0f} | {res.R:.5f} | "
+                f"{res.R_tie_range[0]:.5f} – {res.R_tie_range[1]:.5f} |"]
+    return ["", "Real scan: none readable in tests/data/realdata/heightmaps."]
 
 
 def run(plot_dir: Path, repeats: int) -> str:
@@ -106,6 +195,7 @@ def run(plot_dir: Path, repeats: int) -> str:
     with atomic_path(plot_dir / "heightmap_estimators.png") as tmp:
         fig.savefig(tmp, format="png")
     lines += ["", "![estimators](benchmarks/heightmap_estimators.png)"]
+    lines += floor_section(repeats)
     return "\n".join(lines)
 
 

@@ -102,27 +102,32 @@ def parse(spec: str) -> tuple[str, Any]:
 
 
 def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
+    """Least-squares polynomial of total degree ``degree`` over the valid points (z is 0 elsewhere).
+
+    The Legendre basis is separable, B_ij(r, c) = P_i(u_c)·P_j(v_r), so the normal equations
+    come from a few matrix products with the mask instead of a design matrix of every point:
+    AᵀA[(i,j),(i',j')] = Σ_r P_j P_j'(v_r) · (M · P_i P_i'(u))_r and Aᵀz = P(v)ᵀ · Z · P(u).
+    """
     ny, nx = z.shape
     u = np.linspace(-1.0, 1.0, nx) if nx > 1 else np.zeros(1)
     v = np.linspace(-1.0, 1.0, ny) if ny > 1 else np.zeros(1)
     terms = [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i)]
     lu = legendre.legvander(u, degree)  # (nx, degree+1)
     lv = legendre.legvander(v, degree)
-    rows, cols = np.nonzero(mask)
-    # Normal equations accumulated in chunks of points: memory stays O(chunk · terms).
-    ata = np.zeros((len(terms), len(terms)))
-    atz = np.zeros(len(terms))
-    chunk = 1 << 18
-    for s in range(0, rows.size, chunk):
-        r, c = rows[s:s + chunk], cols[s:s + chunk]
-        a = np.stack([lu[c, i] * lv[r, j] for i, j in terms], axis=1)
-        ata += a.T @ a
-        atz += a.T @ z[r, c]
+    pairs_u = (lu[:, :, None] * lu[:, None, :]).reshape(nx, -1)  # P_i P_i' for every (i, i')
+    weight_rows = mask.astype(np.float64) @ pairs_u  # (ny, (d+1)²): Σ_c M[r, c] P_i P_i'(u_c)
+    d1 = degree + 1
+    ata = np.empty((len(terms), len(terms)))
+    for a, (i, j) in enumerate(terms):
+        for b, (i2, j2) in enumerate(terms):
+            ata[a, b] = (lv[:, j] * lv[:, j2]) @ weight_rows[:, i * d1 + i2]
+    proj = lv.T @ (np.where(mask, z, 0.0) @ lu)  # (d+1, d+1): [j, i] = Σ P_j(v) z P_i(u)
+    atz = np.array([proj[j, i] for i, j in terms])
     coef, *_ = np.linalg.lstsq(ata, atz, rcond=None)
-    base = np.zeros(z.shape)
+    grid = np.zeros((d1, d1))
     for (i, j), cf in zip(terms, coef):
-        base += cf * np.outer(lv[:, j], lu[:, i])
-    return base
+        grid[j, i] = cf
+    return lv @ grid @ lu.T
 
 
 def _normalized(filt, z: np.ndarray, mask: np.ndarray) -> np.ndarray:

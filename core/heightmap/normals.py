@@ -59,18 +59,30 @@ def central_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) 
 
 
 def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
-    zt, mt = (z, mask) if axis == 1 else (z.T, mask.T)
-    zp = np.pad(np.where(mt, zt, 0.0), ((0, 0), (1, 1)))
-    mp = np.pad(mt, ((0, 0), (1, 1)))
-    fwd_ok, bwd_ok = mp[:, 2:] & mt, mp[:, :-2] & mt
-    # Difference over the valid neighbours: both (central, 2h), one (one-sided, h) or none (NaN).
-    hi = np.where(fwd_ok, zp[:, 2:], zt)
-    lo = np.where(bwd_ok, zp[:, :-2], zt)
-    span = (fwd_ok.astype(np.float64) + bwd_ok) * h
-    with np.errstate(invalid="ignore", divide="ignore"):
-        out = (hi - lo) / span
-    out[~(fwd_ok | bwd_ok)] = np.nan
-    return out if axis == 1 else out.T
+    def cut(a: np.ndarray, lo: int, hi: int) -> np.ndarray:  # a[lo:hi] along ``axis``, no transposed copies
+        return a[:, lo:hi] if axis == 1 else a[lo:hi]
+
+    n = z.shape[axis]
+    out = np.empty(z.shape)
+    both = cut(mask, 2, n) & cut(mask, 0, n - 2) & cut(mask, 1, n - 1)
+    # Interior points with both neighbours valid: central difference over 2h (the common case).
+    inner = cut(out, 1, n - 1)
+    np.subtract(cut(z, 2, n), cut(z, 0, n - 2), out=inner)
+    inner *= 0.5 / h
+    inner[~both] = np.nan
+    cut(out, 0, 1)[...] = np.nan
+    cut(out, n - 1, n)[...] = np.nan
+    # The rest: one-sided over the one valid neighbour (border lines, next to drop-outs).
+    pair = cut(mask, 1, n) & cut(mask, 0, n - 1)  # pair[i]: points i and i+1 both valid
+    fwd_ok, bwd_ok = np.zeros(mask.shape, bool), np.zeros(mask.shape, bool)
+    cut(fwd_ok, 0, n - 1)[...] = pair
+    cut(bwd_ok, 1, n)[...] = pair
+    idx = np.nonzero(fwd_ok ^ bwd_ok)
+    fwd = fwd_ok[idx]
+    step = np.where(fwd, 1, -1)
+    other = (idx[0], idx[1] + step) if axis == 1 else (idx[0] + step, idx[1])
+    out[idx] = np.where(fwd, z[other] - z[idx], z[idx] - z[other]) / h
+    return out
 
 
 def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],

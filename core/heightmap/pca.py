@@ -147,8 +147,8 @@ def _smallest_eigenvalue(a: float, b: float, c: float, p: np.ndarray, q: np.ndar
 
 
 def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int], nx: int, stencil: np.ndarray,
-               pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
-    """Closed-form normals of one band where all stencil points are valid: ``(normals, ok)``."""
+               pitch: tuple[float, float], out: np.ndarray) -> np.ndarray:
+    """Closed-form normals of one band into ``out`` (NaN where not all stencil points are valid); ``ok``."""
     hy, hx = pad
     xy = stencil * np.asarray(pitch, dtype=np.float64)
     ex, ey = (xy - xy.mean(axis=0)).T
@@ -159,15 +159,23 @@ def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int],
 
     zc = shifted(zp, 0, 0)
     ok = shifted(mp, 0, 0).copy()
+    shape = zc.shape
+    mz, cxz, cyz = np.zeros(shape), np.zeros(shape), np.zeros(shape)
     diffs = []
-    for di, dj in stencil[1:]:  # the query point is stencil[0] = (0, 0): its difference is 0
+    for j, (di, dj) in enumerate(stencil[1:], start=1):  # stencil[0] = (0, 0): its difference is 0
         ok &= shifted(mp, di, dj)
-        diffs.append(shifted(zp, di, dj) - zc)
+        d = shifted(zp, di, dj) - zc
+        mz += d
+        cxz += float(ex[j]) * d  # Σ ex = 0: no mean to remove from the cross terms
+        cyz += float(ey[j]) * d
+        diffs.append(d)
     k = len(stencil)
-    mz = sum(diffs) / k
-    cxz = sum(float(ex[j + 1]) * d for j, d in enumerate(diffs))  # Σ ex = 0: no mean to remove
-    cyz = sum(float(ey[j + 1]) * d for j, d in enumerate(diffs))
-    czz = mz * mz + sum((d - mz) ** 2 for d in diffs)  # two passes: the query point's term is (0 - mz)²
+    mz /= k
+    czz = mz * mz  # two passes: the query point's term is (0 - mz)²
+    for d in diffs:
+        d -= mz
+        d *= d
+        czz += d
     lam = _smallest_eigenvalue(a, b, c, cxz, cyz, czz)
     ma, mc = a - lam, c - lam
     det = ma * mc - b * b
@@ -175,7 +183,11 @@ def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int],
     det = np.where(ok, det, 1.0)
     nx_, ny_ = -(mc * cxz - b * cyz) / det, -(ma * cyz - b * cxz) / det
     inv = 1.0 / np.sqrt(1.0 + nx_ * nx_ + ny_ * ny_)
-    return np.stack([nx_ * inv, ny_ * inv, inv], axis=-1), ok
+    inv[~ok] = np.nan
+    np.multiply(nx_, inv, out=out[..., 0])
+    np.multiply(ny_, inv, out=out[..., 1])
+    out[..., 2] = inv
+    return ok
 
 
 def _general(zp: np.ndarray, mp: np.ndarray, pts: tuple[np.ndarray, np.ndarray], pad: tuple[int, int],
@@ -233,18 +245,18 @@ def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offs
     zp = np.pad(np.where(mask, z, 0.0), ((hy, hy), (hx, hx)))
     mp = np.pad(mask, ((hy, hy), (hx, hx)))
     m = ny if rows is None else len(rows)
-    normals = np.full((m, nx, 3), np.nan)
+    normals = np.empty((m, nx, 3))  # every point is written below (NaN where no normal)
     valid = np.zeros((m, nx), dtype=bool)
     for b0 in range(0, m, BAND_ROWS):
         b1 = min(m, b0 + BAND_ROWS)
         band = slice(b0, b1) if rows is None else np.asarray(rows[b0:b1])
         centre = mp[_shift(band, hy), hx:hx + nx]
         if fast is not None:
-            n_fast, ok = _fast_band(zp, mp, band, (hy, hx), nx, fast, pitch)
-            normals[b0:b1][ok] = n_fast[ok]
+            ok = _fast_band(zp, mp, band, (hy, hx), nx, fast, pitch, normals[b0:b1])
             valid[b0:b1] = ok
             todo = centre & ~ok
         else:
+            normals[b0:b1] = np.nan
             todo = centre
         br, bc = np.nonzero(todo)
         src = (br + b0) if rows is None else np.asarray(rows)[b0 + br]

@@ -268,7 +268,7 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     sdq = _stats.sdq(det.deviation, inside, hm.pitch, sdq_differences, slopes=(zx, zy))
     del zx, zy  # peak memory: the slopes are not needed any more
     used = n_ok & inside
-    sp = _stats.spread(n_map, used)
+    sp = _stats.spread(n_map, used, unit=True)
     tie = (_ties.tie_range(det.deviation, det.mask, hm.pitch, k, n_map, used, inside, sp.R)
            if normals == "pca" else None)
     sq, sa = _stats.height_stats(det.deviation, inside)

@@ -13,7 +13,6 @@ from dataclasses import dataclass
 from typing import Callable, Optional
 
 import numpy as np
-from scipy import ndimage
 
 from ..util.errors import UrushiInputError
 from .normals import central_slopes
@@ -36,15 +35,21 @@ class Spread:
 SPREAD_ROWS = 128
 
 
-def _chunks(normals: np.ndarray, used: Optional[np.ndarray]):
-    """Unit normals ``(m, 3)`` chunk by chunk: rows of an ``(N, 3)`` list or the ``used`` points of a map."""
+def _chunks(normals: np.ndarray, used: Optional[np.ndarray], unit: bool):
+    """Normals ``(m, 3)`` chunk by chunk: rows of an ``(N, 3)`` list or the ``used`` points of a map."""
     if used is None:
         flat = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         blocks = (flat[s:s + (1 << 18)] for s in range(0, flat.shape[0], 1 << 18))
     else:
-        blocks = (normals[r:r + SPREAD_ROWS][used[r:r + SPREAD_ROWS]] for r in range(0, used.shape[0], SPREAD_ROWS))
+        blocks = (_used(normals[r:r + SPREAD_ROWS], used[r:r + SPREAD_ROWS]) for r in range(0, used.shape[0], SPREAD_ROWS))
     for b in blocks:
-        yield b / np.sqrt(np.einsum("ij,ij->i", b, b))[:, None]  # eq. 3 requires |n_i| = 1
+        if b.shape[0]:
+            yield b if unit else b / np.sqrt(np.einsum("ij,ij->i", b, b))[:, None]  # eq. 3: |n_i| = 1
+
+
+def _used(normals: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """The used normals of a band as ``(m, 3)``: a view when every point is used (no gather)."""
+    return normals.reshape(-1, 3) if used.all() else normals[used]
 
 
 def tangent_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -55,17 +60,22 @@ def tangent_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return u, np.cross(n0, u)
 
 
-def spread(normals: np.ndarray, used: Optional[np.ndarray] = None) -> Spread:
+def spread(normals: np.ndarray, used: Optional[np.ndarray] = None, unit: bool = False) -> Spread:
     """R = √J of unit normals about their normalized mean n0 (eqs. 2, 3, 7), and its anisotropy.
 
-    Normals are renormalized first (eq. 3 requires ‖nᵢ‖ = 1). n0 is the normalized vector
-    mean, as in the paper (eq. 2 with eq. 3) and Gwyddion's facet analysis; orient the
-    normals consistently (+z) before calling, because the mean depends on their sign.
+    Normals are renormalized first (eq. 3 requires ‖nᵢ‖ = 1) unless ``unit`` says they
+    already are (Urushi's estimators return unit normals). n0 is the normalized vector mean,
+    as in the paper (eq. 2 with eq. 3) and Gwyddion's facet analysis; orient the normals
+    consistently (+z) before calling, because the mean depends on their sign.
 
     With (u, v) the tangent basis of n0 (:func:`tangent_basis`), aᵢ = nᵢ·u, bᵢ = nᵢ·v and
     C = mean [aᵢ bᵢ]ᵀ[aᵢ bᵢ]: J = trace C = mean (aᵢ² + bᵢ²) = mean |nᵢ × n0|² = mean sin²θᵢ
-    (eq. 7, never 1 − n0ᵀTn0, so tiny spreads keep their digits); the eigenvalues λ1 ≥ λ2 of C
-    give R_u = √λ1, R_v = √λ2 (R² = R_u² + R_v²) and the angle of R_u's axis from u (issue 19).
+    (eq. 7); the eigenvalues λ1 ≥ λ2 of C give R_u = √λ1, R_v = √λ2 (R² = R_u² + R_v²) and the
+    angle of R_u's axis from u (issue 19). One pass, cancellation-free: the moments are
+    accumulated about a provisional axis p (the mean normal of the first chunk) as
+    dᵢ = nᵢ − p, and C = Uᵀ[mean ddᵀ − q d̄ᵀ − d̄ qᵀ + qqᵀ]U with q = n0 − p, U = [u v] — every
+    term is of the size of the spread (never 1 − a number close to 1, eq. 5), so tiny spreads
+    keep their digits.
 
     Parameters
     ----------
@@ -73,6 +83,8 @@ def spread(normals: np.ndarray, used: Optional[np.ndarray] = None) -> Spread:
         ``(N, 3)`` normals, or an ``(ny, nx, 3)`` map with ``used`` ``(ny, nx)`` selecting points.
     used
         Points of the map that count (None: all rows of an ``(N, 3)`` list).
+    unit
+        The normals are unit vectors already: skip renormalizing.
 
     Examples
     --------
@@ -80,24 +92,30 @@ def spread(normals: np.ndarray, used: Optional[np.ndarray] = None) -> Spread:
     >>> round(sp.R_u / sp.R_v, 3), sp.angle_deg
     (1.993, 0.0)
     """
-    total, count = np.zeros(3), 0
-    for b in _chunks(normals, used):
-        total += b.sum(axis=0)
+    p, count = None, 0
+    dsum, dd = np.zeros(3), np.zeros((3, 3))
+    for b in _chunks(normals, used, unit):
+        if p is None:
+            p = b.mean(axis=0)
+        d = np.empty((3, b.shape[0]))  # components as rows: the 3 x 3 product runs 2-3x faster than on (m, 3)
+        np.subtract(b.T, p[:, None], out=d)
+        dsum += d.sum(axis=1)
+        dd += d @ d.T
         count += b.shape[0]
     if count == 0:
         raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
                                "detrend border")
+    total = p + dsum / count  # the mean normal (eq. 2)
     length = float(np.linalg.norm(total))
     if not length > 0:
         raise UrushiInputError("roughness: the normals cancel (no mean direction); orient them to one hemisphere")
     n0 = total / length
     u, v = tangent_basis(n0)
-    caa = cbb = cab = 0.0
-    for b in _chunks(normals, used):
-        a_, b_ = b @ u, b @ v
-        caa, cbb, cab = caa + float(a_ @ a_), cbb + float(b_ @ b_), cab + float(a_ @ b_)
-    caa, cbb, cab = caa / count, cbb / count, cab / count
-    J = caa + cbb
+    q, dbar = n0 - p, dsum / count
+    e = dd / count - np.outer(q, dbar) - np.outer(dbar, q) + np.outer(q, q)  # mean (n - n0)(n - n0)'
+    uv = np.stack([u, v], axis=1)
+    (caa, cab), (_, cbb) = uv.T @ e @ uv
+    J = float(caa + cbb)
     half = math.hypot(0.5 * (caa - cbb), cab)
     lam1 = 0.5 * J + half
     lam2 = max(J - lam1, 0.0)  # so that λ1 + λ2 = J exactly: R² = R_u² + R_v²
@@ -191,26 +209,52 @@ def _quadratic_residual_filters() -> np.ndarray:
     return q[:, 6:].T.reshape(3, 3, 3)
 
 
-def noise_sigma_from_residuals(z: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
+#: Most 3 × 3 neighbourhoods the noise estimate evaluates (a row subsample beyond that).
+NOISE_SAMPLE_POINTS = 250_000
+
+
+def noise_sigma_from_residuals(z: np.ndarray, mask: np.ndarray,
+                               sample_points: int = NOISE_SAMPLE_POINTS) -> tuple[float, int]:
     """Height noise σz from the residuals of local quadratic fits over 3 × 3 points.
 
     A full quadratic (6 coefficients) fitted to 9 points leaves 3 degrees of freedom, so
     for white noise E[RSS] = 3σz², while smooth relief leaks in only through third and
     higher derivatives. Relief that is itself white at the pitch scale cannot be told from
-    noise: the estimate is an upper bound of the instrument noise.
+    noise: the estimate is an upper bound of the instrument noise. Neighbourhoods count
+    when all 9 points are valid; on maps over ``sample_points`` points only every s-th row is
+    evaluated (all columns), enough for σz to ~0.3 % (the standard error of a mean of
+    ~250k squared residuals of 3 degrees of freedom each).
 
     Returns
     -------
     (sigma, n)
         σz in the units of ``z`` and the number of 3 × 3 neighbourhoods used.
+
+    Examples
+    --------
+    >>> z = np.random.default_rng(1).normal(scale=2.0, size=(200, 200))
+    >>> round(noise_sigma_from_residuals(z, np.ones(z.shape, bool))[0], 1)
+    2.0
     """
-    full = ndimage.binary_erosion(mask, structure=np.ones((3, 3), bool), border_value=0)
+    ny, nx = z.shape
+    if ny < 3 or nx < 3:
+        return float("nan"), 0
+    step = max(1, math.ceil((ny - 2) * nx / sample_points))
+    rows = np.arange(1, ny - 1, step)
+    zf = np.where(mask, z, 0.0)
+    full = np.ones((rows.size, nx - 2), dtype=bool)
+    rss = np.zeros(full.shape)
+    filters = _quadratic_residual_filters()
+    resid = np.zeros((3,) + full.shape)
+    for a in range(3):
+        for b in range(3):
+            full &= mask[rows + a - 1, b:b + nx - 2]
+            patch = zf[rows + a - 1, b:b + nx - 2]
+            for f in range(3):
+                resid[f] += filters[f, a, b] * patch
+    for f in range(3):
+        rss += resid[f] * resid[f]
     n = int(np.count_nonzero(full))
     if n == 0:
         return float("nan"), 0
-    zf = np.where(mask, z, 0.0)
-    rss = np.zeros(z.shape)
-    for f in _quadratic_residual_filters():
-        r = ndimage.correlate(zf, f, mode="constant", cval=0.0)
-        rss += r * r
     return float(np.sqrt(np.mean(rss[full]) / 3.0)), n

@@ -26,7 +26,7 @@ from . import pca as _pca
 from . import statistics as _stats
 
 #: Largest number of grid points (rows × columns) evaluated per alternative choice.
-TIE_SAMPLE_POINTS = 250_000
+TIE_SAMPLE_POINTS = 60_000
 
 
 def tie_range(deviation: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], k: int, normals: np.ndarray,
