@@ -163,7 +163,8 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
     kind, arg = parse(spec)
     dx, dy = pitch
     # Centre first, in float64: filters and sums then never work next to a large offset.
-    zc = np.where(mask, z - np.mean(z[mask]), 0.0)
+    mean = float(np.mean(z)) if mask.all() else float(np.mean(z[mask]))  # no gather for a full map
+    zc = np.where(mask, z - mean, 0.0)
     settings: dict[str, Any] = {"detrend": str(spec), "detrend_kind": kind, "border": border,
                                 "edge_handling": "none needed"}
     new_mask = mask

@@ -49,8 +49,17 @@ def noise_gain(offsets: np.ndarray, pitch: tuple[float, float]) -> float:
 
 def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
     """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``."""
-    inv = 1.0 / np.sqrt(1.0 + zx * zx + zy * zy)
-    return np.stack([-zx * inv, -zy * inv, inv], axis=-1)
+    inv = zx * zx
+    inv += zy * zy
+    inv += 1.0
+    np.sqrt(inv, out=inv)
+    np.divide(1.0, inv, out=inv)
+    out = np.empty(np.shape(zx) + (3,))
+    np.multiply(zx, inv, out=out[..., 0])
+    np.multiply(zy, inv, out=out[..., 1])
+    np.negative(out[..., :2], out=out[..., :2])
+    out[..., 2] = inv
+    return out
 
 
 def central_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
