@@ -44,6 +44,13 @@ class UrushiRoughnessProperties(bpy.types.PropertyGroup):
     crop_y: bpy.props.IntProperty(name="Y0", min=0)
     crop_w: bpy.props.IntProperty(name="Width", default=201, min=3)
     crop_h: bpy.props.IntProperty(name="Height", default=101, min=3)
+    use_region: bpy.props.BoolProperty(name="Analysis Region",
+                                       description="Count only this region in R, after detrending the whole map "
+                                                   "(the paper: 201 × 101 of a 251 × 251 scan)")
+    region_x: bpy.props.IntProperty(name="X0", default=25, min=0)
+    region_y: bpy.props.IntProperty(name="Y0", default=75, min=0)
+    region_w: bpy.props.IntProperty(name="Width", default=201, min=3)
+    region_h: bpy.props.IntProperty(name="Height", default=101, min=3)
     sample_name: bpy.props.StringProperty(name="Sample", description="Library sample that receives R "
                                                                       "(empty: the file name)")
 
@@ -53,6 +60,14 @@ class UrushiRoughnessProperties(bpy.types.PropertyGroup):
     asin_R_deg: bpy.props.FloatProperty(name="asin R (°)", precision=3)
     Sq_nm: bpy.props.FloatProperty(name="Sq (nm)", precision=2)
     n_valid: bpy.props.IntProperty(name="Normals")
+    R_u: bpy.props.FloatProperty(name="R_u", precision=5, description="Spread of the normals along the rougher axis")
+    R_v: bpy.props.FloatProperty(name="R_v", precision=5, description="Spread across it (R² = R_u² + R_v²)")
+    anisotropy_angle_deg: bpy.props.FloatProperty(name="Angle (°)", precision=1,
+                                                  description="Direction of R_u from the scan's +x axis")
+    R_tie_low: bpy.props.FloatProperty(name="R Tie Low", precision=5)
+    R_tie_high: bpy.props.FloatProperty(name="R Tie High", precision=5,
+                                        description="R over the equally near PCA neighbour choices (systematic)")
+    R_tie_choice: bpy.props.StringProperty(name="Tie Choice", description="The neighbour choice used for R")
     R_noise_floor: bpy.props.FloatProperty(name="Noise Floor R", precision=5)
     R_noise_corrected: bpy.props.FloatProperty(name="R Noise-Corrected (estimate)", precision=5)
     noise_sigma_nm: bpy.props.FloatProperty(name="Noise σz (nm)", precision=2)

@@ -39,6 +39,12 @@ def _load_previews(props, files: dict[str, Path] | None) -> None:
         setattr(props, f"preview_{key}", image)
 
 
+def _anisotropy(res) -> dict:
+    """Anisotropic R and the tie range, stored with R's settings in the sample library (issue 19)."""
+    keys = ("R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "R_tie_range", "R_tie_choice")
+    return {key: getattr(res, key) for key in keys}
+
+
 class URUSHI_OT_measure_roughness(bpy.types.Operator):
     """Compute the roughness R (standard deviation of surface normals) of a laser height map"""
 
@@ -71,7 +77,8 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
                                 pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
                                 pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
             crop = (props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None
-            res = heightmap.roughness(hm, crop=crop, detrend=props.detrend_spec(), border=props.border,
+            region = (props.region_x, props.region_y, props.region_w, props.region_h) if props.use_region else None
+            res = heightmap.roughness(hm, crop=crop, region=region, detrend=props.detrend_spec(), border=props.border,
                                       normals=props.normals, k=props.k)
             try:
                 files = plots.plot_all(res, folder)
@@ -88,6 +95,9 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
         props.has_result = True
         props.R, props.Sdq, props.asin_R_deg, props.n_valid = res.R, res.Sdq, res.asin_R_deg, res.n_valid
         props.Sq_nm = res.Sq_m * 1e9
+        props.R_u, props.R_v, props.anisotropy_angle_deg = res.R_u, res.R_v, res.anisotropy_angle_deg
+        props.R_tie_low, props.R_tie_high = res.R_tie_range or (res.R, res.R)
+        props.R_tie_choice = res.R_tie_choice or ""
         props.R_noise_floor = res.R_noise_floor or 0.0
         props.R_noise_corrected = res.R_noise_corrected or 0.0
         props.noise_sigma_nm = (res.noise_sigma_m or 0.0) * 1e9
@@ -96,7 +106,7 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
         props.warnings = " | ".join(res.warnings)
         for line in [*res.warnings, *([plot_error] if plot_error else [])]:
             self.report({'WARNING'}, line)
-        self._store_in_library(context, path, res.R, settings)
+        self._store_in_library(context, path, res.R, {**settings, **_anisotropy(res)})
         self.report({'INFO'}, f"R = {res.R:.5g} (asin R = {res.asin_R_deg:.3g}°, Sdq = {res.Sdq:.4g}, "
                               f"{res.n_valid} normals, {props.normals})")
         return {'FINISHED'}

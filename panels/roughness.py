@@ -41,6 +41,8 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
             ("Sdq", f"{num(props.Sdq)} (RMS gradient)"),
             ("Sq", with_unit(props.Sq_nm, "nm")),
             ("Normals", f"{props.n_valid}"),
+            ("R_u / R_v", f"{num(props.R_u)} / {num(props.R_v)} at {with_unit(props.anisotropy_angle_deg, '°', 3)}"),
+            ("R Tie Range", f"{num(props.R_tie_low)} – {num(props.R_tie_high)} ({props.R_tie_choice or 'no tie'})"),
             ("Noise σz", with_unit(props.noise_sigma_nm, "nm", 3)),
             ("R Floor", f"{num(props.R_noise_floor, 3)} (from noise)"),
             ("R Corrected", f"{num(props.R_noise_corrected)} (estimate)"),
@@ -66,4 +68,10 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
             sub = col.column(align=True)
             for name, text in (("crop_x", "Crop X0 (points)"), ("crop_y", "Y0"), ("crop_w", "Width"),
                                ("crop_h", "Height")):
+                sub.prop(props, name, text=text)
+        col.prop(props, "use_region")
+        if props.use_region:
+            sub = col.column(align=True)
+            for name, text in (("region_x", "Region X0 (points)"), ("region_y", "Y0"), ("region_w", "Width"),
+                               ("region_h", "Height")):
                 sub.prop(props, name, text=text)

@@ -53,3 +53,25 @@ def test_operator_reads_x3p_and_reports_bad_input(registered, scan, tmp_path) ->
     bad.write_text("1,2\n3,4\n")
     with pytest.raises(RuntimeError, match="2 x 2 grid"):
         bpy.ops.urushi.measure_roughness(filepath=str(bad))
+
+
+def test_operator_takes_an_analysis_region_and_shows_anisotropy_and_tie_range(registered, scan) -> None:
+    csv, _ = scan
+    props = bpy.context.scene.urushi.roughness
+    props.height_unit, props.pitch_x_um, props.pitch_y_um = "um", 2.0, 2.0
+    props.detrend, props.window_points, props.use_crop = "moving-average", 21, False
+    props.use_region, props.region_x, props.region_y, props.region_w, props.region_h = True, 12, 14, 50, 40
+    props.sample_name = "C region"
+    try:
+        assert bpy.ops.urushi.measure_roughness(filepath=str(csv)) == {'FINISHED'}
+    finally:
+        props.use_region = False
+    expect = heightmap.roughness(heightmap.load(csv, height_unit="um", pitch=2, pitch_unit="um"),
+                                 detrend="moving-average:21", region=(12, 14, 50, 40), keep_arrays=False)
+    assert props.R == pytest.approx(expect.R, rel=1e-6) and props.n_valid == expect.n_valid == 50 * 40
+    assert props.R_u == pytest.approx(expect.R_u, rel=1e-6) and props.R_v == pytest.approx(expect.R_v, rel=1e-6)
+    assert props.anisotropy_angle_deg == pytest.approx(expect.anisotropy_angle_deg, abs=1e-4)
+    assert (props.R_tie_low, props.R_tie_high) == pytest.approx(tuple(expect.R_tie_range), rel=1e-6)
+    assert props.R_tie_choice == "(+1,+1)"
+    stored = json.loads(bpy.context.scene.urushi.library.get("C region").R_settings)
+    assert stored["region"] == [12, 14, 50, 40] and stored["R_u"] == pytest.approx(expect.R_u, rel=1e-9)
