@@ -60,7 +60,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     reference = heightmap.load(args.noise_reference, **opts) if args.noise_reference else None
     res = heightmap.roughness(hm, crop=args.crop, region=args.region, recipe=args.recipe, detrend=args.detrend,
                               border=args.border, normals=args.normals, k=args.k,
-                              sdq_differences=args.sdq_differences, noise_sigma=None if args.noise_nm is None else args.noise_nm * 1e-9,
+                              sdq_differences=args.sdq_differences,
+                              noise_sigma=None if args.noise_nm is None else args.noise_nm * 1e-9,
                               noise_reference=reference, keep_arrays=bool(args.plot), progress=ctx.progress)
     for line in res.warnings:
         ctx.warn(line)

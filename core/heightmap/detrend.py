@@ -65,14 +65,15 @@ _LENGTH = re.compile(r"^\s*([0-9.eE+-]+)\s*(nm|um|µm|mm|m)?\s*$")
 def _length(text: str, default_unit: str | None, what: str) -> tuple[float, str | None]:
     match = _LENGTH.match(text)
     if not match:
-        raise UrushiInputError(f"detrend: cannot read {what} {text!r}; write a number, optionally with nm, um, mm or m")
+        raise UrushiInputError(f"--detrend: cannot read {what} {text!r}; write a number, optionally with nm, um, "
+                               "mm or m")
     try:
         value = float(match.group(1))
     except ValueError:
-        raise UrushiInputError(f"detrend: cannot read {what} {text!r}; write a number") from None
+        raise UrushiInputError(f"--detrend: cannot read {what} {text!r}; write a number") from None
     unit = match.group(2) or default_unit
     if not (value > 0 and math.isfinite(value)):
-        raise UrushiInputError(f"detrend: {what} must be positive, got {text!r}")
+        raise UrushiInputError(f"--detrend: {what} must be positive, got {text!r}")
     return value, unit
 
 
@@ -84,20 +85,20 @@ def parse(spec: str) -> tuple[str, Any]:
         return kind, None
     if kind == "poly" and arg:
         if not arg.isdigit() or not 0 <= int(arg) <= 12:
-            raise UrushiInputError(f"detrend: poly degree {arg!r} must be an integer 0..12, e.g. poly:2")
+            raise UrushiInputError(f"--detrend: poly degree {arg!r} must be an integer 0..12, e.g. poly:2")
         return kind, int(arg)
     if kind == "moving-average" and arg:
         value, unit = _length(arg, None, "window")
         if unit is None:
             if value != int(value) or int(value) < 3 or int(value) % 2 == 0:
-                raise UrushiInputError(f"detrend: moving-average window {arg!r} must be an odd number of points >= 3 "
+                raise UrushiInputError(f"--detrend: moving-average window {arg!r} must be an odd number of points >= 3 "
                                        "(e.g. moving-average:51) or a length such as moving-average:100um")
             return kind, ("points", int(value))
         return kind, ("length", value * UNITS[unit])
     if kind == "gaussian" and arg:
         value, unit = _length(arg, "um", "cutoff")
         return kind, value * UNITS[unit]
-    raise UrushiInputError(f"detrend: unknown specification {spec!r}; use none, plane, poly:N, "
+    raise UrushiInputError(f"--detrend: unknown specification {spec!r}; use none, plane, poly:N, "
                            "moving-average:W (points) or gaussian:LC (um)")
 
 
@@ -159,7 +160,7 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
         border drop removed, and the settings (kind, parameters, equivalent cutoff in metres).
     """
     if border not in BORDERS:
-        raise UrushiInputError(f"detrend: border {border!r} unknown; use drop or keep")
+        raise UrushiInputError(f"--border {border!r} unknown; use drop or keep")
     kind, arg = parse(spec)
     dx, dy = pitch
     # Centre first, in float64: filters and sums then never work next to a large offset.

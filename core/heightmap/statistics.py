@@ -41,7 +41,8 @@ def _chunks(normals: np.ndarray, used: Optional[np.ndarray], unit: bool):
         flat = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
         blocks = (flat[s:s + (1 << 18)] for s in range(0, flat.shape[0], 1 << 18))
     else:
-        blocks = (_used(normals[r:r + SPREAD_ROWS], used[r:r + SPREAD_ROWS]) for r in range(0, used.shape[0], SPREAD_ROWS))
+        blocks = (_used(normals[r:r + SPREAD_ROWS], used[r:r + SPREAD_ROWS])
+                  for r in range(0, used.shape[0], SPREAD_ROWS))
     for b in blocks:
         if b.shape[0]:
             yield b if unit else b / np.sqrt(np.einsum("ij,ij->i", b, b))[:, None]  # eq. 3: |n_i| = 1

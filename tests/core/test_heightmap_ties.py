@@ -82,3 +82,14 @@ def test_tie_range_on_a_row_subsample_is_within_its_stated_error() -> None:
     assert exact["rows_step"] == 1 and sub["rows_step"] == 8
     errors = [abs(sub["choices"][c] - exact["choices"][c]) / R for c in exact["choices"]]
     assert errors[0] == 0.0 and max(errors) < 5e-4  # the bound docs/roughness.md states (45k points sampled)
+
+
+def test_cli_normals_choices_are_the_registry() -> None:
+    import argparse
+
+    from urushi.cli import roughness as cli_roughness
+
+    parser = argparse.ArgumentParser()
+    cli_roughness.add_arguments(parser)
+    action = next(a for a in parser._actions if "--normals" in a.option_strings)
+    assert tuple(action.choices) == tuple(N.NORMAL_METHODS)  # hard-coded there: the CLI must not import scipy
