@@ -250,6 +250,27 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     n_total = int(np.prod(hm.shape))
     hm = crop_map(hm, crop)
     detrend, border, region, recipe_settings = resolve_recipe(recipe, detrend, border, region, hm.shape)
+    given = {"crop": None if crop is None else [int(v) for v in crop], "map_points_before_crop": n_total,
+             "region": None if region is None else [int(v) for v in region], **recipe_settings}
+    return _measure(hm, region, dict(detrend=detrend, border=border, normals=normals, k=k), sdq_differences,
+                    noise_sigma, noise_reference, keep_arrays, progress, given)
+
+
+#: What the numbers of a result mean, recorded in its settings.
+FORMULAS = {
+    "n0": "normalized vector mean of +z-oriented unit normals (eqs. 2-3)",
+    "R_formula": "sqrt(mean |n_i x n0|^2) = sqrt(1 - n0' T n0) (eqs. 5-7), no cancellation",
+    "Sq_Sa_reference": "mean of the detrended valid heights",
+    "anisotropy_basis": "u = scan +x projected onto the plane normal to n0, v = n0 x u; angle of R_u from u",
+    "noise_model": "R_noise^2 = gain * sigma_z^2, gain = trace((X'X)^-1) of the stencil (white noise, first order)",
+}
+
+
+def _measure(hm: HeightMap, region: Optional[tuple], opts: dict[str, Any], sdq_differences: str,
+             noise_sigma: Optional[float], noise_reference: Optional[HeightMap], keep_arrays: bool,
+             progress: Optional[ProgressCallback], given: dict[str, Any]) -> RoughnessResult:
+    """Detrend → normals → statistics over the analysis region of an already cropped map."""
+    normals, k = opts["normals"], opts["k"]
     ny, nx = hm.shape
     inside = region_mask(hm.shape, region)
     n_points = int(np.count_nonzero(inside))
@@ -258,7 +279,7 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
         raise UrushiInputError("roughness: the crop/region holds no valid height; move or enlarge --crop or --region")
     check_memory(BYTES_PER_POINT * ny * nx, f"roughness of the {nx} x {ny} height map ({normals} normals)")
     report(progress, 0.02, "detrending")
-    det = _detrend.detrend(hm.z, hm.mask, hm.pitch, detrend, border)
+    det = _detrend.detrend(hm.z, hm.mask, hm.pitch, opts["detrend"], opts["border"])
     inside &= det.mask
     report(progress, 0.1, f"normals ({normals})")
     zx, zy = _normals.central_slopes(det.deviation, det.mask, hm.pitch)
@@ -276,31 +297,19 @@ def roughness(hm_or_z: Union[HeightMap, np.ndarray, Sequence[Sequence[float]]], 
     warnings = _unit_warnings(sdq, hm)
     if sq == 0.0:
         warnings.append("all valid heights are equal after detrending (R = 0); check that the file holds heights")
-
     stencil = _normals.stencil(normals, hm.pitch, k)
     gain = _normals.noise_gain(stencil, hm.pitch)
-    opts = dict(crop=None, region=None, recipe=None, detrend=detrend, border=border, normals=normals, k=k)
-    sigma, floor, source = _noise(det, inside, hm, gain, sp.R, opts, noise_sigma, noise_reference, warnings)
+    sigma, floor, source = _noise(det, inside, hm, gain, sp.R, dict(opts, crop=None, region=None, recipe=None),
+                                  noise_sigma, noise_reference, warnings)
     corrected = math.sqrt(max(sp.R ** 2 - floor ** 2, 0.0)) if math.isfinite(floor) else None
     if corrected is not None and floor >= sp.R > 0:
         warnings.append(f"the noise floor R_noise = {floor:.3g} reaches R = {sp.R:.3g}: R is dominated by height "
                         "noise at this pitch; measure at a coarser pitch or use a smoother estimator (larger k)")
-
     settings = {
-        "estimator": normals, "k": k if normals == "pca" else None,
-        "stencil_offsets": stencil.tolist(), "pitch_m": list(hm.pitch), "shape": [ny, nx],
-        "crop": None if crop is None else [int(v) for v in crop], "map_points_before_crop": n_total,
-        "region": None if region is None else [int(v) for v in region], **recipe_settings,
-        **det.settings,
-        "n0": "normalized vector mean of +z-oriented unit normals (eqs. 2-3)",
-        "R_formula": "sqrt(mean |n_i x n0|^2) = sqrt(1 - n0' T n0) (eqs. 5-7), no cancellation",
+        "estimator": normals, "k": k if normals == "pca" else None, "stencil_offsets": stencil.tolist(),
+        "pitch_m": list(hm.pitch), "shape": [ny, nx], **given, **det.settings, **FORMULAS,
         "sdq_differences": sdq_differences, "Sdq_method": _stats.SDQ_METHODS[sdq_differences][1],
-        "Sq_Sa_reference": "mean of the detrended valid heights",
-        "anisotropy_basis": "u = scan +x projected onto the plane normal to n0, v = n0 x u; angle of R_u from u",
-        "tie": tie,
-        "noise_gain": gain,
-        "noise_model": "R_noise^2 = gain * sigma_z^2, gain = trace((X'X)^-1) of the stencil (white noise, first order)",
-        "source": hm.source, "urushi": __version__,
+        "tie": tie, "noise_gain": gain, "source": hm.source, "urushi": __version__,
     }
     report(progress, 1.0, f"R = {sp.R:.5g}")
     return RoughnessResult(
