@@ -41,7 +41,8 @@ def _load_previews(props, files: dict[str, Path] | None) -> None:
 
 def _anisotropy(res) -> dict:
     """Anisotropic R and the tie range, stored with R's settings in the sample library (issue 19)."""
-    keys = ("R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "R_tie_range", "R_tie_choice")
+    keys = ("R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "anisotropy_stderr", "isotropic", "R_tie_range",
+            "R_tie_choice")
     return {key: getattr(res, key) for key in keys}
 
 

@@ -150,6 +150,11 @@ class RoughnessResult(ResultMixin):
         Direction of the R_u axis from u (the scan's +x), towards v, in [0°, 180°).
     anisotropy
         R_u / R_v (≥ 1; infinite when R_v = 0, e.g. a 1-D profile).
+    anisotropy_stderr
+        Standard error of ``anisotropy`` (delete-one-block jackknife over 4 × 4 tiles), or None.
+    isotropic
+        True when ``anisotropy − 1 ≤ 2 · anisotropy_stderr`` (the ratio is within its uncertainty,
+        two standard errors, of 1); None without an error estimate.
     R_tie_range
         ``[min, max]`` of R over every equally near choice of the k-th PCA neighbours (k = 6 on a
         square grid: the four diagonals), a systematic uncertainty of R; None without a tie
@@ -188,6 +193,8 @@ class RoughnessResult(ResultMixin):
     R_v: float
     anisotropy_angle_deg: float
     anisotropy: float
+    anisotropy_stderr: float | None
+    isotropic: bool | None
     R_tie_range: list[float] | None
     R_tie_choice: str | None
     settings: dict[str, Any]

@@ -292,6 +292,8 @@ def _measure(hm: HeightMap, region: Optional[tuple], opts: dict[str, Any], sdq_d
     sp = _stats.spread(n_map, used, unit=True)
     tie = (_ties.tie_range(det.deviation, det.mask, hm.pitch, k, n_map, used, inside, sp.R)
            if normals == "pca" else None)
+    ratio = sp.R_u / sp.R_v if sp.R_v > 0 else math.inf
+    ratio_se = _stats.anisotropy_stderr(n_map, used, sp.n0)
     sq, sa = _stats.height_stats(det.deviation, inside)
     tilt, azimuth = _stats.tilt_deg(sp.n0)
     warnings = _unit_warnings(sdq, hm)
@@ -320,7 +322,8 @@ def _measure(hm: HeightMap, region: Optional[tuple], opts: dict[str, Any], sdq_d
         n_points=n_points, n_invalid_heights=n_invalid, n_border_dropped=det.n_border_dropped,
         n_without_normal=int(np.count_nonzero(inside & ~n_ok)),
         R_u=sp.R_u, R_v=sp.R_v, anisotropy_angle_deg=sp.angle_deg,
-        anisotropy=sp.R_u / sp.R_v if sp.R_v > 0 else float("inf"),
+        anisotropy=ratio, anisotropy_stderr=ratio_se if math.isfinite(ratio_se) else None,
+        isotropic=bool(ratio - 1.0 <= 2.0 * ratio_se) if math.isfinite(ratio_se) else None,
         R_tie_range=None if tie is None else tie["range"], R_tie_choice=None if tie is None else tie["choice"],
         settings=settings, warnings=tuple(warnings),
         normals=n_map if keep_arrays else None, deviation=det.deviation if keep_arrays else None,

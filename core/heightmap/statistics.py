@@ -125,6 +125,58 @@ def spread(normals: np.ndarray, used: Optional[np.ndarray] = None, unit: bool = 
                   R_u=math.sqrt(lam1), R_v=math.sqrt(lam2), angle_deg=angle)
 
 
+#: Blocks per axis of the jackknife behind the anisotropy's standard error.
+ANISOTROPY_BLOCKS = 4
+#: Most points the jackknife reads (a row subsample beyond that).
+ANISOTROPY_SAMPLE_POINTS = 250_000
+
+
+def _ratio(m: np.ndarray) -> float:
+    """R_u/R_v of tangent second moments ``(caa, cbb, cab)`` (sums; the count cancels)."""
+    caa, cbb, cab = m
+    half = math.hypot(0.5 * (caa - cbb), cab)
+    lam2 = 0.5 * (caa + cbb) - half
+    return math.sqrt((0.5 * (caa + cbb) + half) / lam2) if lam2 > 0 else math.inf
+
+
+def anisotropy_stderr(normals: np.ndarray, used: np.ndarray, n0: tuple[float, float, float],
+                      blocks: int = ANISOTROPY_BLOCKS, sample_points: int = ANISOTROPY_SAMPLE_POINTS) -> float:
+    """Standard error of R_u/R_v by a delete-one-block jackknife over ``blocks`` × ``blocks`` tiles.
+
+    Neighbouring normals are correlated, so a per-point error would be far too small; tiles much
+    larger than the correlation length are nearly independent. The tiles split the bounding box
+    of the ``used`` points; maps over ``sample_points`` points are read on every s-th row.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(2)
+    >>> n = np.dstack([rng.normal(0, 0.05, (80, 80)), rng.normal(0, 0.05, (80, 80)), np.ones((80, 80))])
+    >>> n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    >>> 0 < anisotropy_stderr(n, np.ones((80, 80), bool), (0.0, 0.0, 1.0)) < 0.05
+    True
+    """
+    rows_any, cols_any = np.flatnonzero(used.any(axis=1)), np.flatnonzero(used.any(axis=0))
+    if rows_any.size < blocks or cols_any.size < blocks:
+        return math.nan
+    u, v = tangent_basis(np.asarray(n0, dtype=np.float64))
+    step = max(1, math.ceil(rows_any.size * cols_any.size / sample_points))
+    row_edges = np.linspace(rows_any[0], rows_any[-1] + 1, blocks + 1).astype(int)
+    col_edges = np.linspace(cols_any[0], cols_any[-1] + 1, blocks + 1).astype(int)
+    moments = []
+    for r0, r1 in zip(row_edges[:-1], row_edges[1:]):
+        for c0, c1 in zip(col_edges[:-1], col_edges[1:]):
+            b = normals[r0:r1:step, c0:c1][used[r0:r1:step, c0:c1]]
+            a_, b_ = b @ u, b @ v
+            moments.append((float(a_ @ a_), float(b_ @ b_), float(a_ @ b_)))
+    moments = np.array(moments)
+    total = moments.sum(axis=0)
+    leave_out = np.array([_ratio(total - m) for m in moments])
+    if not np.all(np.isfinite(leave_out)):
+        return math.nan
+    count = len(moments)
+    return float(math.sqrt((count - 1) / count * np.sum((leave_out - leave_out.mean()) ** 2)))
+
+
 def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
     """Angle of ``n0`` from +z and its azimuth from +x towards +y, degrees (from components)."""
     x, y, z = n0

@@ -48,7 +48,9 @@ def test_R_u_R_v_and_angle_follow_the_exact_normals(theta: float, estimator: str
 def test_isotropic_surface_has_anisotropy_near_one_and_a_profile_is_infinite() -> None:
     iso = S.random_surface((301, 301), target_R=0.06, correlation_length=15e-6, seed=5)
     res = heightmap.roughness(iso.z, iso.pitch, detrend="none", keep_arrays=False)
-    assert 1.0 <= res.anisotropy < 1.1
+    assert 1.0 <= res.anisotropy < 1.1 and res.isotropic and 0 < res.anisotropy_stderr < 0.1
+    aniso = heightmap.roughness(_rotated(30.0).z, 2e-6, detrend="none", keep_arrays=False)
+    assert aniso.isotropic is False and aniso.anisotropy - 1 > 10 * aniso.anisotropy_stderr
     x, _ = S.coordinates((50, 60), (2e-6, 2e-6))
     ridges = 1e-7 * np.sin(2 * math.pi * x / 40e-6)  # brushed: slopes along x only
     one_d = heightmap.roughness(ridges, 2e-6, detrend="none", normals="gradient", keep_arrays=False)
@@ -58,5 +60,6 @@ def test_isotropic_surface_has_anisotropy_near_one_and_a_profile_is_infinite() -
 def test_anisotropy_is_in_the_json_with_the_basis_named() -> None:
     res = heightmap.roughness(_rotated(45.0, shape=(81, 81)).z, 2e-6, detrend="plane", keep_arrays=False)
     out = res.to_dict()
-    assert {"R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "R_tie_range", "R_tie_choice"} <= set(out)
+    assert {"R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "anisotropy_stderr", "isotropic", "R_tie_range",
+            "R_tie_choice"} <= set(out)
     assert "projected" in out["settings"]["anisotropy_basis"]
