@@ -185,18 +185,21 @@ def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
 
 def height_stats(deviation: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
     """(Sq, Sa): RMS and mean absolute deviation from the mean over valid points, metres."""
-    d = deviation[mask]
-    d = d - d.mean()
-    return float(np.sqrt(np.mean(d * d))), float(np.mean(np.abs(d)))
+    n = int(np.count_nonzero(mask))
+    d = deviation - np.sum(deviation, where=mask) / n  # masked reductions: no gathered copy
+    sa = float(np.sum(np.abs(d), where=mask) / n)
+    d *= d
+    return float(np.sqrt(np.sum(d, where=mask) / n)), sa
 
 
 def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
                  slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
     zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
-    ok = mask & np.isfinite(zx) & np.isfinite(zy)
-    if not ok.any():
-        return float("nan")
-    return float(np.sqrt(np.mean(zx[ok] ** 2 + zy[ok] ** 2)))
+    g2 = zx * zx
+    g2 += zy * zy  # NaN where either slope is missing
+    ok = mask & np.isfinite(g2)
+    n = int(np.count_nonzero(ok))
+    return float(np.sqrt(np.sum(g2, where=ok) / n)) if n else float("nan")
 
 
 def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
