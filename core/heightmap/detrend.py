@@ -121,7 +121,7 @@ def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
     ata = np.empty((len(terms), len(terms)))
     for a, (i, j) in enumerate(terms):
         for b, (i2, j2) in enumerate(terms):
-            ata[a, b] = (lv[:, j] * lv[:, j2]) @ weight_rows[:, i * d1 + i2]
+            ata[a, b] = np.einsum("r,r,r->", lv[:, j], lv[:, j2], weight_rows[:, i * d1 + i2])
     proj = lv.T @ (np.where(mask, z, 0.0) @ lu)  # (d+1, d+1): [j, i] = Σ P_j(v) z P_i(u)
     atz = np.array([proj[j, i] for i, j in terms])
     coef, *_ = np.linalg.lstsq(ata, atz, rcond=None)

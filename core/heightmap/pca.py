@@ -152,7 +152,7 @@ def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int],
     hy, hx = pad
     xy = stencil * np.asarray(pitch, dtype=np.float64)
     ex, ey = (xy - xy.mean(axis=0)).T
-    a, b, c = float(ex @ ex), float(ex @ ey), float(ey @ ey)
+    a, b, c = float(np.sum(ex * ex)), float(np.sum(ex * ey)), float(np.sum(ey * ey))  # 6 numbers: no BLAS call
 
     def shifted(arr: np.ndarray, di: int, dj: int) -> np.ndarray:
         return arr[_shift(rows, hy + dj), hx + di:hx + di + nx]

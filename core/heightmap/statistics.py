@@ -101,7 +101,7 @@ def spread(normals: np.ndarray, used: Optional[np.ndarray] = None, unit: bool = 
         d = np.empty((3, b.shape[0]))  # components as rows: the 3 x 3 product runs 2-3x faster than on (m, 3)
         np.subtract(b.T, p[:, None], out=d)
         dsum += d.sum(axis=1)
-        dd += d @ d.T
+        dd += np.einsum("ij,kj->ik", d, d)  # not BLAS: its threads stall on a loaded machine
         count += b.shape[0]
     if count == 0:
         raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
@@ -167,7 +167,9 @@ def anisotropy_stderr(normals: np.ndarray, used: np.ndarray, n0: tuple[float, fl
         for c0, c1 in zip(col_edges[:-1], col_edges[1:]):
             b = normals[r0:r1:step, c0:c1][used[r0:r1:step, c0:c1]]
             a_, b_ = b @ u, b @ v
-            moments.append((float(a_ @ a_), float(b_ @ b_), float(a_ @ b_)))
+            # einsum, not BLAS dot: a threaded ddot of a few thousand numbers stalls on a loaded machine
+            moments.append((float(np.einsum("i,i->", a_, a_)), float(np.einsum("i,i->", b_, b_)),
+                            float(np.einsum("i,i->", a_, b_))))
     moments = np.array(moments)
     total = moments.sum(axis=0)
     leave_out = np.array([_ratio(total - m) for m in moments])
