@@ -48,17 +48,19 @@ def noise_gain(offsets: np.ndarray, pitch: tuple[float, float]) -> float:
 
 
 def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
-    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``."""
-    inv = zx * zx
-    inv += zy * zy
-    inv += 1.0
-    np.sqrt(inv, out=inv)
-    np.divide(1.0, inv, out=inv)
-    out = np.empty(np.shape(zx) + (3,))
-    np.multiply(zx, inv, out=out[..., 0])
-    np.multiply(zy, inv, out=out[..., 1])
-    np.negative(out[..., :2], out=out[..., :2])
-    out[..., 2] = inv
+    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``.
+
+    Examples
+    --------
+    >>> slopes_to_normals(np.array([0.0]), np.array([1.0])).round(4).tolist()
+    [[-0.0, -0.7071, 0.7071]]
+    """
+    zx, zy = np.atleast_1d(np.asarray(zx, dtype=np.float64)), np.atleast_1d(np.asarray(zy, dtype=np.float64))
+    out = np.empty(zx.shape + (3,))
+    for r0 in range(0, zx.shape[0], _pca.BAND_ROWS):  # in bands of rows: the temporaries stay in cache
+        bx, by = zx[r0:r0 + _pca.BAND_ROWS], zy[r0:r0 + _pca.BAND_ROWS]
+        inv = 1.0 / np.sqrt(1.0 + bx * bx + by * by)
+        out[r0:r0 + _pca.BAND_ROWS] = np.stack([-bx * inv, -by * inv, inv], axis=-1)
     return out
 
 
