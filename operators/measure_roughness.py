@@ -16,6 +16,13 @@ from ._job import JobOperator
 _PREVIEWS = {f"preview_{key}": f"Urushi R {key}" for key in ("deviation", "normals", "shaded")}
 
 
+def _anisotropy(res) -> dict:
+    """Anisotropic R and the tie range, stored with R's settings in the sample library (issue 19)."""
+    keys = ("R_u", "R_v", "anisotropy_angle_deg", "anisotropy", "anisotropy_stderr", "isotropic", "R_tie_range",
+            "R_tie_choice")
+    return {key: getattr(res, key) for key in keys}
+
+
 class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
     """Compute the roughness R (standard deviation of surface normals) of a laser height map (Esc cancels)"""
 
@@ -45,6 +52,8 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
                     pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
                     pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
         options = dict(crop=(props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None,
+                       region=(props.region_x, props.region_y, props.region_w, props.region_h)
+                       if props.use_region else None,
                        detrend=props.detrend_spec(), border=props.border, normals=props.normals, k=props.k)
         self._path = path
 
@@ -65,6 +74,9 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
         props.has_result = True
         props.R, props.Sdq, props.asin_R_deg, props.n_valid = res.R, res.Sdq, res.asin_R_deg, res.n_valid
         props.Sq_nm = res.Sq_m * 1e9
+        props.R_u, props.R_v, props.anisotropy_angle_deg = res.R_u, res.R_v, res.anisotropy_angle_deg
+        props.R_tie_low, props.R_tie_high = res.R_tie_range or (res.R, res.R)
+        props.R_tie_choice = res.R_tie_choice or ""
         props.R_noise_floor = res.R_noise_floor or 0.0
         props.R_noise_corrected = res.R_noise_corrected or 0.0
         props.noise_sigma_nm = (res.noise_sigma_m or 0.0) * 1e9
@@ -74,7 +86,7 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
         self.warn(res.warnings)
         if plot_error is not None:  # R is the result; the previews are optional (no matplotlib)
             self.report({'WARNING'}, f"R measured, previews not drawn: {plot_error}")
-        self._store_in_library(context, self._path, res.R, settings)
+        self._store_in_library(context, self._path, res.R, {**settings, **_anisotropy(res)})
         self.report({'INFO'}, f"R = {res.R:.5g} (asin R = {res.asin_R_deg:.3g}°, Sdq = {res.Sdq:.4g}, "
                               f"{res.n_valid} normals, {props.normals})")
 

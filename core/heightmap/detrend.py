@@ -65,14 +65,15 @@ _LENGTH = re.compile(r"^\s*([0-9.eE+-]+)\s*(nm|um|µm|mm|m)?\s*$")
 def _length(text: str, default_unit: str | None, what: str) -> tuple[float, str | None]:
     match = _LENGTH.match(text)
     if not match:
-        raise UrushiInputError(f"detrend: cannot read {what} {text!r}; write a number, optionally with nm, um, mm or m")
+        raise UrushiInputError(f"--detrend: cannot read {what} {text!r}; write a number, optionally with nm, um, "
+                               "mm or m")
     try:
         value = float(match.group(1))
     except ValueError:
-        raise UrushiInputError(f"detrend: cannot read {what} {text!r}; write a number") from None
+        raise UrushiInputError(f"--detrend: cannot read {what} {text!r}; write a number") from None
     unit = match.group(2) or default_unit
     if not (value > 0 and math.isfinite(value)):
-        raise UrushiInputError(f"detrend: {what} must be positive, got {text!r}")
+        raise UrushiInputError(f"--detrend: {what} must be positive, got {text!r}")
     return value, unit
 
 
@@ -84,45 +85,50 @@ def parse(spec: str) -> tuple[str, Any]:
         return kind, None
     if kind == "poly" and arg:
         if not arg.isdigit() or not 0 <= int(arg) <= 12:
-            raise UrushiInputError(f"detrend: poly degree {arg!r} must be an integer 0..12, e.g. poly:2")
+            raise UrushiInputError(f"--detrend: poly degree {arg!r} must be an integer 0..12, e.g. poly:2")
         return kind, int(arg)
     if kind == "moving-average" and arg:
         value, unit = _length(arg, None, "window")
         if unit is None:
             if value != int(value) or int(value) < 3 or int(value) % 2 == 0:
-                raise UrushiInputError(f"detrend: moving-average window {arg!r} must be an odd number of points >= 3 "
+                raise UrushiInputError(f"--detrend: moving-average window {arg!r} must be an odd number of points >= 3 "
                                        "(e.g. moving-average:51) or a length such as moving-average:100um")
             return kind, ("points", int(value))
         return kind, ("length", value * UNITS[unit])
     if kind == "gaussian" and arg:
         value, unit = _length(arg, "um", "cutoff")
         return kind, value * UNITS[unit]
-    raise UrushiInputError(f"detrend: unknown specification {spec!r}; use none, plane, poly:N, "
+    raise UrushiInputError(f"--detrend: unknown specification {spec!r}; use none, plane, poly:N, "
                            "moving-average:W (points) or gaussian:LC (um)")
 
 
 def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
+    """Least-squares polynomial of total degree ``degree`` over the valid points (z is 0 elsewhere).
+
+    The Legendre basis is separable, B_ij(r, c) = P_i(u_c)·P_j(v_r), so the normal equations
+    come from a few matrix products with the mask instead of a design matrix of every point:
+    AᵀA[(i,j),(i',j')] = Σ_r P_j P_j'(v_r) · (M · P_i P_i'(u))_r and Aᵀz = P(v)ᵀ · Z · P(u).
+    """
     ny, nx = z.shape
     u = np.linspace(-1.0, 1.0, nx) if nx > 1 else np.zeros(1)
     v = np.linspace(-1.0, 1.0, ny) if ny > 1 else np.zeros(1)
     terms = [(i, j) for i in range(degree + 1) for j in range(degree + 1 - i)]
     lu = legendre.legvander(u, degree)  # (nx, degree+1)
     lv = legendre.legvander(v, degree)
-    rows, cols = np.nonzero(mask)
-    # Normal equations accumulated in chunks of points: memory stays O(chunk · terms).
-    ata = np.zeros((len(terms), len(terms)))
-    atz = np.zeros(len(terms))
-    chunk = 1 << 18
-    for s in range(0, rows.size, chunk):
-        r, c = rows[s:s + chunk], cols[s:s + chunk]
-        a = np.stack([lu[c, i] * lv[r, j] for i, j in terms], axis=1)
-        ata += a.T @ a
-        atz += a.T @ z[r, c]
+    pairs_u = (lu[:, :, None] * lu[:, None, :]).reshape(nx, -1)  # P_i P_i' for every (i, i')
+    weight_rows = mask.astype(np.float64) @ pairs_u  # (ny, (d+1)²): Σ_c M[r, c] P_i P_i'(u_c)
+    d1 = degree + 1
+    ata = np.empty((len(terms), len(terms)))
+    for a, (i, j) in enumerate(terms):
+        for b, (i2, j2) in enumerate(terms):
+            ata[a, b] = np.einsum("r,r,r->", lv[:, j], lv[:, j2], weight_rows[:, i * d1 + i2])
+    proj = lv.T @ (np.where(mask, z, 0.0) @ lu)  # (d+1, d+1): [j, i] = Σ P_j(v) z P_i(u)
+    atz = np.array([proj[j, i] for i, j in terms])
     coef, *_ = np.linalg.lstsq(ata, atz, rcond=None)
-    base = np.zeros(z.shape)
+    grid = np.zeros((d1, d1))
     for (i, j), cf in zip(terms, coef):
-        base += cf * np.outer(lv[:, j], lu[:, i])
-    return base
+        grid[j, i] = cf
+    return lv @ grid @ lu.T
 
 
 def _normalized(filt, z: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -154,11 +160,12 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
         border drop removed, and the settings (kind, parameters, equivalent cutoff in metres).
     """
     if border not in BORDERS:
-        raise UrushiInputError(f"detrend: border {border!r} unknown; use drop or keep")
+        raise UrushiInputError(f"--border {border!r} unknown; use drop or keep")
     kind, arg = parse(spec)
     dx, dy = pitch
     # Centre first, in float64: filters and sums then never work next to a large offset.
-    zc = np.where(mask, z - np.mean(z[mask]), 0.0)
+    mean = float(np.mean(z)) if mask.all() else float(np.mean(z[mask]))  # no gather for a full map
+    zc = np.where(mask, z - mean, 0.0)
     settings: dict[str, Any] = {"detrend": str(spec), "detrend_kind": kind, "border": border,
                                 "edge_handling": "none needed"}
     new_mask = mask
