@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
@@ -22,7 +23,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--white-region", type=float, default=None, metavar="FRACTION",
                         help="central fraction of the white image's width and height to average (default 0.5)")
     parser.add_argument("--white-box", type=int, nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
-                        help="explicit white region in output (half-resolution) pixels, half-open")
+                        help="explicit white region in output pixels (half resolution for a mosaic), half-open")
     parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS",
                         help="override a frame's exposure time, e.g. IMG_1.ARW=1/250 (repeatable)")
     parser.add_argument("--clip-fraction", type=float, default=DEFAULT_CLIP_FRACTION,
@@ -37,13 +38,39 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-variance", action="store_true", help="do not write OUT.variance.exr")
 
 
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse out-of-range or non-finite numbers here, so that the message names the flag."""
+    from ..core.util.errors import UrushiInputError
+
+    if args.white_region is not None and args.white_box is not None:
+        raise UrushiInputError("--white-region and --white-box both given; pass one of them")
+    if (args.read_noise_dn is None) != (args.dn_per_electron is None):
+        raise UrushiInputError("give both --read-noise-dn and --dn-per-electron, or neither (then the noise "
+                               "is estimated from the bracket)")
+    ranges = [("--clip-fraction", args.clip_fraction, 0.0, 1.0, "e.g. 0.98"),
+              ("--white-region", args.white_region, 0.0, 1.0, "e.g. 0.5"),
+              ("--read-noise-dn", args.read_noise_dn, None, math.inf, "≥ 0, e.g. 2.5"),
+              ("--dn-per-electron", args.dn_per_electron, 0.0, math.inf, "> 0, e.g. 0.25")]
+    for flag, value, low, high, example in ranges:
+        if value is None:
+            continue
+        inside = (value >= 0 if low is None else value > low) and value <= high and math.isfinite(value)
+        if not inside:
+            bounds = f"a finite number {example}" if high == math.inf else f"in ({low:g}, {high:g}], {example}"
+            raise UrushiInputError(f"{flag} {value}: must be {bounds}")
+    if args.white_box is not None:
+        x0, y0, x1, y1 = args.white_box
+        if not (0 <= x0 < x1 and 0 <= y0 < y1):
+            raise UrushiInputError(f"--white-box {x0} {y0} {x1} {y1}: need 0 ≤ X0 < X1 and 0 ≤ Y0 < Y1 "
+                                   f"(half-open, in output pixels)")
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Merge, write the EXR; return ``out``, ``frames``, ``clipped_fraction`` and more."""
     from ..core import hdr
     from ..core.util.errors import UrushiInputError
 
-    if args.white_region is not None and args.white_box is not None:
-        raise UrushiInputError("--white-region and --white-box both given; pass one of them")
+    _check_options(args)
     if args.output.suffix.lower() != ".exr":
         raise UrushiInputError(f"-o {args.output}: the output is OpenEXR; give a file name ending in .exr")
     image = hdr.merge(args.raw, white=args.white, clip_fraction=args.clip_fraction, estimator=args.estimator,

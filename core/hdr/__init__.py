@@ -12,6 +12,7 @@ Modules: ``readers`` (rawpy, raw domain), ``metadata`` (exposure time, ISO, aper
 
 from __future__ import annotations
 
+import math
 import os
 from pathlib import Path
 from typing import Mapping, Sequence
@@ -22,7 +23,7 @@ from ..util.errors import UrushiInputError
 from ..util.progress import ProgressCallback, report
 from .estimators import ESTIMATORS, NoiseModel
 from .io import HDRImage, read, variance_path
-from .merge import DEFAULT_CLIP_FRACTION, WarnCallback, merge_bracket, to_half_res
+from .merge import DEFAULT_CLIP_FRACTION, WarnCallback, merge_bracket, to_rgb
 from .metadata import override_for, parse_overrides
 from .white import white_factor
 
@@ -68,14 +69,15 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
         (a deviation over 2 % is warned about either way).
     white_region
         Fraction of the white image's width and height, centred (default 0.5), or
-        ``(x0, y0, x1, y1)`` in half-resolution pixels.
+        ``(x0, y0, x1, y1)`` in output pixels (half-resolution for a mosaic, full for a linear DNG).
     progress, warn
         Callbacks for progress (fraction, message) and warnings (message).
 
     Returns
     -------
     HDRImage
-        ``rgb`` (H/2, W/2, 3) float32, ``valid``, ``variance`` and ``meta``.
+        ``rgb`` (H/2, W/2, 3) float32 for a mosaic, (H, W, 3) for a linear DNG (``meta["layout"]``
+        ``"cfa"`` or ``"linear"``), ``valid``, ``variance`` and ``meta``.
 
     Raises
     ------
@@ -87,37 +89,38 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
     from ..version import __version__
 
     if (read_noise_dn is None) != (dn_per_electron is None):
-        raise UrushiInputError("give both read_noise_dn and dn_per_electron, or neither (then they are estimated)")
+        raise UrushiInputError("noise model: give both the read noise (DN) and the conversion gain (DN per "
+                               "electron), or neither (then they are estimated from the bracket)")
     noise = None
     if read_noise_dn is not None:
-        if not (read_noise_dn >= 0 and dn_per_electron > 0):  # type: ignore[operator]
-            raise UrushiInputError(f"noise model read_noise_dn={read_noise_dn}, dn_per_electron={dn_per_electron}; "
-                                   f"need read noise ≥ 0 and a positive gain")
+        if not (0 <= read_noise_dn < math.inf and 0 < dn_per_electron < math.inf):  # type: ignore[operator]
+            raise UrushiInputError(f"noise model: read noise {read_noise_dn} DN, gain {dn_per_electron} DN per "
+                                   f"electron; need a finite read noise ≥ 0 and a finite gain > 0")
         noise = NoiseModel(dn_per_electron=float(dn_per_electron), read_noise_dn=float(read_noise_dn), source="given")
     overrides = parse_overrides(exposures)
     _check_overrides(overrides, list(paths) + list(white or []))
     options = dict(clip_fraction=clip_fraction, estimator=estimator, exposures=overrides,
                    use_estimated_ratios=use_estimated_ratios, progress=progress, warn=warn)
     bracket = merge_bracket(paths, noise=noise, progress_span=(0.0, 0.8 if white else 1.0), **options)
-    rgb, valid, variance = to_half_res(bracket)
+    rgb, valid, variance = to_rgb(bracket)
     if not valid.any():
         times = bracket.meta["exposure_times_s"]
         raise UrushiInputError(f"every pixel is clipped in every frame of the bracket ({len(times)} frames, shortest "
                                f"{min(times):g} s), so no radiance can be measured; add shorter exposures, stop down "
                                f"or dim the light")
     meta = dict(bracket.meta)
-    meta.update(software=f"Urushi {__version__}", pattern=bracket.header.pattern, camera=bracket.header.camera,
-                raw_size=list(bracket.header.shape), white=None)
+    meta.update(software=f"Urushi {__version__}", layout=bracket.header.layout, pattern=bracket.header.pattern,
+                camera=bracket.header.camera, raw_size=list(bracket.header.shape), white=None)
     if white:
         reference = merge_bracket(white, role="white reference", min_frames=1, noise=bracket.noise,
                                   reference_header=(bracket.header, Path(paths[0])),
                                   progress_span=(0.8, 1.0), **options)
-        white_rgb, white_valid, _ = to_half_res(reference)
+        white_rgb, white_valid, _ = to_rgb(reference)
         factor, box = white_factor(white_rgb, white_valid, white_region)
         rgb = (rgb / factor).astype(np.float32)
         variance = (variance / factor ** 2).astype(np.float32)
         meta["white"] = {"files": reference.meta["files"], "factor": factor.tolist(), "region": list(box),
-                         "region_format": "x0 y0 x1 y1, half-resolution pixels, half-open",
+                         "region_format": "x0 y0 x1 y1, output pixels, half-open",
                          "exposure_times_s": reference.meta["exposure_times_s"],
                          "clip_points_dn": reference.meta["clip_points_dn"], "unit_before": meta["unit"]}
         meta["unit"] = "relative to the white reference (1 = white standard)"

@@ -1,11 +1,12 @@
-"""Merging a RAW bracket into one linear HDR image (paper §4.2), in the CFA domain.
+"""Merging a RAW bracket into one linear HDR image (paper §4.2), in the raw domain.
 
-Steps, per photosite of the 2×2 Bayer quad (``readers``): black subtracted in float; a frame counts
-where its value is below the clip point ``clip_fraction · (saturation − black)`` (saturation: the
-nominal white or the frame's own histogram pile-up); the radiance is an ``estimators`` weighted mean
-over those frames. The output has one pixel per quad (R, mean of the greens, B): no demosaicing.
-A quad where any photosite is clipped in every frame is invalid (A = 0); its RGB is the lower bound
-``max_i clip_i / H_i``, never a plausible fill.
+Steps, per plane of the frame (``readers``: a photosite of the 2×2 Bayer quad, or a colour of a
+linear DNG): black subtracted in float; a frame counts where its value is below the clip point
+``clip_fraction · (saturation − black)`` (saturation: the nominal white or the frame's own histogram
+pile-up); the radiance is an ``estimators`` weighted mean over those frames. A mosaic gives one pixel
+per quad (R, mean of the greens, B): no demosaicing; a linear DNG one pixel per pixel, in its linear
+camera RGB. A pixel where any plane is clipped in every frame is invalid (A = 0); its RGB is the
+lower bound ``max_i clip_i / H_i``, never a plausible fill. A bracket mixes no layouts.
 
 Frames are sorted by exposure (ties by file name and path), so the order of ``paths`` never changes
 a bit of the result. Frames are read one at a time and only the previous one is kept (for the
@@ -24,7 +25,6 @@ from typing import Callable, Mapping, Sequence
 import numpy as np
 
 from ..util.errors import UrushiInputError
-from ..util.limits import check_memory
 from ..util.progress import ProgressCallback, report
 from . import pairs
 from .estimators import Accumulator, NoiseModel
@@ -32,12 +32,11 @@ from .metadata import Exposure, override_for, parse_overrides
 from .readers import FrameHeader, RawFrame, read_exposure_only, read_frame
 
 DEFAULT_CLIP_FRACTION = 0.98
-#: Peak memory of a merge per photosite of one frame, any number of frames (two frames, accumulators
-#: and the output): 51 B measured with tracemalloc at 9 x 24 MP, 57 B as resident size (docs/reliability.md).
-BYTES_PER_PHOTOSITE = 64
+#: Peak memory of a merge per sample of one frame (a photosite of a mosaic, a colour sample of a linear
+#: DNG), any number of frames (two frames, accumulators and the output): 51 B measured with tracemalloc
+#: at 9 x 24 MP, 57 B as resident size (docs/reliability.md).
+BYTES_PER_SAMPLE = 64
 RATIO_TOLERANCE = 0.02
-#: Quad positions (row, column) in the order of the planes.
-QUAD_SITES = ((0, 0), (0, 1), (1, 0), (1, 1))
 
 WarnCallback = Callable[[str], None]
 
@@ -74,6 +73,10 @@ def _reference(values: list[float | None], what: str, names: list[str]) -> float
 
 
 def _check_same(first: FrameHeader, header: FrameHeader, path: Path, first_path: Path, compare_size: bool) -> None:
+    if first.layout != header.layout:
+        kinds = {"cfa": "a colour-filter mosaic", "linear": "a linear (demosaiced) DNG"}
+        raise UrushiInputError(f"{path.name} is {kinds[header.layout]}, {first_path.name} {kinds[first.layout]}: "
+                               f"a bracket cannot mix linear and mosaic frames; convert all frames the same way")
     checks = [("colour filter pattern", first.pattern, header.pattern), ("camera", first.camera, header.camera)]
     if compare_size:
         checks.insert(0, ("size", "x".join(map(str, first.shape)), "x".join(map(str, header.shape))))
@@ -137,16 +140,14 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
     noise_rows, noise_rhs = np.zeros((0, 2)), np.zeros(0)
     for k, ((path, exposure), h) in enumerate(zip(frames, exposure_values)):
         report(progress, lo + (hi - lo) * k / len(frames), f"{role}: reading {path.name} ({exposure.time_s:g} s)")
-        frame = read_frame(path, exposure)
+        frame = read_frame(path, exposure, BYTES_PER_SAMPLE,
+                           f"{role}: merging {len(frames)} frames")
         if first is None:
             first = (frame.header, path)
         _check_same(first[0], frame.header, path, first[1], compare_size=reference_header is None or k > 0)
         if reference_header is not None and k == 0:
             first = (frame.header, path)
         if acc is None:
-            rows, cols = frame.header.shape
-            check_memory(BYTES_PER_PHOTOSITE * rows * cols,
-                         f"{role}: merging {len(frames)} frames of {cols} x {rows} photosites")
             acc = Accumulator(estimator, frame.planes.shape)
         clip = clip_fraction * frame.saturation
         for piled, level, white, black in zip(frame.pileup, frame.saturation, frame.header.white, frame.header.black):
@@ -225,9 +226,13 @@ def _unit(iso_ref: float | None, f_ref: float | None) -> str:
     return " ".join(parts)
 
 
-def to_half_res(bracket: Bracket) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(h, w, 3) float32 RGB, (h, w) bool valid and (h, w, 3) float32 variance from the CFA planes."""
+def to_rgb(bracket: Bracket) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(h, w, 3) float32 RGB, (h, w) bool valid and (h, w, 3) float32 variance from the planes:
+    one pixel per quad of a mosaic (R, mean of the greens, B), per pixel of a linear DNG."""
     letters = bracket.header.pattern
+    if bracket.header.layout == "linear":
+        return (np.moveaxis(bracket.radiance, 0, -1).astype(np.float32), bracket.valid.all(axis=0),
+                np.moveaxis(bracket.variance, 0, -1).astype(np.float32))
     red = letters.index("R")
     blue = letters.index("B")
     greens = [k for k, c in enumerate(letters) if c == "G"]

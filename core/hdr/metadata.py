@@ -8,6 +8,7 @@ give a time and they agree, the exact EXIF rational is kept (LibRaw stores float
 
 from __future__ import annotations
 
+import logging
 import math
 import os
 from dataclasses import dataclass
@@ -35,15 +36,23 @@ class Exposure:
     model: str = ""
 
 
-def _positive(value: object) -> float | None:
+#: Plausible ranges (inclusive) of the capture settings. A value outside is no information: a
+#: corrupt tag, or an override such as 1e-320 s that would turn every pixel into +inf.
+EXPOSURE_RANGE_S = (1e-7, 1e6)
+ISO_RANGE = (1.0, 1e7)
+F_NUMBER_RANGE = (0.3, 1000.0)
+
+
+def _positive(value: object, bounds: tuple[float, float]) -> float | None:
+    """``value`` as a float where it is a finite number within ``bounds``, else None."""
     try:
         v = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError, ZeroDivisionError):
+    except (TypeError, ValueError, ZeroDivisionError, OverflowError):
         return None
-    return v if math.isfinite(v) and v > 0 else None
+    return v if bounds[0] <= v <= bounds[1] else None
 
 
-def _exif_number(tags: Mapping[str, object], *names: str) -> float | None:
+def _exif_number(tags: Mapping[str, object], bounds: tuple[float, float], *names: str) -> float | None:
     for name in names:
         tag = tags.get(name)
         values = getattr(tag, "values", None)
@@ -51,16 +60,24 @@ def _exif_number(tags: Mapping[str, object], *names: str) -> float | None:
             continue
         first = values[0] if isinstance(values, (list, tuple)) else values
         num, den = getattr(first, "num", None), getattr(first, "den", None)
-        value = _positive(num / den if num is not None and den else first)
+        value = _positive(num / den if num is not None and den else first, bounds)
         if value is not None:
             return value
     return None
 
 
 def read_exif(path: Path) -> dict[str, object]:
-    """EXIF tags of ``path`` via exifread (an empty dict where the file has none)."""
+    """EXIF tags of ``path`` via exifread (an empty dict where the file has none).
+
+    exifread logs "File format not recognized." and "Possibly corrupted field ..." as warnings, which
+    Python prints on stderr beside Urushi's one line: its logger is muted while it reads (LibRaw,
+    not exifread, decides whether a file is a readable RAW).
+    """
     import exifread
 
+    logger = logging.getLogger("exifread")
+    muted = logger.disabled
+    logger.disabled = True
     try:
         with open(path, "rb") as handle:
             return dict(exifread.process_file(handle, details=False))
@@ -68,6 +85,8 @@ def read_exif(path: Path) -> dict[str, object]:
         raise
     except Exception:  # exifread raises assorted errors on foreign data; LibRaw decides validity
         return {}
+    finally:
+        logger.disabled = muted
 
 
 def read_exposure(path: Path, other: object, override_s: float | None = None,
@@ -82,8 +101,8 @@ def read_exposure(path: Path, other: object, override_s: float | None = None,
         When no exposure time is known and ``required``.
     """
     tags = read_exif(path)
-    rawpy_time = _positive(getattr(other, "shutter_speed", None))
-    exif_time = _exif_number(tags, "EXIF ExposureTime", "Image ExposureTime")
+    rawpy_time = _positive(getattr(other, "shutter_speed", None), EXPOSURE_RANGE_S)
+    exif_time = _exif_number(tags, EXPOSURE_RANGE_S, "EXIF ExposureTime", "Image ExposureTime")
     if override_s is not None:
         time_s, source = override_s, "override"
     elif rawpy_time is not None:
@@ -95,29 +114,40 @@ def read_exposure(path: Path, other: object, override_s: float | None = None,
     elif not required:
         return None
     else:
-        raise UrushiInputError(f"{path.name}: no exposure time in the file's metadata; "
+        raise UrushiInputError(f"{path.name}: no exposure time in the file's metadata (none from "
+                               f"{EXPOSURE_RANGE_S[0]:g} to {EXPOSURE_RANGE_S[1]:g} s); "
                                f"give it with --exposure {path.name}=SECONDS")
-    iso = _positive(getattr(other, "iso_speed", None)) or _exif_number(
-        tags, "EXIF ISOSpeedRatings", "Image ISOSpeedRatings", "EXIF PhotographicSensitivity",
+    iso = _positive(getattr(other, "iso_speed", None), ISO_RANGE) or _exif_number(
+        tags, ISO_RANGE, "EXIF ISOSpeedRatings", "Image ISOSpeedRatings", "EXIF PhotographicSensitivity",
         "Image PhotographicSensitivity")
-    f_number = _positive(getattr(other, "aperture", None)) or _exif_number(tags, "EXIF FNumber", "Image FNumber")
+    f_number = (_positive(getattr(other, "aperture", None), F_NUMBER_RANGE)
+                or _exif_number(tags, F_NUMBER_RANGE, "EXIF FNumber", "Image FNumber"))
     return Exposure(time_s=float(time_s), iso=iso, f_number=f_number, source=source,
                     make=str(tags.get("Image Make", "")).strip(), model=str(tags.get("Image Model", "")).strip())
 
 
 def parse_overrides(items: Iterable[str] | Mapping[str, float] | None) -> dict[str, float]:
-    """Parse ``FILE=SECONDS`` strings (``1/250`` allowed) or a mapping into ``{file: seconds}``.
+    """Parse ``FILE=SECONDS`` strings (``1/250`` allowed; the command line's ``--exposure``) or a
+    mapping (the API, Blender's Exposure Override) into ``{file: seconds}``.
 
     Keys are matched against a frame's full path and its file name (see :func:`override_for`).
+
+    Raises
+    ------
+    UrushiInputError
+        A value that is not a number of seconds within :data:`EXPOSURE_RANGE_S`.
     """
     if not items:
         return {}
-    pairs = items.items() if isinstance(items, Mapping) else (_split(item) for item in items)
+    given = isinstance(items, Mapping)
+    pairs = items.items() if given else (_split(item) for item in items)  # type: ignore[union-attr]
     result = {}
+    lo, hi = EXPOSURE_RANGE_S
     for name, value in pairs:
         seconds = _seconds(value)
         if seconds is None:
-            raise UrushiInputError(f"--exposure {name}={value}: exposure must be a number of seconds > 0 "
+            what = f"exposure override of {name}: {value!r}" if given else f"--exposure {name}={value}"
+            raise UrushiInputError(f"{what}: exposure must be a number of seconds > 0, from {lo:g} to {hi:g} "
                                    f"(e.g. {name}=0.004 or {name}=1/250)")
         result[str(name)] = seconds
     return result
@@ -136,7 +166,7 @@ def _seconds(value: object) -> float | None:
             value = Fraction(value.strip())
         except (ValueError, ZeroDivisionError):
             return None
-    return _positive(value)
+    return _positive(value, EXPOSURE_RANGE_S)
 
 
 def override_for(path: Path, overrides: Mapping[str, float]) -> float | None:

@@ -2,26 +2,39 @@
 
 ``postprocess()`` with its defaults rescales a frame whose maximum lies within 75–100 % of white
 (``adjust_maximum_thr=0.75``), applies white balance and clips: exactly wrong for the short,
-highlight-bearing frames. We take ``raw_image_visible`` and split it into the four photosites of
-the 2×2 Bayer quad ("planes", each (H/2, W/2)), subtract each photosite's black level in float
-(``black_level_per_channel`` is indexed by *colour index*, so it is looked up through
-``raw_colors_visible``) and never clip negatives.
+highlight-bearing frames. We take ``raw_image_visible`` and split it into planes, one per colour
+sample, subtract each plane's black level in float and never clip negatives. Two layouts
+(:data:`LAYOUTS`):
+
+- ``"cfa"``: a 2×2 Bayer mosaic (LibRaw's flat raw); four planes, one per photosite of the quad,
+  each (H/2, W/2). ``black_level_per_channel`` is indexed by *colour index*, so it is looked up
+  through ``raw_colors_visible``.
+- ``"linear"``: a linear DNG, already demosaiced (PhotometricInterpretation LinearRaw, 3 samples
+  per pixel: many phones, Adobe DNG Converter's linear mode; LibRaw's "stack" raw); three planes
+  R, G, B at full resolution.
+
+Before LibRaw unpacks the pixels the frame's size is checked against the file's length (a file
+cannot hold fewer than :data:`MIN_BITS_PER_SAMPLE` bits per sample, even compressed: less means its
+image data was stripped or truncated) and against the memory limit; after, a frame whose samples
+are all at or below black is refused (no image data).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
+import stat
 import sys
 import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Iterator
+from typing import Callable, Iterator
 
 import numpy as np
 
 from ..util.errors import UrushiInputError, UrushiWarning
+from ..util.limits import check_memory
 from .metadata import Exposure, read_exposure
 
 #: Histogram pile-up test: the top PILEUP_BINS DN values hold this many times the counts per DN
@@ -30,6 +43,12 @@ PILEUP_BINS = 5
 REFERENCE_BINS = 64
 PILEUP_RATIO = 8.0
 PILEUP_MIN_FRACTION = 1e-5
+#: The least a RAW file can hold per sample. Lossless codecs (LJ92, Panasonic, Sony) need ≥ 1 bit per
+#: photosite, and the noise of any real photograph several; 1/8 bit leaves margin for deflate-coded
+#: DNGs of nearly flat frames, and still catches files whose image data was stripped or cut off.
+MIN_BITS_PER_SAMPLE = 0.125
+#: Quad positions (row, column) of the CFA planes, in order.
+QUAD_SITES = ((0, 0), (0, 1), (1, 0), (1, 1))
 
 
 @dataclass(frozen=True)
@@ -37,20 +56,21 @@ class FrameHeader:
     """What must agree between the frames of one merge, and per-frame levels."""
 
     shape: tuple[int, int]          # visible raw size (rows, columns)
-    pattern: str                    # 2×2 CFA colours in reading order, e.g. "RGGB"
+    layout: str                     # "cfa" (2×2 Bayer mosaic) or "linear" (demosaiced RGB), see LAYOUTS
+    pattern: str                    # colour of each plane: 2×2 CFA colours in reading order ("RGGB"), or "RGB"
     camera: str                     # "make model" from EXIF ('' when absent)
-    black: tuple[float, ...]        # per quad position (4), DN
-    white: tuple[float, ...]        # nominal saturation level per quad position (4), DN
+    black: tuple[float, ...]        # per plane, DN
+    white: tuple[float, ...]        # nominal saturation level per plane, DN
 
 
 @dataclass
 class RawFrame:
     """One frame: header, exposure, black-subtracted planes and the measured clip levels.
 
-    ``planes`` is (4, H/2, W/2) float32 of ``raw − black`` in DN (float32 holds every 16-bit value
-    and its difference to an integer black exactly); ``saturation`` (4,) is the level in DN above
-    black where the frame really clips: the nominal white, or lower where the histogram shows a
-    pile-up below it (some cameras clip below their stated white level).
+    ``planes`` is (4, H/2, W/2) (CFA) or (3, H, W) (linear) float32 of ``raw − black`` in DN (float32
+    holds every 16-bit value and its difference to an integer black exactly); ``saturation`` (one
+    per plane) is the level in DN above black where the frame really clips: the nominal white, or
+    lower where the histogram shows a pile-up below it (some cameras clip below their stated white).
     """
 
     path: Path
@@ -83,32 +103,70 @@ def _c_stderr_captured() -> Iterator[list[str]]:
             lines.extend(line.strip() for line in sink.read().decode(errors="replace").splitlines() if line.strip())
 
 
-def _open(path: Path):
+def _check_file(path: Path) -> None:
+    """A RAW frame must be a regular file: say what it is otherwise (never read an endless stream)."""
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise UrushiInputError(f"{path}: no such file; check the path") from None
+    except OSError as exc:  # a symlink loop, a name too long, no permission
+        raise UrushiInputError(f"{path}: cannot be read ({exc.strerror or exc}); pass a RAW file") from None
+    if not stat.S_ISREG(mode):
+        kind = "a folder" if stat.S_ISDIR(mode) else "a FIFO" if stat.S_ISFIFO(mode) else "not a regular file"
+        raise UrushiInputError(f"{path}: is {kind}; pass a RAW file")
+
+
+def _libraw_failure(path: Path, exc: Exception, said: str) -> UrushiInputError:
+    detail = exc.args[0].decode(errors="replace") if exc.args and isinstance(exc.args[0], bytes) else str(exc)
+    return UrushiInputError(f"{path.name}: not a RAW file LibRaw can read, or truncated ({type(exc).__name__}: "
+                            f"{detail}{'; LibRaw: ' + said if said else ''}); pass the camera's original RAW "
+                            f"files (ARW, CR2, NEF, DNG, ...)")
+
+
+@contextlib.contextmanager
+def _opened(path: Path, unpack: Callable[[object], None]) -> Iterator[object]:
+    """rawpy's handle of ``path`` with its pixels unpacked, after ``unpack`` (a size check) was called
+    on the opened handle. Everything LibRaw prints goes into the one error or warning."""
     import rawpy
 
-    if not path.is_file():
-        raise UrushiInputError(f"{path}: no such file; check the path")
+    _check_file(path)
+    raw = None
     with _c_stderr_captured() as printed:
         try:
-            raw = rawpy.imread(str(path))
-            raw.raw_image_visible  # noqa: B018 (forces LibRaw to unpack: truncated files fail here)
+            raw = rawpy.RawPy()
+            raw.open_file(str(path))
+            unpack(raw)
+            raw.unpack()  # truncated files fail here
         except rawpy.LibRawError as exc:
-            failure = exc
+            failure: Exception | None = exc
+        except BaseException:
+            if raw is not None:
+                raw.close()
+            raise
         else:
             failure = None
     said = "; ".join(line.replace(str(path), path.name) for line in printed)
     if failure is not None:
-        exc = failure
-        detail = exc.args[0].decode(errors="replace") if exc.args and isinstance(exc.args[0], bytes) else str(exc)
-        raise UrushiInputError(f"{path.name}: not a RAW file LibRaw can read, or truncated ({type(exc).__name__}: "
-                               f"{detail}{'; LibRaw: ' + said if said else ''}); pass the camera's original RAW "
-                               f"files (ARW, CR2, NEF, DNG, ...)") from exc
+        if raw is not None:
+            raw.close()
+        raise _libraw_failure(path, failure, said) from failure
     if said:  # a file LibRaw read despite complaints: pass the complaint on
-        warnings.warn(f"{path.name}: LibRaw: {said}", UrushiWarning, stacklevel=2)
-    return raw
+        warnings.warn(f"{path.name}: LibRaw: {said}", UrushiWarning, stacklevel=3)
+    try:
+        yield raw
+    finally:
+        raw.close()
 
 
-def _pattern(raw, path: Path) -> tuple[str, np.ndarray]:
+def _layout(raw) -> str:
+    """``"linear"`` for LibRaw's stacked raw (several samples per pixel), else ``"cfa"``."""
+    import rawpy
+
+    return "linear" if raw.raw_type == rawpy.RawType.Stack else "cfa"
+
+
+def _cfa_planes(raw, path: Path) -> tuple[str, list[tuple[np.ndarray, int]]]:
+    """The four quad planes (views of ``raw_image_visible``) with their colour index; the pattern."""
     colors = raw.raw_colors_visible
     if colors.shape[0] < 2 or colors.shape[1] < 2:
         raise UrushiInputError(f"{path.name}: image smaller than one 2x2 quad; pass a real photograph")
@@ -120,15 +178,31 @@ def _pattern(raw, path: Path) -> tuple[str, np.ndarray]:
     if sorted(letters) != ["B", "G", "G", "R"] or not np.array_equal(tiled, colors):
         raise UrushiInputError(f"{path.name}: colour filter array {letters!r} is not a 2x2 Bayer pattern "
                                f"(RGGB, BGGR, GRBG, GBRG); this sensor cannot be merged by Urushi")
-    return letters, quad
+    visible = raw.raw_image_visible
+    rows, cols = visible.shape[0] // 2 * 2, visible.shape[1] // 2 * 2
+    return letters, [(visible[r:rows:2, c:cols:2], int(quad[r, c])) for r, c in QUAD_SITES]
 
 
-def clip_level(plane: np.ndarray, nominal: float) -> tuple[float, bool]:
+def _linear_planes(raw, path: Path) -> tuple[str, list[tuple[np.ndarray, int]]]:
+    """The R, G, B planes of a linear DNG (LibRaw keeps 4 samples per pixel, the 4th unused)."""
+    desc = raw.color_desc.decode(errors="replace")[:raw.num_colors]
+    if desc != "RGB":
+        raise UrushiInputError(f"{path.name}: a linear (demosaiced) RAW with colours {desc!r}; only linear "
+                               f"DNGs of R, G, B samples can be merged")
+    visible = raw.raw_image_visible
+    return desc, [(visible[..., c], c) for c in range(3)]
+
+
+#: layout → (planes reader, samples per visible pixel).
+LAYOUTS: dict[str, tuple[Callable[[object, Path], tuple[str, list[tuple[np.ndarray, int]]]], int]] = {
+    "cfa": (_cfa_planes, 1), "linear": (_linear_planes, 3)}
+
+
+def clip_level(plane: np.ndarray, nominal: float, top: int) -> tuple[float, bool]:
     """The level (DN, raw scale) where this plane clips: ``nominal`` or a histogram pile-up below it.
 
-    Returns the level and whether a pile-up below ``nominal`` was found.
+    ``top`` is the plane's maximum. Returns the level and whether a pile-up below ``nominal`` was found.
     """
-    top = int(plane.max())
     if top >= nominal or top < PILEUP_BINS + REFERENCE_BINS:
         return float(nominal), False
     hist = np.bincount(plane.ravel(), minlength=top + 1)
@@ -140,43 +214,66 @@ def clip_level(plane: np.ndarray, nominal: float) -> tuple[float, bool]:
     return float(nominal), False
 
 
-def read_frame(path: str | Path, exposure: Exposure) -> RawFrame:
+def _size_check(path: Path, bytes_per_sample: float, what: str) -> Callable[[object], None]:
+    """Before unpacking (LibRaw knows the size, not yet the layout: one sample per pixel assumed, a
+    lower bound): the file must be long enough for its size, the merge within the memory limit."""
+
+    def check(raw) -> None:
+        sizes = raw.sizes
+        pixels = sizes.raw_height * sizes.raw_width
+        length = path.stat().st_size
+        if 8 * length < MIN_BITS_PER_SAMPLE * pixels:
+            raise UrushiInputError(f"{path.name}: {length} bytes cannot hold its {sizes.raw_width} x "
+                                   f"{sizes.raw_height} image: the image data is missing or the file is "
+                                   f"truncated; pass the camera's original file")
+        check_memory(bytes_per_sample * pixels, f"{what} ({path.name}: {sizes.width} x {sizes.height})")
+
+    return check
+
+
+def read_frame(path: str | Path, exposure: Exposure, bytes_per_sample: float = 0.0,
+               what: str = "reading") -> RawFrame:
     """Read one RAW file into a :class:`RawFrame` (see the module docstring).
 
-    ``exposure`` comes from :func:`read_exposure_only` (one decision per file, used everywhere).
+    ``exposure`` comes from :func:`read_exposure_only` (one decision per file, used everywhere);
+    ``bytes_per_sample`` is the caller's peak memory per sample, checked against the limit before
+    the pixels are unpacked (``what`` names the step in the message).
 
     Raises
     ------
     UrushiInputError
-        Unreadable, truncated or non-Bayer file, or no exposure time.
+        Unreadable, truncated, non-Bayer or empty (all at black) file, too large for the memory limit.
     """
     path = Path(path)
-    raw = _open(path)
-    try:
-        letters, quad = _pattern(raw, path)
-        visible = raw.raw_image_visible
-        shape = (int(visible.shape[0]), int(visible.shape[1]))
-        rows, cols = visible.shape[0] // 2 * 2, visible.shape[1] // 2 * 2
+    with _opened(path, unpack=_size_check(path, bytes_per_sample, what)) as raw:
+        layout = _layout(raw)
+        reader, samples = LAYOUTS[layout]
+        shape = tuple(int(n) for n in raw.raw_image_visible.shape[:2])
+        if samples > 1:  # the check before unpacking counted one sample per pixel
+            check_memory(bytes_per_sample * samples * shape[0] * shape[1],
+                         f"{what} ({path.name}: {shape[1]} x {shape[0]} x {samples})")
+        letters, sites = reader(raw, path)
         black_by_colour = np.asarray(raw.black_level_per_channel, dtype=np.float64)
         white_by_colour = raw.camera_white_level_per_channel
         nominal = (np.full(4, float(raw.white_level)) if white_by_colour is None
                    else np.asarray(white_by_colour, dtype=np.float64))
-        planes = np.empty((4, rows // 2, cols // 2), dtype=np.float32)
-        black, white, saturation, pileup = [], [], [], []
-        for k, (r, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
-            site = visible[r:rows:2, c:cols:2]
-            b = float(black_by_colour[quad[r, c]])
-            w = float(nominal[quad[r, c]])
-            level, piled = clip_level(site, w)
+        planes = np.empty((len(sites), *sites[0][0].shape), dtype=np.float32)
+        black, white, saturation, pileup, tops = [], [], [], [], []
+        for k, (site, colour) in enumerate(sites):
+            b, w = float(black_by_colour[colour]), float(nominal[colour])
+            top = int(site.max())
+            level, piled = clip_level(site, w, top)
             np.subtract(site, np.float32(b), out=planes[k], dtype=np.float32)
             black.append(b)
             white.append(w)
             saturation.append(level - b)
             pileup.append(piled)
-    finally:
-        raw.close()
+            tops.append(top - b)
+    if max(tops) <= 0:
+        raise UrushiInputError(f"{path.name}: no image data: every sample is at or below the black level "
+                               f"({min(black):g} DN); pass a frame that was exposed")
     camera = " ".join(s for s in (exposure.make, exposure.model) if s)
-    header = FrameHeader(shape=shape, pattern=letters, camera=camera,
+    header = FrameHeader(shape=shape, layout=layout, pattern=letters, camera=camera,
                          black=tuple(black), white=tuple(white))
     return RawFrame(path=path, header=header, exposure=exposure, planes=planes,
                     saturation=np.asarray(saturation), pileup=tuple(pileup))
@@ -184,12 +281,11 @@ def read_frame(path: str | Path, exposure: Exposure) -> RawFrame:
 
 def read_exposure_only(path: str | Path, override_s: float | None = None) -> Exposure:
     """The exposure of a RAW file, from its EXIF tags where they are complete (cheap, to sort a
-    bracket), else also from rawpy's ``other`` (which makes LibRaw unpack the pixels)."""
+    bracket), else also from rawpy's ``other`` (LibRaw's parse of the header, no unpacking)."""
     path = Path(path)
-    if not path.is_file():
-        raise UrushiInputError(f"{path}: no such file; check the path")
+    _check_file(path)
     exposure = read_exposure(path, None, override_s, required=False)
     if exposure is None or exposure.iso is None or exposure.f_number is None:
-        with _open(path) as raw:
+        with _opened(path, unpack=_size_check(path, 0.0, "reading")) as raw:  # ``other`` unpacks
             exposure = read_exposure(path, raw.other, override_s)
     return exposure

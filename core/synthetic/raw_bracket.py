@@ -78,18 +78,23 @@ def highlight_radiance(shape: tuple[int, int] = (64, 64), *, peak: float = 2.0e5
 
 
 def _dng_tags(width: int, height: int, exposure_s: float, iso: float, f_number: float, camera: str,
-              bits: int):
+              bits: int, samples: int):
     from pidng.core import DNGTags, Tag
     from pidng.defs import CFAPattern, DNGVersion, PhotometricInterpretation
 
     time = Fraction(exposure_s).limit_denominator(1_000_000)
     aperture = Fraction(f_number).limit_denominator(1000)
     make, _, model = camera.partition(" ")
+    if samples == 1:  # a Bayer mosaic: one sample per photosite
+        layout = [(Tag.BitsPerSample, bits), (Tag.BlackLevel, BLACK_DN), (Tag.WhiteLevel, WHITE_DN),
+                  (Tag.PhotometricInterpretation, PhotometricInterpretation.Color_Filter_Array),
+                  (Tag.CFARepeatPatternDim, [2, 2]), (Tag.CFAPattern, CFAPattern.RGGB)]
+    else:  # a linear DNG (already demosaiced): R, G, B samples per pixel, as phones and DNG Converter write
+        layout = [(Tag.BitsPerSample, [bits] * samples), (Tag.SamplesPerPixel, samples),
+                  (Tag.BlackLevel, [BLACK_DN] * samples), (Tag.WhiteLevel, [WHITE_DN] * samples),
+                  (Tag.PhotometricInterpretation, PhotometricInterpretation.Linear_Raw)]
     tags = DNGTags()
-    for key, value in [(Tag.ImageWidth, width), (Tag.ImageLength, height), (Tag.BitsPerSample, bits),
-                       (Tag.PhotometricInterpretation, PhotometricInterpretation.Color_Filter_Array),
-                       (Tag.CFARepeatPatternDim, [2, 2]), (Tag.CFAPattern, CFAPattern.RGGB),
-                       (Tag.BlackLevel, BLACK_DN), (Tag.WhiteLevel, WHITE_DN),
+    for key, value in [(Tag.ImageWidth, width), (Tag.ImageLength, height), *layout,
                        (Tag.ExposureTime, [[time.numerator, time.denominator]]),
                        (Tag.FNumber, [[aperture.numerator, aperture.denominator]]),
                        (Tag.PhotographicSensitivity, [int(round(iso))]),
@@ -101,21 +106,23 @@ def _dng_tags(width: int, height: int, exposure_s: float, iso: float, f_number: 
 
 def write_dng(data_dn: np.ndarray, path: str | os.PathLike, *, exposure_s: float, iso: float = 100.0,
               f_number: float = 8.0, camera: str = "Urushi Synthetic") -> Path:
-    """Write one (H, W) uint16 CFA frame (RGGB, black 512, white 16383) as an uncompressed DNG."""
+    """Write one (H, W) uint16 CFA frame (RGGB, black 512, white 16383) as an uncompressed DNG, or an
+    (H, W, 3) frame as a linear DNG (PhotometricInterpretation LinearRaw, 3 samples per pixel)."""
     from pidng.core import RAW2DNG
 
     data = np.ascontiguousarray(data_dn, dtype=np.uint16)
-    height, width = data.shape
+    height, width = data.shape[:2]
+    samples = data.shape[2] if data.ndim == 3 else 1
     if min(height, width) < MIN_SIDE_PX:
         raise UrushiInputError(f"{height} x {width} px frame; LibRaw reads only frames of at least "
                                f"{MIN_SIDE_PX} px a side, make the radiance map larger")
     path = Path(path)
-    tags = _dng_tags(width, height, exposure_s, iso, f_number, camera, 16)
+    tags = _dng_tags(width, height, exposure_s, iso, f_number, camera, 16, samples)
     # pidng appends ".dng" to a name inside a folder; write beside the target, then rename.
     with tempfile.TemporaryDirectory(dir=path.parent, prefix=".dng-") as tmp:
         writer = RAW2DNG()
         writer.options(tags, path=tmp, compress=False)
-        writer.convert(data, filename="frame")
+        writer.convert(data.reshape(height, width * samples), filename="frame")
         os.replace(Path(tmp) / "frame.dng", path)
     return path
 
@@ -124,7 +131,7 @@ def simulate_frame(cfa_radiance: np.ndarray, exposure_s: float, rng: np.random.G
                    iso: float = 100.0, f_number: float = 8.0, gain_dn_per_unit: float = 1000.0,
                    electrons_per_dn: float = 4.0, read_noise_dn: float = 2.0,
                    clip_dn: int = WHITE_DN) -> np.ndarray:
-    """One noisy (H, W) uint16 CFA frame of the sensor model in the module docstring."""
+    """One noisy uint16 frame of the sensor model in the module docstring, of the shape of ``cfa_radiance``."""
     mean_dn = cfa_radiance * (gain_dn_per_unit * exposure_value(exposure_s, iso, f_number))
     # Beyond ~1e15 electrons the photosite is far past saturation anyway; cap to keep Poisson finite.
     electrons = rng.poisson(np.minimum(mean_dn * electrons_per_dn, 1e15)).astype(np.float64)
@@ -136,7 +143,8 @@ def write_bracket(radiance: np.ndarray, folder: str | os.PathLike, exposures_s: 
                   iso: float = 100.0, f_number: float = 8.0, seed: int = 0,
                   gain_dn_per_unit: float = 1000.0, electrons_per_dn: float = 4.0,
                   read_noise_dn: float = 2.0, clip_dn: int = WHITE_DN, prefix: str = "frame",
-                  camera: str = "Urushi Synthetic", actual_exposures_s: Sequence[float] | None = None) -> list[Path]:
+                  camera: str = "Urushi Synthetic", actual_exposures_s: Sequence[float] | None = None,
+                  layout: str = "cfa") -> list[Path]:
     """Write a bracket of DNG frames of a static scene; return their paths (in ``exposures_s`` order).
 
     Parameters
@@ -164,8 +172,15 @@ def write_bracket(radiance: np.ndarray, folder: str | os.PathLike, exposures_s: 
     actual_exposures_s
         What the shutter really gave (default: ``exposures_s``); the tags keep ``exposures_s``,
         as with a real camera whose times are nominal.
+    layout
+        ``"cfa"`` (RGGB mosaic, the default) or ``"linear"``: a linear DNG of the (H, W, 3) map, whose
+        exact merge is ``radiance · gain_dn_per_unit`` at full resolution.
     """
-    cfa = mosaic_rggb(radiance)
+    if layout not in ("cfa", "linear"):
+        raise UrushiInputError(f"layout {layout!r}; choose 'cfa' or 'linear'")
+    cfa = mosaic_rggb(radiance) if layout == "cfa" else np.asarray(radiance, dtype=np.float64)
+    if layout == "linear" and (cfa.ndim != 3 or cfa.shape[2] != 3):
+        raise UrushiInputError(f"radiance map of shape {cfa.shape}; a linear DNG needs (H, W, 3) RGB")
     if np.any(~np.isfinite(cfa)) or np.any(cfa < 0):
         raise UrushiInputError("radiance map has negative or non-finite values; pass linear radiance ≥ 0")
     folder = Path(folder)

@@ -318,7 +318,7 @@ ERRORS: tuple[Row, ...] = (
     Row("merge:output-folder-missing", lambda d, k: ["merge", *map(str, k.bracket(d)), "-o", str(d / "no" / "o.exr")],
         r"folder .* does not exist; create it first"),
     Row("merge:clip-fraction-zero", lambda d, k: merge(d, *k.bracket(d), extra=("--clip-fraction", "0")),
-        r"clip fraction 0\.0; it must be in \(0, 1\]"),
+        r"--clip-fraction 0\.0: must be in \(0, 1\]"),
     # ---- fit-flat: HDR images of a flat sample
     Row("fit-flat:text-renamed-exr", lambda d, k: ff(text(d / "flat.exr", "not an image\n")),
         r"not an image OpenImageIO can read .*pass an EXR file"),
