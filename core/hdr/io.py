@@ -21,9 +21,15 @@ import numpy as np
 
 from ..util.atomic import atomic_path
 from ..util.errors import UrushiInputError
+from ..util.limits import check_memory
 from ..util.results import ResultMixin, to_jsonable
 
 META_ATTRIBUTE = "urushi:meta"
+#: Reading an EXR holds its float32 pixels (4 channels counted at least) about this many times over:
+#: OpenImageIO's buffer, the RGB and variance copies, the mask.
+BYTES_PER_VALUE = 16
+#: Urushi's own metadata is a few KiB per frame; a longer attribute is not ours.
+MAX_META_CHARS = 1 << 22
 
 
 def variance_path(path: str | os.PathLike) -> Path:
@@ -99,12 +105,36 @@ def _write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attrib
         spec.attribute(key, value if not isinstance(value, float) else float(value))
     out = oiio.ImageOutput.create(str(path))
     if out is None or not out.open(str(path), spec):
-        raise OSError(f"{path}: OpenImageIO cannot write it: {oiio.geterror()}")
+        raise OSError(f"{path}: OpenImageIO cannot write it: {_error_text(oiio)}")
     try:
         if not out.write_image(np.ascontiguousarray(pixels, dtype=np.float32)):
-            raise OSError(f"{path}: OpenImageIO write failed: {out.geterror()}")
+            raise OSError(f"{path}: OpenImageIO write failed: {_error_text(out)}")
     finally:
         out.close()
+
+
+def _error_text(source: Any) -> str:
+    """``source.geterror()`` (an ImageInput, or the module) as text; some OpenImageIO builds raise
+    UnicodeDecodeError on a message that quotes non-UTF-8 bytes of the file."""
+    try:
+        return _clean(source.geterror()) or "no reason given"
+    except Exception:  # noqa: BLE001 (whatever the binding raises, the file is what is wrong)
+        return "its message is not readable text"
+
+
+def _clean(value: object) -> str:
+    """Text from OpenImageIO: non-UTF-8 bytes (surrogate escapes) become U+FFFD, so that the value can
+    be printed and written to JSON."""
+    return str(value).encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+
+
+def text_attribute(spec: Any, name: str) -> str | None:
+    """A string attribute of an image's header, or None where it is absent, not a string or unreadable."""
+    try:
+        value = spec.getattribute(name)
+    except Exception:  # noqa: BLE001 (a binding that cannot decode the bytes: no usable value)
+        return None
+    return _clean(value) if isinstance(value, str) else None
 
 
 def _read_pixels(path: Path) -> tuple[np.ndarray, list[str], Any]:
@@ -115,16 +145,22 @@ def _read_pixels(path: Path) -> tuple[np.ndarray, list[str], Any]:
         raise UrushiInputError(f"{path}: no such file; check the path")
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise UrushiInputError(f"{path}: not an image OpenImageIO can read ({oiio.geterror()}); pass an EXR file")
+        raise UrushiInputError(f"{path}: not an image OpenImageIO can read ({_error_text(oiio)}); pass an EXR file")
     try:
         spec = inp.spec()
+        if spec.deep or spec.nchannels < 1 or spec.width < 1 or spec.height < 1:
+            raise UrushiInputError(f"{path}: a {'deep ' if spec.deep else ''}image of {spec.width} x {spec.height} "
+                                   f"pixels and {spec.nchannels} channels; pass a flat RGB(A) EXR")
+        check_memory(BYTES_PER_VALUE * spec.width * spec.height * max(spec.nchannels, 4),
+                     f"reading {path.name} ({spec.width} x {spec.height} x {spec.nchannels})")
         pixels = inp.read_image(format="float")
+        failure = _error_text(inp) if pixels is None else ""
     finally:
         inp.close()
     if pixels is None:
-        raise UrushiInputError(f"{path}: its pixels cannot be read; the file may be truncated")
+        raise UrushiInputError(f"{path}: its pixels cannot be read ({failure}); the file may be truncated or damaged")
     pixels = np.asarray(pixels, dtype=np.float32).reshape(spec.height, spec.width, spec.nchannels)
-    return pixels, list(spec.channelnames), spec
+    return pixels, [_clean(name) for name in spec.channelnames], spec
 
 
 def _rgb_of(pixels: np.ndarray, names: list[str]) -> np.ndarray:
@@ -133,6 +169,18 @@ def _rgb_of(pixels: np.ndarray, names: list[str]) -> np.ndarray:
     if pixels.shape[-1] >= 3:
         return pixels[..., :3]
     return np.repeat(pixels[..., :1], 3, axis=-1)  # a grey (Y) image
+
+
+def _urushi_meta(text: str | None) -> dict:
+    """Urushi's metadata from its attribute; ``{}`` where it is absent or not a JSON object (another
+    tool's attribute of that name, or damaged bytes: the pixels are still usable)."""
+    if not text or len(text) > MAX_META_CHARS:
+        return {}
+    try:
+        meta = json.loads(text)
+    except (ValueError, RecursionError):  # JSONDecodeError, digits beyond int's limit, deep nesting
+        return {}
+    return meta if isinstance(meta, dict) else {}
 
 
 def read(path: str | os.PathLike) -> HDRImage:
@@ -146,13 +194,9 @@ def read(path: str | os.PathLike) -> HDRImage:
     pixels, names, spec = _read_pixels(path)
     rgb = _rgb_of(pixels, names)
     valid = pixels[..., names.index("A")] > 0.5 if "A" in names else np.ones(rgb.shape[:2], dtype=bool)
-    text = spec.getattribute(META_ATTRIBUTE)
-    try:
-        meta = json.loads(text) if isinstance(text, str) and text else {}
-    except json.JSONDecodeError:
-        meta = {}
+    meta = _urushi_meta(text_attribute(spec, META_ATTRIBUTE))
     if not meta:
-        meta = {"source_file": path.name, "channels": names, "software": spec.getattribute("Software") or ""}
+        meta = {"source_file": path.name, "channels": names, "software": text_attribute(spec, "Software") or ""}
     side = variance_path(path)
     variance = np.full(rgb.shape, np.nan, dtype=np.float32)
     if side.is_file():
