@@ -23,7 +23,7 @@ from ..util.errors import UrushiInputError
 from ..util.progress import ProgressCallback, report
 from .estimators import ESTIMATORS, NoiseModel
 from .io import HDRImage, read, variance_path
-from .merge import DEFAULT_CLIP_FRACTION, WarnCallback, merge_bracket, to_rgb
+from .merge import DEFAULT_CLIP_FRACTION, WarnCallback, merge_bracket
 from .metadata import override_for, parse_overrides
 from .white import white_factor
 
@@ -102,7 +102,7 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
     options = dict(clip_fraction=clip_fraction, estimator=estimator, exposures=overrides,
                    use_estimated_ratios=use_estimated_ratios, progress=progress, warn=warn)
     bracket = merge_bracket(paths, noise=noise, progress_span=(0.0, 0.8 if white else 1.0), **options)
-    rgb, valid, variance = to_rgb(bracket)
+    rgb, valid, variance = bracket.rgb, bracket.valid, bracket.variance
     if not valid.any():
         times = bracket.meta["exposure_times_s"]
         raise UrushiInputError(f"every pixel is clipped in every frame of the bracket ({len(times)} frames, shortest "
@@ -115,8 +115,7 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
         reference = merge_bracket(white, role="white reference", min_frames=1, noise=bracket.noise,
                                   reference_header=(bracket.header, Path(paths[0])),
                                   progress_span=(0.8, 1.0), **options)
-        white_rgb, white_valid, _ = to_rgb(reference)
-        factor, box = white_factor(white_rgb, white_valid, white_region)
+        factor, box = white_factor(reference.rgb, reference.valid, white_region)
         rgb = (rgb / factor).astype(np.float32)
         variance = (variance / factor ** 2).astype(np.float32)
         meta["white"] = {"files": reference.meta["files"], "factor": factor.tolist(), "region": list(box),

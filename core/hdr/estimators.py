@@ -26,6 +26,8 @@ import numpy as np
 
 ESTIMATORS: tuple[str, ...] = ("sum", "debevec", "inverse-variance")
 DEBEVEC_LOW = 0.01
+#: Frames one merge can take: one bit each in a photosite's mask (``Accumulator.used``).
+MAX_FRAMES = 64
 
 
 @dataclass(frozen=True)
@@ -37,19 +39,38 @@ class NoiseModel:
     source: str
 
 
+def frame_bits(frames: int) -> type:
+    """The unsigned dtype of a mask with one bit per frame (at most :data:`MAX_FRAMES`)."""
+    for dtype in (np.uint8, np.uint16, np.uint32, np.uint64):
+        if frames <= 8 * np.dtype(dtype).itemsize:
+            return dtype
+    from ..util.errors import UrushiInputError
+
+    raise UrushiInputError(f"{frames} frames in one bracket; at most {MAX_FRAMES} can be merged (every frame "
+                           f"is one bit of a photosite's mask): leave out frames between the others")
+
+
 @dataclass
 class Accumulator:
-    """Running sums over frames for one estimator; arrays have the planes' shape (4, h, w).
+    """Running sums over frames for one estimator, in a frame's site layout (``readers.RawFrame``).
 
-    ``sum_y``/``sum_h``/``count`` are kept for every estimator: they give the valid mask and the
-    pooled Σy/ΣH that the inverse-variance weights need.
+    Frames are added chunk by chunk (a slice of the first axis), so that the whole work of a frame
+    is done while its chunk is in the cache. Kept for every estimator: ``sum_y`` (float32: the sum
+    of integer DN values stays exact below 2^24, i.e. for any 64 frames of 16-bit data) and
+    ``used``, one bit per frame where the photosite was below its clip point. ``Σ H`` and the
+    frame count of a photosite are looked up from ``used`` one byte at a time (tables of 256 sums in
+    frame order), which replaces a float64 ``Σ H`` and a count per photosite (13 B) by 1 B up to 8
+    frames. The weighted estimators add ``num``/``den`` (float64) and ``s1``/``s2`` (float32).
     """
 
     estimator: str
     shape: tuple[int, ...]
+    frames: int
+    #: Relative exposure H of each frame, appended as it becomes known (the measured ratios give a
+    #: frame's H only after its pass); a frame's H is needed by the weights and the final sums.
+    exposures: list[float] = field(default_factory=list)
     sum_y: np.ndarray = field(init=False)
-    sum_h: np.ndarray = field(init=False)
-    count: np.ndarray = field(init=False)
+    used: np.ndarray = field(init=False)
     num: np.ndarray | None = field(init=False, default=None)
     den: np.ndarray | None = field(init=False, default=None)
     s1: np.ndarray | None = field(init=False, default=None)
@@ -60,52 +81,87 @@ class Accumulator:
             from ..util.errors import UrushiInputError
 
             raise UrushiInputError(f"estimator {self.estimator!r}; choose one of {', '.join(ESTIMATORS)}")
-        self.sum_y = np.zeros(self.shape)
-        self.sum_h = np.zeros(self.shape)
-        self.count = np.zeros(self.shape, dtype=np.uint8)
+        self.sum_y = np.zeros(self.shape, np.float32)
+        self.used = np.zeros(self.shape, frame_bits(self.frames))
         if self.estimator != "sum":
             self.num, self.den = np.zeros(self.shape), np.zeros(self.shape)
             self.s1, self.s2 = np.zeros(self.shape, np.float32), np.zeros(self.shape, np.float32)
+        self._tables: tuple[tuple[float, ...], list[tuple[np.ndarray, np.ndarray]]] = ((), [])
 
-    def add(self, y: np.ndarray, clip: np.ndarray, exposure: float, noise: NoiseModel | None) -> np.ndarray:
-        """Add one frame: ``y`` (4, h, w) DN above black, ``clip`` (4,) DN; returns the unsaturated mask."""
-        unsat = y < clip[:, None, None].astype(y.dtype)
+    def _lookup(self) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per byte of ``used``: Σ H over the frames of its set bits (added in frame order), and their count."""
+        if self._tables[0] != tuple(self.exposures):
+            tables = []
+            for first in range(0, self.frames, 8):
+                h, n = np.zeros(256), np.zeros(256)
+                for bit, exposure in enumerate(self.exposures[first:first + 8]):
+                    has = (np.arange(256) >> bit) & 1 == 1
+                    h[has] += exposure
+                    n[has] += 1
+                tables.append((h, n))
+            self._tables = (tuple(self.exposures), tables)
+        return self._tables[1]
+
+    def sums(self, rows: slice) -> tuple[np.ndarray, np.ndarray]:
+        """``Σ H`` (float64) and the number of frames used, per photosite of the chunk ``rows``."""
+        used = self.used[rows]
+        tables = self._lookup()
+        if len(tables) == 1:
+            return tables[0][0][used], tables[0][1][used]
+        sum_h, count = np.zeros(used.shape), np.zeros(used.shape)
+        for byte, (h, n) in enumerate(tables):
+            index = (used >> np.array(8 * byte, used.dtype)) & np.array(255, used.dtype)
+            sum_h += h[index]
+            count += n[index]
+        return sum_h, count
+
+    def add(self, rows: slice, y: np.ndarray, unsat: np.ndarray, frame: int, clip: np.ndarray,
+            noise: NoiseModel | None) -> None:
+        """Add frame number ``frame`` on the chunk ``rows``: ``y`` DN above black (float32), ``unsat``
+        where it is below ``clip`` (per site, broadcastable), with the noise model for the weights.
+        The weighted estimators need the frame's H (``exposures[frame]``) now, ``"sum"`` only at the end."""
+        if self.estimator != "sum":
+            exposure = self.exposures[frame]
         if self.estimator == "inverse-variance":
             alpha, sigma2 = (noise.dn_per_electron, noise.read_noise_dn ** 2) if noise else (1.0, 0.0)
-            pooled = np.divide(self.sum_y, self.sum_h, out=np.maximum(y / exposure, 0.0), where=self.count > 0)
+            sum_h, _ = self.sums(rows)
+            pooled = np.divide(self.sum_y[rows], sum_h, out=np.maximum(y / exposure, 0.0), where=sum_h > 0)
             weight = exposure ** 2 / (alpha * np.maximum(pooled, 0.0) * exposure + sigma2 + 1e-12)
         elif self.estimator == "debevec":
-            z = y / clip[:, None, None]
+            z = y / clip
             weight = np.where(z >= DEBEVEC_LOW, np.minimum(z, 1.0 - z), 0.0)
-        np.add(self.sum_y, y, out=self.sum_y, where=unsat)
-        np.add(self.sum_h, exposure, out=self.sum_h, where=unsat)
-        np.add(self.count, 1, out=self.count, where=unsat, casting="unsafe")
+        np.add(self.sum_y[rows], y, out=self.sum_y[rows], where=unsat)
+        used = self.used[rows]
+        np.bitwise_or(used, np.array(1 << frame, used.dtype), out=used, where=unsat)
         if self.estimator != "sum":
-            np.add(self.num, weight * (y / exposure), out=self.num, where=unsat)
-            np.add(self.den, weight, out=self.den, where=unsat)
+            for total, value in ((self.num, weight * (y / exposure)), (self.den, weight)):
+                np.add(total[rows], value, out=total[rows], where=unsat)
             w2 = weight * weight / exposure
-            np.add(self.s1, w2, out=self.s1, where=unsat, casting="unsafe")
-            np.add(self.s2, w2 / exposure, out=self.s2, where=unsat, casting="unsafe")
-        return unsat
+            np.add(self.s1[rows], w2, out=self.s1[rows], where=unsat, casting="unsafe")
+            np.add(self.s2[rows], w2 / exposure, out=self.s2[rows], where=unsat, casting="unsafe")
 
-    def result(self, noise: NoiseModel | None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Radiance (DN per unit exposure), valid mask and variance (NaN without a noise model).
+    def result(self, rows: slice, noise: NoiseModel | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """Radiance (DN per unit exposure, float64), valid mask, variance (NaN without a noise model)
+        and frames used, on the chunk ``rows``.
 
         Photosites never below their clip point get radiance 0 here; the caller puts the lower bound.
         """
-        valid = self.count > 0
-        sums = (self.sum_y, self.sum_h, self.sum_h, self.count)
-        radiance, variance = self._mean_and_variance(*sums, valid, noise)
+        sum_h, count = self.sums(rows)
+        valid = count > 0
+        radiance, variance = _mean_and_variance(self.sum_y[rows], sum_h, sum_h, count, valid, noise)
         if self.estimator != "sum":
-            weighted = valid & (self.den > 0)
-            r, v = self._mean_and_variance(self.num, self.den, self.s1, self.s2, weighted, noise)
+            den = self.den[rows]
+            weighted = valid & (den > 0)
+            r, v = _mean_and_variance(self.num[rows], den, self.s1[rows], self.s2[rows], weighted, noise)
             radiance, variance = np.where(weighted, r, radiance), np.where(weighted, v, variance)
-        return radiance, valid, variance
+        return radiance, valid, variance, count
 
-    def _mean_and_variance(self, num, den, s1, s2, where, noise):
-        radiance = np.divide(num, den, out=np.zeros(self.shape), where=where)
-        variance = np.full(self.shape, np.nan)
-        if noise is not None:
-            np.divide(noise.dn_per_electron * np.maximum(radiance, 0.0) * s1 + noise.read_noise_dn ** 2 * s2,
-                      den * den, out=variance, where=where)
-        return radiance, variance
+
+def _mean_and_variance(num, den, s1, s2, where, noise):
+    """``num/den`` and ``(α·L·S1 + σ_r²·S2)/den²`` (module docstring) where ``where``; 0 and NaN elsewhere."""
+    radiance = np.divide(num, den, out=np.zeros(den.shape), where=where)
+    variance = np.full(den.shape, np.nan)
+    if noise is not None:
+        np.divide(noise.dn_per_electron * np.maximum(radiance, 0.0) * s1 + noise.read_noise_dn ** 2 * s2,
+                  den * den, out=variance, where=where)
+    return radiance, variance

@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Callable, Mapping, Sequence
 
@@ -27,15 +27,18 @@ import numpy as np
 from ..util.errors import UrushiInputError
 from ..util.progress import ProgressCallback, report
 from . import pairs
-from .estimators import Accumulator, NoiseModel
+from .estimators import Accumulator, NoiseModel, frame_bits
 from .metadata import Exposure, override_for, parse_overrides
+from .pairs import RatioSums
+from .passes import finish, frame_pass, pair_noise
 from .readers import FrameHeader, RawFrame, read_exposure_only, read_frame
 
 DEFAULT_CLIP_FRACTION = 0.98
 #: Peak memory of a merge per sample of one frame (a photosite of a mosaic, a colour sample of a linear
-#: DNG), any number of frames (two frames, accumulators and the output): 51 B measured with tracemalloc
-#: at 9 x 24 MP, 57 B as resident size (docs/reliability.md).
-BYTES_PER_SAMPLE = 64
+#: DNG), any number of frames, per estimator: two frames of uint16 and LibRaw's buffer (6 B), the sums
+#: (``sum_y`` 4 B, the frame mask 1 B; the weighted estimators 24 B more) and the float32 output
+#: (6 B per photosite of a mosaic, 8 B per sample of a linear DNG). Measured in ``make bench``.
+BYTES_PER_SAMPLE = {"sum": 30, "debevec": 54, "inverse-variance": 54}
 RATIO_TOLERANCE = 0.02
 
 WarnCallback = Callable[[str], None]
@@ -43,11 +46,11 @@ WarnCallback = Callable[[str], None]
 
 @dataclass
 class Bracket:
-    """A merged bracket in the CFA-plane layout, before the half-resolution RGB step."""
+    """A merged bracket: RGB per output pixel (one per Bayer quad, or per pixel of a linear DNG)."""
 
-    radiance: np.ndarray    # (4, h, w) float64, DN per unit relative exposure
-    valid: np.ndarray       # (4, h, w) bool
-    variance: np.ndarray    # (4, h, w) float64 (NaN without a noise model)
+    rgb: np.ndarray         # (h, w, 3) float32, DN per unit relative exposure
+    valid: np.ndarray       # (h, w) bool: False where a plane is clipped in every frame
+    variance: np.ndarray    # (h, w, 3) float32 (NaN without a noise model)
     header: FrameHeader
     noise: NoiseModel | None
     meta: dict
@@ -114,107 +117,145 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
                   reference_header: tuple[FrameHeader, Path] | None = None,
                   progress: ProgressCallback | None = None, progress_span: tuple[float, float] = (0.0, 1.0),
                   warn: WarnCallback | None = None) -> Bracket:
-    """Merge one bracket into CFA planes (see the module docstring); ``noise`` overrides estimation."""
+    """Merge one bracket into RGB (see the module docstring); ``noise`` overrides estimation."""
     if not 0.0 < clip_fraction <= 1.0:
         raise UrushiInputError(f"clip fraction {clip_fraction}; it must be in (0, 1], e.g. 0.98")
-    overrides = parse_overrides(exposures)
-    frames = _order(paths, overrides, role, min_frames)
+    frames = _order(paths, parse_overrides(exposures), role, min_frames)
+    frame_bits(len(frames))  # refuse too many frames before reading any
     names = [p.name for p, _ in frames]
     iso_ref = _reference([e.iso for _, e in frames], "ISO", names)
     f_ref = _reference([e.f_number for _, e in frames], "f-number", names)
     exposure_values = [_exposure_value(e, iso_ref, f_ref) for _, e in frames]
-    warnings: list[str] = []
-
-    def _warn(message: str) -> None:
-        warnings.append(message)
-        if warn is not None:
-            warn(message)
-
+    run = _Run(role=role, estimator=estimator, names=names, noise=noise, estimate_noise=noise is None, warn=warn,
+               use_estimated_ratios=use_estimated_ratios)
     lo, hi = progress_span
-    acc: Accumulator | None = None
-    first: tuple[FrameHeader, Path] | None = reference_header
-    frame_meta, ratio_meta, clips, estimated_h = [], [], [], []
-    pending: tuple[np.ndarray, np.ndarray, float] | None = None
-    previous: tuple[np.ndarray, np.ndarray, float] | None = None
-    noise_model = noise
-    noise_rows, noise_rhs = np.zeros((0, 2)), np.zeros(0)
+    first = reference_header
     for k, ((path, exposure), h) in enumerate(zip(frames, exposure_values)):
         report(progress, lo + (hi - lo) * k / len(frames), f"{role}: reading {path.name} ({exposure.time_s:g} s)")
-        frame = read_frame(path, exposure, BYTES_PER_SAMPLE,
-                           f"{role}: merging {len(frames)} frames")
-        if first is None:
+        frame = read_frame(path, exposure, BYTES_PER_SAMPLE[estimator], f"{role}: merging {len(frames)} frames")
+        _check_same((first or (frame.header, path))[0], frame.header, path, (first or (frame.header, path))[1],
+                    compare_size=reference_header is None or k > 0)
+        if first is None or (reference_header is not None and k == 0):
             first = (frame.header, path)
-        _check_same(first[0], frame.header, path, first[1], compare_size=reference_header is None or k > 0)
-        if reference_header is not None and k == 0:
-            first = (frame.header, path)
-        if acc is None:
-            acc = Accumulator(estimator, frame.planes.shape)
-        clip = clip_fraction * frame.saturation
-        for piled, level, white, black in zip(frame.pileup, frame.saturation, frame.header.white, frame.header.black):
-            if piled:
-                _warn(f"{path.name}: clips at {level + black:.0f} DN, below its nominal white {white:.0f} DN; "
-                      f"using the measured clip point")
-                break
-        clips.append(clip)
-        h_used = h
-        if previous is not None:
-            stats = pairs.compare(previous[0], previous[1], frame.planes, clip, h / previous[2])
-            deviation = None if stats.ratio is None else stats.ratio / stats.nominal - 1.0
-            ratio_meta.append({"from": names[k - 1], "to": path.name, "nominal": stats.nominal,
-                               "estimated": stats.ratio, "deviation": deviation, "samples": stats.samples})
-            if deviation is not None and abs(deviation) > RATIO_TOLERANCE:
-                _warn(f"{path.name}: exposure ratio to {names[k - 1]} measured {stats.ratio:.4g}, EXIF says "
-                      f"{stats.nominal:.4g} ({100 * deviation:+.1f} %); "
-                      + ("using the measured ratio" if use_estimated_ratios else
-                         "check the shutter times or use the measured ratios (--use-estimated-ratios)"))
-            if noise is None:  # pooled over all pairs so far; a given model is never replaced
-                noise_rows = np.concatenate([noise_rows, stats.noise_rows])
-                noise_rhs = np.concatenate([noise_rhs, stats.noise_rhs])
-                noise_model = pairs.fit_noise(noise_rows, noise_rhs) or noise_model
-            if use_estimated_ratios:
-                h_used = estimated_h[-1] * (stats.ratio if stats.ratio is not None else stats.nominal)
-        estimated_h.append(h_used)
-        # Accumulation lags one frame, so that the first pair's noise model is known for frame 0.
-        if pending is not None:
-            frame_meta[-1].update(_accumulate(acc, pending, noise_model))
-        pending = (frame.planes, clip, h_used)
-        frame_meta.append(_frame_meta(frame, h, clip))
-        previous = (frame.planes, clip, h)
+        if run.acc is None:
+            run.acc = Accumulator(estimator, frame.data.shape, len(frames))
+        run.step(frame, clip_fraction * frame.saturation, h)
         del frame
-    frame_meta[-1].update(_accumulate(acc, pending, noise_model))
-    del pending, previous
+    run.last()
     report(progress, hi, f"{role}: {len(frames)} frames merged")
 
-    radiance, valid, variance = acc.result(noise_model)
+    scale = 1.0
     if use_estimated_ratios:
         # The measured chain fixes ratios only: anchor it to the EXIF times (median: robust to one bad frame).
-        scale = math.exp(float(np.median(np.log(np.asarray(exposure_values) / np.asarray(estimated_h)))))
-        radiance /= scale
-        variance /= scale * scale
-    bound = np.max(np.asarray(clips) / np.asarray(exposure_values)[:, None], axis=0)
-    radiance = np.where(valid, radiance, bound[:, None, None])
-    count = acc.count
-    meta = {"files": names, "frames": frame_meta, "exposure_times_s": [e.time_s for _, e in frames],
-            "clip_points_dn": [[float(c) for c in clip] for clip in clips],
+        scale = math.exp(float(np.median(np.log(np.asarray(exposure_values) / np.asarray(run.acc.exposures)))))
+    bound = np.max(np.asarray(run.clips) / np.asarray(exposure_values)[:, None], axis=0)
+    rgb, valid, variance, most = finish(run.acc, first[0], run.site_shape, run.noise, bound, scale)
+    meta = {"files": names, "frames": run.frame_meta, "exposure_times_s": [e.time_s for _, e in frames],
+            "clip_points_dn": [[float(c) for c in clip] for clip in run.clips],
             "clip_fraction": clip_fraction, "estimator": estimator,
-            "exposure_ratios": ratio_meta, "used_estimated_ratios": bool(use_estimated_ratios),
+            "exposure_ratios": run.ratio_meta, "used_estimated_ratios": bool(use_estimated_ratios),
             "iso_reference": iso_ref, "f_number_reference": f_ref,
-            "unit": _unit(iso_ref, f_ref), "frames_used_per_photosite_max": int(count.max()),
-            "noise": None if noise_model is None else {"dn_per_electron": noise_model.dn_per_electron,
-                                                       "read_noise_dn": noise_model.read_noise_dn,
-                                                       "source": noise_model.source},
-            "warnings": warnings}
-    if noise_model is None:
-        _warn(f"{role}: too few usable photosites to estimate the noise; variance is NaN "
-              f"(give read_noise_dn and dn_per_electron)")
-    return Bracket(radiance=radiance, valid=valid, variance=variance, header=first[0], noise=noise_model, meta=meta)
+            "unit": _unit(iso_ref, f_ref), "frames_used_per_photosite_max": most,
+            "noise": None if run.noise is None else {"dn_per_electron": run.noise.dn_per_electron,
+                                                     "read_noise_dn": run.noise.read_noise_dn,
+                                                     "source": run.noise.source},
+            "warnings": run.warnings}
+    if run.noise is None:
+        run.say(f"{role}: too few usable photosites to estimate the noise; variance is NaN "
+                f"(give read_noise_dn and dn_per_electron)")
+    return Bracket(rgb=rgb, valid=valid, variance=variance, header=first[0], noise=run.noise, meta=meta)
 
 
-def _accumulate(acc: Accumulator, pending: tuple[np.ndarray, np.ndarray, float],
-                    noise: NoiseModel | None) -> dict:
-    planes, clip, h_used = pending
-    unsat = acc.add(planes, clip, h_used, noise)
-    return {"saturated_fraction": float(1.0 - unsat.mean()), "relative_exposure_used": h_used}
+@dataclass
+class _Run:
+    """The state of one bracket's merge between frames: the sums, the previous frame, the metadata.
+
+    Frame k's pass also measures the exposure ratio of the pair (k−1, k). The ``"sum"`` estimator adds
+    frame k in that same pass (its sums need no noise model and no H until the end); the weighted
+    estimators add frame k−1 in a second pass once the pair's noise is known (so frame 0 is weighted
+    with the first pair's noise model), and the last frame after the loop.
+    """
+
+    role: str
+    estimator: str
+    names: list[str]
+    noise: NoiseModel | None
+    estimate_noise: bool            # False where a model was given: it is never replaced
+    warn: WarnCallback | None
+    use_estimated_ratios: bool
+    acc: Accumulator | None = None
+    previous: tuple[RawFrame, np.ndarray, float] | None = None
+    site_shape: tuple[int, ...] = ()
+    clips: list[np.ndarray] = field(default_factory=list)
+    frame_meta: list[dict] = field(default_factory=list)
+    ratio_meta: list[dict] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    noise_rows: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
+    noise_rhs: np.ndarray = field(default_factory=lambda: np.zeros(0))
+
+    def say(self, message: str) -> None:
+        self.warnings.append(message)
+        if self.warn is not None:
+            self.warn(message)
+
+    def step(self, frame: RawFrame, clip: np.ndarray, h: float) -> None:
+        """Pass over frame k = ``len(self.clips)`` with clip points ``clip`` and EXIF exposure ``h``."""
+        k, fused = len(self.clips), self.estimator == "sum"
+        self.site_shape = frame.per_site(clip).shape
+        for piled, level, white, black in zip(frame.pileup, frame.saturation, frame.header.white, frame.header.black):
+            if piled:
+                self.say(f"{frame.path.name}: clips at {level + black:.0f} DN, below its nominal white {white:.0f} DN; "
+                         f"using the measured clip point")
+                break
+        self.clips.append(clip)
+        self.frame_meta.append(_frame_meta(frame, h, clip))
+        h_used = h
+        pair = None if self.previous is None else (self.previous[0], self.previous[1], h / self.previous[2])
+        sums, below = frame_pass(self.acc, frame, k, clip, accumulate=fused, pair=pair)
+        if pair is not None:
+            h_used = self._pair(frame, clip, pair, sums)
+            if not fused:  # the previous frame, weighted with the noise model that includes this pair
+                self._accumulated(k - 1, frame_pass(self.acc, pair[0], k - 1, pair[1], accumulate=True,
+                                                    noise=self.noise)[1])
+        self.acc.exposures.append(h_used)
+        if fused:
+            self._accumulated(k, below)
+        self.previous = (frame, clip, h)
+
+    def last(self) -> None:
+        """After the loop: the weighted estimators add the last frame."""
+        if self.estimator != "sum":
+            frame, clip, _ = self.previous
+            k = len(self.clips) - 1
+            self._accumulated(k, frame_pass(self.acc, frame, k, clip, accumulate=True, noise=self.noise)[1])
+        self.previous = None
+
+    def _accumulated(self, k: int, below: int) -> None:
+        self.frame_meta[k].update(saturated_fraction=float(1.0 - below / self.acc.sum_y.size),
+                                  relative_exposure_used=self.acc.exposures[k])
+
+    def _pair(self, frame: RawFrame, clip: np.ndarray, pair: tuple[RawFrame, np.ndarray, float],
+              sums: RatioSums) -> float:
+        """Record the pair's ratio, pool its noise rows; return frame k's H as used."""
+        k, nominal = len(self.clips) - 1, pair[2]
+        ratio = sums.ratio()
+        deviation = None if ratio is None else ratio / nominal - 1.0
+        self.ratio_meta.append({"from": self.names[k - 1], "to": frame.path.name, "nominal": nominal,
+                                "estimated": ratio, "deviation": deviation, "samples": sums.samples})
+        if deviation is not None and abs(deviation) > RATIO_TOLERANCE:
+            self.say(f"{frame.path.name}: exposure ratio to {self.names[k - 1]} measured {ratio:.4g}, EXIF says "
+                     f"{nominal:.4g} ({100 * deviation:+.1f} %); "
+                     + ("using the measured ratio" if self.use_estimated_ratios else
+                        "check the shutter times or use the measured ratios (--use-estimated-ratios)"))
+        if self.estimate_noise:  # pooled over all pairs so far
+            rho = ratio if ratio is not None and ratio > 0 else nominal
+            rows, rhs = pair_noise(pair[0], pair[1], frame, clip, nominal, rho)
+            self.noise_rows = np.concatenate([self.noise_rows, rows])
+            self.noise_rhs = np.concatenate([self.noise_rhs, rhs])
+            self.noise = pairs.fit_noise(self.noise_rows, self.noise_rhs) or self.noise
+        if self.use_estimated_ratios:
+            return self.acc.exposures[-1] * (ratio if ratio is not None else nominal)
+        return self.frame_meta[k]["relative_exposure"]
 
 
 def _unit(iso_ref: float | None, f_ref: float | None) -> str:
@@ -224,19 +265,3 @@ def _unit(iso_ref: float | None, f_ref: float | None) -> str:
     if f_ref is not None:
         parts.append(f"f/{f_ref:g}")
     return " ".join(parts)
-
-
-def to_rgb(bracket: Bracket) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(h, w, 3) float32 RGB, (h, w) bool valid and (h, w, 3) float32 variance from the planes:
-    one pixel per quad of a mosaic (R, mean of the greens, B), per pixel of a linear DNG."""
-    letters = bracket.header.pattern
-    if bracket.header.layout == "linear":
-        return (np.moveaxis(bracket.radiance, 0, -1).astype(np.float32), bracket.valid.all(axis=0),
-                np.moveaxis(bracket.variance, 0, -1).astype(np.float32))
-    red = letters.index("R")
-    blue = letters.index("B")
-    greens = [k for k, c in enumerate(letters) if c == "G"]
-    r, v = bracket.radiance, bracket.variance
-    rgb = np.stack([r[red], 0.5 * (r[greens[0]] + r[greens[1]]), r[blue]], axis=-1)
-    var = np.stack([v[red], 0.25 * (v[greens[0]] + v[greens[1]]), v[blue]], axis=-1)
-    return rgb.astype(np.float32), bracket.valid.all(axis=0), var.astype(np.float32)

@@ -10,12 +10,14 @@ The residual ``r = y_j − ρ̂·y_i`` of a photosite below clip in both frames 
 binned by the level of the photosite's 4 neighbours in the same CFA plane (binning on the pixel's
 own values would select its noise and shrink the variance), each bin gives a robust variance
 (1.4826·MAD)², and :func:`fit_noise` fits (α, σ_r²) ≥ 0 to the bins of all pairs by least squares
-in relative terms.
+in relative terms (:func:`nnls_2`, closed form). The merge computes both chunk by chunk while the
+frames' chunks are in the cache (:func:`add_ratio_sums`); the noise looks at a subsample of rows only.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -29,50 +31,63 @@ NOISE_BINS = 24
 MIN_BIN_SAMPLES = 64
 
 
-@dataclass(frozen=True)
-class PairStats:
-    """``ratio`` is None where too few photosites are well exposed in both frames.
+@dataclass
+class RatioSums:
+    """The sums behind ``ρ̂ = Σ y_j / Σ y_i``, added up chunk by chunk (:func:`add_ratio_sums`)."""
 
-    ``noise_rows``/``noise_rhs`` are this pair's rows of the noise least-squares problem.
+    sum_j: float = 0.0
+    sum_i: float = 0.0
+    samples: int = 0
+
+    def ratio(self) -> float | None:
+        """``ρ̂``, or None where fewer than :data:`MIN_RATIO_SAMPLES` photosites are well exposed in both."""
+        return self.sum_j / self.sum_i if self.samples >= MIN_RATIO_SAMPLES else None
+
+
+def predicted_unsaturated(y_i: np.ndarray, unsat_j: np.ndarray, ci: np.ndarray, cj: np.ndarray,
+                          nominal: float) -> np.ndarray:
+    """Below clip in both frames, and predicted below 80 % of clip in frame j from frame i alone."""
+    return (y_i * nominal < WELL_EXPOSED_HIGH * cj) & (y_i < ci) & unsat_j
+
+
+def add_ratio_sums(sums: RatioSums, y_i: np.ndarray, y_j: np.ndarray, unsat_j: np.ndarray,
+                   ci: np.ndarray, cj: np.ndarray, nominal: float) -> None:
+    """Add one chunk of frames i (shorter) and j (float32 DN above black; ``unsat_j`` = ``y_j < cj``;
+    clips per site, broadcastable) to ``sums``. The sums of integer DN values are exact in float64,
+    so the chunking does not change ``ρ̂``."""
+    well = predicted_unsaturated(y_i, unsat_j, ci, cj, nominal) & (y_i > WELL_EXPOSED_LOW * ci)
+    sums.sum_j += float(np.add.reduce(y_j, axis=None, dtype=np.float64, where=well))
+    sums.sum_i += float(np.add.reduce(y_i, axis=None, dtype=np.float64, where=well))
+    sums.samples += int(np.count_nonzero(well))
+
+
+def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[[np.ndarray], np.ndarray],
+               shape: tuple[int, int, int], ci: np.ndarray, cj: np.ndarray, nominal: float,
+               rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """This pair's rows of the noise least-squares problem (module docstring), from a subsample of rows.
+
+    ``planes_i(rows)``/``planes_j(rows)`` give (planes, len(rows), w) float32 DN above black of those
+    plane rows, ``shape`` is (planes, h, w), ``ci``/``cj`` the clips per plane as (planes, 1, 1).
     """
-
-    nominal: float
-    ratio: float | None
-    samples: int
-    noise_rows: np.ndarray
-    noise_rhs: np.ndarray
-
-
-def compare(y_i: np.ndarray, clip_i: np.ndarray, y_j: np.ndarray, clip_j: np.ndarray, nominal: float) -> PairStats:
-    """Exposure ratio and noise bins from frames i (shorter) and j; arrays (4, h, w), clips (4,)."""
-    ci, cj = clip_i[:, None, None], clip_j[:, None, None]
-    predicted_unsat = (y_i * nominal < WELL_EXPOSED_HIGH * cj) & (y_i < ci) & (y_j < cj)
-    well = predicted_unsat & (y_i > WELL_EXPOSED_LOW * ci)
-    samples = int(well.sum())
-    ratio = None
-    if samples >= MIN_RATIO_SAMPLES:
-        ratio = float(y_j[well].sum(dtype=np.float64) / y_i[well].sum(dtype=np.float64))
-    rho = ratio if ratio is not None and ratio > 0 else nominal
-    rows, rhs = _noise_bins(y_i, y_j, predicted_unsat, rho)
-    return PairStats(nominal=nominal, ratio=ratio, samples=samples, noise_rows=rows, noise_rhs=rhs)
-
-
-def _noise_bins(y_i: np.ndarray, y_j: np.ndarray, usable: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray]:
     # Interior rows only (the 4-neighbourhood), a subsample of rows to bound the cost on large frames.
-    step = max(1, int(np.ceil(y_i.size / MAX_NOISE_SAMPLES)))
-    centre = np.arange(1, y_i.shape[1] - 1, step)
-    if centre.size == 0 or y_i.shape[2] < 3:
+    step = max(1, int(np.ceil(shape[0] * shape[1] * shape[2] / MAX_NOISE_SAMPLES)))
+    centre = np.arange(1, shape[1] - 1, step)
+    if centre.size == 0 or shape[2] < 3:
         return np.zeros((0, 2)), np.zeros(0)
-
-    def level_of(rows: np.ndarray) -> np.ndarray:
-        return 0.5 * (y_j[:, rows, :].astype(np.float64) + rho * y_i[:, rows, :])
-
-    up, mid, down = level_of(centre - 1), level_of(centre), level_of(centre + 1)
+    both = np.concatenate([centre - 1, centre, centre + 1])
+    y_i, y_j = planes_i(both), planes_j(both)
+    usable = predicted_unsaturated(y_i, y_j < cj, ci, cj, nominal)
+    level = 0.5 * (y_j.astype(np.float64) + rho * y_i)
+    n = centre.size
+    up, mid, down = level[:, :n], level[:, n:2 * n], level[:, 2 * n:]
     neighbours = 0.25 * (up[..., 1:-1] + down[..., 1:-1] + mid[..., :-2] + mid[..., 2:])
-    use_up, use_mid, use_down = usable[:, centre - 1, :], usable[:, centre, :], usable[:, centre + 1, :]
+    use_up, use_mid, use_down = usable[:, :n], usable[:, n:2 * n], usable[:, 2 * n:]
     inside = use_mid[..., 1:-1] & use_up[..., 1:-1] & use_down[..., 1:-1] & use_mid[..., :-2] & use_mid[..., 2:]
-    residual = (y_j[:, centre, 1:-1].astype(np.float64) - rho * y_i[:, centre, 1:-1])[inside]
-    level = neighbours[inside]
+    residual = (y_j[:, n:2 * n, 1:-1].astype(np.float64) - rho * y_i[:, n:2 * n, 1:-1])[inside]
+    return _bins(residual, neighbours[inside], rho)
+
+
+def _bins(residual: np.ndarray, level: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray]:
     rows, rhs = [], []
     if level.size >= NOISE_BINS * MIN_BIN_SAMPLES:
         edges = np.unique(np.quantile(level, np.linspace(0.0, 1.0, NOISE_BINS + 1)))
@@ -93,13 +108,36 @@ def _noise_bins(y_i: np.ndarray, y_j: np.ndarray, usable: np.ndarray, rho: float
     return np.asarray(rows, dtype=np.float64).reshape(-1, 2), np.asarray(rhs, dtype=np.float64)
 
 
+def nnls_2(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``argmin ‖a·x − b‖`` over ``x ≥ 0`` for a two-column ``a``, in closed form.
+
+    With two unknowns the Karush–Kuhn–Tucker conditions leave three candidates: the unconstrained
+    solution (when both are ≥ 0), or one unknown at 0 and the other its one-variable fit clipped at
+    0; the feasible one with the least residual is the optimum (what ``scipy.optimize.nnls`` finds,
+    without importing scipy, half of a small merge's time).
+
+    >>> nnls_2(np.array([[1.0, 0.0], [0.0, 1.0]]), np.array([2.0, -1.0])).tolist()
+    [2.0, 0.0]
+    """
+    gram, rhs = a.T @ a, a.T @ b
+    candidates = []
+    det = gram[0, 0] * gram[1, 1] - gram[0, 1] * gram[1, 0]
+    if det > 0:
+        x = np.array([gram[1, 1] * rhs[0] - gram[0, 1] * rhs[1], gram[0, 0] * rhs[1] - gram[1, 0] * rhs[0]]) / det
+        if np.all(x >= 0):
+            candidates.append(x)
+    for k in range(2):
+        x = np.zeros(2)
+        x[k] = max(rhs[k] / gram[k, k], 0.0) if gram[k, k] > 0 else 0.0
+        candidates.append(x)
+    return min(candidates, key=lambda x: float(np.sum((a @ x - b) ** 2)))
+
+
 def fit_noise(rows: np.ndarray, rhs: np.ndarray) -> NoiseModel | None:
     """Non-negative least squares for (α, σ_r²) from stacked bins; None when under-determined."""
-    from scipy.optimize import nnls
-
     if len(rows) < 3:
         return None
-    (alpha, sigma2), _ = nnls(rows, rhs)
+    alpha, sigma2 = nnls_2(rows, rhs)
     if alpha <= 0:
         return None
     return NoiseModel(dn_per_electron=float(alpha), read_noise_dn=float(np.sqrt(sigma2)), source="estimated")

@@ -2,9 +2,9 @@
 
 ``postprocess()`` with its defaults rescales a frame whose maximum lies within 75–100 % of white
 (``adjust_maximum_thr=0.75``), applies white balance and clips: exactly wrong for the short,
-highlight-bearing frames. We take ``raw_image_visible`` and split it into planes, one per colour
-sample, subtract each plane's black level in float and never clip negatives. Two layouts
-(:data:`LAYOUTS`):
+highlight-bearing frames. We copy ``raw_image_visible`` (uint16) into a site layout with one plane
+per colour sample; the merge (``passes``) subtracts each plane's black level in float, chunk by
+chunk, and never clips negatives. Two layouts (:data:`LAYOUTS`):
 
 - ``"cfa"``: a 2×2 Bayer mosaic (LibRaw's flat raw); four planes, one per photosite of the quad,
   each (H/2, W/2). ``black_level_per_channel`` is indexed by *colour index*, so it is looked up
@@ -29,7 +29,7 @@ import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Callable, Iterator
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -49,6 +49,8 @@ PILEUP_MIN_FRACTION = 1e-5
 MIN_BITS_PER_SAMPLE = 0.125
 #: Quad positions (row, column) of the CFA planes, in order.
 QUAD_SITES = ((0, 0), (0, 1), (1, 0), (1, 1))
+#: How a per-plane vector broadcasts over a frame's ``data`` (see :class:`RawFrame`), per layout.
+SITE_SHAPES = {"cfa": (1, 2, 1, 2), "linear": (1, 1, 3)}
 
 
 @dataclass(frozen=True)
@@ -65,20 +67,32 @@ class FrameHeader:
 
 @dataclass
 class RawFrame:
-    """One frame: header, exposure, black-subtracted planes and the measured clip levels.
+    """One frame: header, exposure, the raw samples and the measured clip levels.
 
-    ``planes`` is (4, H/2, W/2) (CFA) or (3, H, W) (linear) float32 of ``raw − black`` in DN (float32
-    holds every 16-bit value and its difference to an integer black exactly); ``saturation`` (one
-    per plane) is the level in DN above black where the frame really clips: the nominal white, or
-    lower where the histogram shows a pile-up below it (some cameras clip below their stated white).
+    ``data`` holds the raw uint16 values (LibRaw's buffer copied, the handle closed) in the *site
+    layout* of :data:`SITE_SHAPES`: (H/2, 2, W/2, 2) for a mosaic (axes: quad row, row in the quad,
+    quad column, column in the quad; plane k = 2·row + column of the quad), (H, W, 3) for a linear
+    DNG. A per-plane vector ``v`` broadcasts over it as ``v.reshape(SITE_SHAPES[layout])``; the
+    merge works in chunks of the first axis, so no float copy of a whole frame is ever made.
+    ``saturation`` (one per plane) is the level in DN above black where the frame really clips: the
+    nominal white, or lower where the histogram shows a pile-up below it (some cameras clip below
+    their stated white level).
     """
 
     path: Path
     header: FrameHeader
     exposure: Exposure
-    planes: np.ndarray
+    data: np.ndarray
     saturation: np.ndarray
     pileup: tuple[bool, ...]
+
+    def per_site(self, values: Sequence[float] | np.ndarray, dtype: type = np.float64) -> np.ndarray:
+        """A per-plane vector shaped to broadcast over :attr:`data` (and any chunk of it)."""
+        return np.asarray(values, dtype=dtype).reshape(SITE_SHAPES[self.header.layout])
+
+    def planes(self) -> np.ndarray:
+        """A view with the planes first: (2, 2, H/2, W/2) for a mosaic, (3, H, W) for a linear DNG."""
+        return self.data.transpose(1, 3, 0, 2) if self.header.layout == "cfa" else self.data.transpose(2, 0, 1)
 
 
 @contextlib.contextmanager
@@ -165,8 +179,8 @@ def _layout(raw) -> str:
     return "linear" if raw.raw_type == rawpy.RawType.Stack else "cfa"
 
 
-def _cfa_planes(raw, path: Path) -> tuple[str, list[tuple[np.ndarray, int]]]:
-    """The four quad planes (views of ``raw_image_visible``) with their colour index; the pattern."""
+def _cfa_planes(raw, path: Path) -> tuple[str, np.ndarray, list[int]]:
+    """The mosaic in the site layout (a copy), its pattern and each plane's colour index."""
     colors = raw.raw_colors_visible
     if colors.shape[0] < 2 or colors.shape[1] < 2:
         raise UrushiInputError(f"{path.name}: image smaller than one 2x2 quad; pass a real photograph")
@@ -180,34 +194,38 @@ def _cfa_planes(raw, path: Path) -> tuple[str, list[tuple[np.ndarray, int]]]:
                                f"(RGGB, BGGR, GRBG, GBRG); this sensor cannot be merged by Urushi")
     visible = raw.raw_image_visible
     rows, cols = visible.shape[0] // 2 * 2, visible.shape[1] // 2 * 2
-    return letters, [(visible[r:rows:2, c:cols:2], int(quad[r, c])) for r, c in QUAD_SITES]
+    # A copy (``.copy()``, never ``ascontiguousarray``: that returns LibRaw's own buffer, freed on close).
+    data = visible[:rows, :cols].copy().reshape(rows // 2, 2, cols // 2, 2)
+    return letters, data, [int(quad[r, c]) for r, c in QUAD_SITES]
 
 
-def _linear_planes(raw, path: Path) -> tuple[str, list[tuple[np.ndarray, int]]]:
-    """The R, G, B planes of a linear DNG (LibRaw keeps 4 samples per pixel, the 4th unused)."""
+def _linear_planes(raw, path: Path) -> tuple[str, np.ndarray, list[int]]:
+    """The R, G, B samples of a linear DNG (LibRaw keeps 4 per pixel, the 4th unused), copied."""
     desc = raw.color_desc.decode(errors="replace")[:raw.num_colors]
     if desc != "RGB":
         raise UrushiInputError(f"{path.name}: a linear (demosaiced) RAW with colours {desc!r}; only linear "
                                f"DNGs of R, G, B samples can be merged")
-    visible = raw.raw_image_visible
-    return desc, [(visible[..., c], c) for c in range(3)]
+    return desc, raw.raw_image_visible[..., :3].copy(), [0, 1, 2]
 
 
 #: layout → (planes reader, samples per visible pixel).
-LAYOUTS: dict[str, tuple[Callable[[object, Path], tuple[str, list[tuple[np.ndarray, int]]]], int]] = {
+LAYOUTS: dict[str, tuple[Callable[[object, Path], tuple[str, np.ndarray, list[int]]], int]] = {
     "cfa": (_cfa_planes, 1), "linear": (_linear_planes, 3)}
 
 
 def clip_level(plane: np.ndarray, nominal: float, top: int) -> tuple[float, bool]:
     """The level (DN, raw scale) where this plane clips: ``nominal`` or a histogram pile-up below it.
 
-    ``top`` is the plane's maximum. Returns the level and whether a pile-up below ``nominal`` was found.
+    ``top`` is the plane's maximum. Only the top ``PILEUP_BINS + REFERENCE_BINS`` DN values are
+    histogrammed (one comparison pass, not a histogram of every value). Returns the level and
+    whether a pile-up below ``nominal`` was found.
     """
     if top >= nominal or top < PILEUP_BINS + REFERENCE_BINS:
         return float(nominal), False
-    hist = np.bincount(plane.ravel(), minlength=top + 1)
-    pile = hist[top - PILEUP_BINS + 1:top + 1].sum()
-    below = hist[top - PILEUP_BINS - REFERENCE_BINS + 1:top - PILEUP_BINS + 1].sum()
+    low = top - PILEUP_BINS - REFERENCE_BINS + 1
+    hist = np.bincount((plane[plane >= low] - low).ravel(), minlength=PILEUP_BINS + REFERENCE_BINS)
+    pile = hist[REFERENCE_BINS:].sum()
+    below = hist[:REFERENCE_BINS].sum()
     per_bin_ratio = (pile / PILEUP_BINS) / max(below / REFERENCE_BINS, 1e-12)
     if pile >= max(16, PILEUP_MIN_FRACTION * plane.size) and per_bin_ratio >= PILEUP_RATIO:
         return float(top - PILEUP_BINS + 1), True
@@ -252,31 +270,25 @@ def read_frame(path: str | Path, exposure: Exposure, bytes_per_sample: float = 0
         if samples > 1:  # the check before unpacking counted one sample per pixel
             check_memory(bytes_per_sample * samples * shape[0] * shape[1],
                          f"{what} ({path.name}: {shape[1]} x {shape[0]} x {samples})")
-        letters, sites = reader(raw, path)
+        letters, data, colours = reader(raw, path)
         black_by_colour = np.asarray(raw.black_level_per_channel, dtype=np.float64)
         white_by_colour = raw.camera_white_level_per_channel
         nominal = (np.full(4, float(raw.white_level)) if white_by_colour is None
                    else np.asarray(white_by_colour, dtype=np.float64))
-        planes = np.empty((len(sites), *sites[0][0].shape), dtype=np.float32)
-        black, white, saturation, pileup, tops = [], [], [], [], []
-        for k, (site, colour) in enumerate(sites):
-            b, w = float(black_by_colour[colour]), float(nominal[colour])
-            top = int(site.max())
-            level, piled = clip_level(site, w, top)
-            np.subtract(site, np.float32(b), out=planes[k], dtype=np.float32)
-            black.append(b)
-            white.append(w)
-            saturation.append(level - b)
-            pileup.append(piled)
-            tops.append(top - b)
-    if max(tops) <= 0:
+    black = [float(black_by_colour[c]) for c in colours]
+    white = [float(nominal[c]) for c in colours]
+    views = [data[:, r, :, c] for r, c in QUAD_SITES] if layout == "cfa" else [data[..., c] for c in range(3)]
+    tops = [int(t) for t in data.max(axis=(0, 2) if layout == "cfa" else (0, 1)).ravel()]
+    if max(t - b for t, b in zip(tops, black)) <= 0:
         raise UrushiInputError(f"{path.name}: no image data: every sample is at or below the black level "
                                f"({min(black):g} DN); pass a frame that was exposed")
+    levels = [clip_level(view, w, top) for view, w, top in zip(views, white, tops)]
     camera = " ".join(s for s in (exposure.make, exposure.model) if s)
     header = FrameHeader(shape=shape, layout=layout, pattern=letters, camera=camera,
                          black=tuple(black), white=tuple(white))
-    return RawFrame(path=path, header=header, exposure=exposure, planes=planes,
-                    saturation=np.asarray(saturation), pileup=tuple(pileup))
+    return RawFrame(path=path, header=header, exposure=exposure, data=data,
+                    saturation=np.asarray([level - b for (level, _), b in zip(levels, black)]),
+                    pileup=tuple(piled for _, piled in levels))
 
 
 def read_exposure_only(path: str | Path, override_s: float | None = None) -> Exposure:

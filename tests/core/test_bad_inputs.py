@@ -582,7 +582,7 @@ def test_inputs_over_the_memory_limit_are_refused_before_allocating(make_argv, k
                                                                     monkeypatch) -> None:
     from urushi.core.util import limits
 
-    monkeypatch.setenv(limits.ENV_VAR, "0.0001")  # 105 kB: less than either input needs
+    monkeypatch.setenv(limits.ENV_VAR, "0.00005")  # 52 kB: less than either input needs
     run_row(Row(make_argv(tmp_path, kit)[0] + ":limit", make_argv,
                 r"needs about [\d.]+ GiB of memory, more than the limit of 0\.00 GiB; crop or subsample the input, "
                 r"or raise the limit with URUSHI_MAX_MEMORY_GIB="), tmp_path, kit, capfd)

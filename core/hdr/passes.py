@@ -1,0 +1,124 @@
+"""The merge's passes over the frames, chunk by chunk (``merge`` decides which pass runs when).
+
+A frame's raw uint16 ``data`` (``readers.RawFrame``, in its site layout) is cut into chunks of about
+:data:`CHUNK_SAMPLES` samples along its first axis. Per chunk, one pass subtracts the black level
+(float32), finds the photosites below their clip point, adds the exposure-ratio sums of the pair
+with the previous frame (``pairs``) and adds the frame to the estimator's sums (``estimators``),
+while the chunk is in the cache; no float copy of a whole frame is made. The last pass turns the
+sums into radiance, the lower bound where clipped, and RGB (one pixel per Bayer quad, or per pixel
+of a linear DNG), again chunk by chunk, straight into the float32 output.
+
+Chunking changes no value: every step is per photosite, and the ratio sums add integer DN values,
+exact in float64 in any order.
+"""
+
+from __future__ import annotations
+
+from typing import Iterator
+
+import numpy as np
+
+from .estimators import Accumulator, NoiseModel
+from .pairs import RatioSums, add_ratio_sums, noise_rows
+from .readers import FrameHeader, RawFrame
+
+#: Samples per chunk: float32 temporaries of 1 MiB, which stay in a core's L2 cache.
+CHUNK_SAMPLES = 1 << 18
+
+
+def chunks(shape: tuple[int, ...]) -> Iterator[slice]:
+    """Slices of the first axis of an array of ``shape``, each about :data:`CHUNK_SAMPLES` samples."""
+    per_row = int(np.prod(shape[1:]))
+    step = max(1, CHUNK_SAMPLES // max(per_row, 1))
+    for start in range(0, shape[0], step):
+        yield slice(start, min(start + step, shape[0]))
+
+
+def _above_black(frame: RawFrame, rows: slice, black: np.ndarray) -> np.ndarray:
+    return np.subtract(frame.data[rows], black, dtype=np.float32)
+
+
+def frame_pass(acc: Accumulator, frame: RawFrame, index: int, clip: np.ndarray, *, accumulate: bool,
+               pair: tuple[RawFrame, np.ndarray, float] | None = None,
+               noise: NoiseModel | None = None) -> tuple[RatioSums | None, int]:
+    """One pass over ``frame`` (number ``index`` of the bracket, clip points ``clip`` per plane, DN).
+
+    With ``pair = (previous frame, its clips, nominal ratio)`` the exposure-ratio sums of the pair are
+    returned; with ``accumulate`` the frame is added to ``acc`` (``noise`` for the weights) and the
+    number of its photosites below clip is returned (else 0).
+    """
+    black = frame.per_site(frame.header.black, np.float32)
+    clip32, clip64 = frame.per_site(clip, np.float32), frame.per_site(clip)
+    sums = None
+    if pair is not None:
+        previous, previous_clip, nominal = pair
+        black_i, clip_i = previous.per_site(previous.header.black, np.float32), previous.per_site(previous_clip)
+        sums = RatioSums()
+    below = 0
+    for rows in chunks(frame.data.shape):
+        y = _above_black(frame, rows, black)
+        unsat = y < clip32
+        if pair is not None:
+            add_ratio_sums(sums, _above_black(previous, rows, black_i), y, unsat, clip_i, clip64, nominal)
+        if accumulate:
+            acc.add(rows, y, unsat, index, clip64, noise)
+            below += int(np.count_nonzero(unsat))
+    return sums, below
+
+
+def plane_shape(frame: RawFrame) -> tuple[int, int, int]:
+    """(planes, rows, columns) of one plane stack: (4, H/2, W/2) for a mosaic, (3, H, W) linear."""
+    planes = frame.planes()
+    return (int(np.prod(planes.shape[:-2])), *planes.shape[-2:])
+
+
+def pair_noise(previous: RawFrame, previous_clip: np.ndarray, frame: RawFrame, clip: np.ndarray,
+               nominal: float, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """The noise rows of one pair (``pairs.noise_rows``) from the plane rows it samples."""
+    shape = plane_shape(frame)
+
+    def rows_of(f: RawFrame):
+        black = np.asarray(f.header.black, np.float32).reshape(-1, 1, 1)
+        return lambda idx: np.subtract(f.planes()[..., idx, :].reshape(shape[0], len(idx), shape[2]), black,
+                                       dtype=np.float32)
+
+    return noise_rows(rows_of(previous), rows_of(frame), shape, np.asarray(previous_clip).reshape(-1, 1, 1),
+                      np.asarray(clip).reshape(-1, 1, 1), nominal, rho)
+
+
+def finish(acc: Accumulator, header: FrameHeader, site_shape: tuple[int, ...], noise: NoiseModel | None,
+           bound: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
+    """(h, w, 3) float32 RGB, (h, w) valid, (h, w, 3) float32 variance, and the most frames a
+    photosite used. Radiance and variance are divided by ``scale`` (and its square); where a
+    photosite is clipped in every frame its radiance is ``bound`` (per plane), the lower bound."""
+    shape = acc.shape
+    out_cols = shape[2] if header.layout == "cfa" else shape[1]
+    rgb = np.empty((shape[0], out_cols, 3), np.float32)
+    variance = np.empty_like(rgb)
+    valid = np.empty((shape[0], out_cols), bool)
+    bound = np.asarray(bound, np.float64).reshape(site_shape)
+    most = 0
+    for rows in chunks(shape):
+        radiance, used, var, count = acc.result(rows, noise)
+        if scale != 1.0:
+            radiance /= scale
+            var /= scale * scale
+        radiance = np.where(used, radiance, bound)
+        rgb[rows], valid[rows], variance[rows] = _to_rgb(header, radiance, used, var)
+        most = max(most, int(count.max()))
+    return rgb, valid, variance, most
+
+
+def _to_rgb(header: FrameHeader, radiance: np.ndarray, valid: np.ndarray,
+            variance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """A chunk in the site layout to RGB: a mosaic's quad gives R, the mean of its greens and B."""
+    if header.layout == "linear":
+        return radiance, valid.all(axis=-1), variance
+    letters = header.pattern
+    sites = [divmod(k, 2) for k in range(4)]
+    (rr, rc), (br, bc) = sites[letters.index("R")], sites[letters.index("B")]
+    (g1r, g1c), (g2r, g2c) = (sites[k] for k, c in enumerate(letters) if c == "G")
+    r, v = radiance, variance
+    rgb = np.stack([r[:, rr, :, rc], 0.5 * (r[:, g1r, :, g1c] + r[:, g2r, :, g2c]), r[:, br, :, bc]], axis=-1)
+    var = np.stack([v[:, rr, :, rc], 0.25 * (v[:, g1r, :, g1c] + v[:, g2r, :, g2c]), v[:, br, :, bc]], axis=-1)
+    return rgb, valid.all(axis=(1, 3)), var
