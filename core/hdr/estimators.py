@@ -130,9 +130,10 @@ class Accumulator:
         elif self.estimator == "debevec":
             z = y / clip
             weight = np.where(z >= DEBEVEC_LOW, np.minimum(z, 1.0 - z), 0.0)
-        np.add(self.sum_y[rows], y, out=self.sum_y[rows], where=unsat)
+        # Masks multiply (y·0 adds nothing): numpy's ``where=`` loops are ~30× slower on noisy masks.
+        self.sum_y[rows] += y * unsat
         used = self.used[rows]
-        np.bitwise_or(used, np.array(1 << frame, used.dtype), out=used, where=unsat)
+        used |= unsat.view(np.uint8).astype(used.dtype) << np.array(frame, used.dtype)
         if self.estimator != "sum":
             for total, value in ((self.num, weight * (y / exposure)), (self.den, weight)):
                 np.add(total[rows], value, out=total[rows], where=unsat)

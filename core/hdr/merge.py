@@ -138,7 +138,7 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
         if first is None or (reference_header is not None and k == 0):
             first = (frame.header, path)
         if run.acc is None:
-            run.acc = Accumulator(estimator, frame.data.shape, len(frames))
+            run.acc = Accumulator(estimator, frame.y.shape, len(frames))
         run.step(frame, clip_fraction * frame.saturation, h)
         del frame
     run.last()

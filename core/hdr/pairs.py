@@ -44,30 +44,63 @@ class RatioSums:
         return self.sum_j / self.sum_i if self.samples >= MIN_RATIO_SAMPLES else None
 
 
-def predicted_unsaturated(y_i: np.ndarray, unsat_j: np.ndarray, ci: np.ndarray, cj: np.ndarray,
-                          nominal: float) -> np.ndarray:
+def below(threshold: np.ndarray) -> np.ndarray:
+    """float32 bounds ``u`` with ``(x < u) == (x < threshold)`` for every float32 ``x``: the comparison
+    of float32 data with a float64 threshold, done in float32 (no conversion of the data)."""
+    t32 = np.asarray(threshold, np.float64).astype(np.float32)
+    return np.where(t32 >= threshold, t32, np.nextafter(t32, np.float32(np.inf)))
+
+
+def above(threshold: np.ndarray) -> np.ndarray:
+    """float32 bounds ``u`` with ``(x > u) == (x > threshold)`` for every float32 ``x``."""
+    t32 = np.asarray(threshold, np.float64).astype(np.float32)
+    return np.where(t32 <= threshold, t32, np.nextafter(t32, np.float32(-np.inf)))
+
+
+@dataclass(frozen=True)
+class PairBounds:
+    """The float32 comparisons of one pair (module docstring), from clips ``ci``, ``cj`` (float64, per site)."""
+
+    predicted: np.ndarray   # y_i · ρ_nominal below 80 % of clip j
+    clip_i: np.ndarray
+    clip_j: np.ndarray
+    low_i: np.ndarray       # y_i above 2 % of clip i
+
+    @classmethod
+    def of(cls, ci: np.ndarray, cj: np.ndarray) -> PairBounds:
+        return cls(predicted=below(WELL_EXPOSED_HIGH * cj), clip_i=below(ci), clip_j=below(cj),
+                   low_i=above(WELL_EXPOSED_LOW * ci))
+
+
+def predicted_unsaturated(y_i: np.ndarray, y_j: np.ndarray, bounds: PairBounds, nominal: float) -> np.ndarray:
     """Below clip in both frames, and predicted below 80 % of clip in frame j from frame i alone."""
-    return (y_i * nominal < WELL_EXPOSED_HIGH * cj) & (y_i < ci) & unsat_j
+    return (y_i * nominal < bounds.predicted) & (y_i < bounds.clip_i) & (y_j < bounds.clip_j)
 
 
-def add_ratio_sums(sums: RatioSums, y_i: np.ndarray, y_j: np.ndarray, unsat_j: np.ndarray,
-                   ci: np.ndarray, cj: np.ndarray, nominal: float) -> None:
-    """Add one chunk of frames i (shorter) and j (float32 DN above black; ``unsat_j`` = ``y_j < cj``;
-    clips per site, broadcastable) to ``sums``. The sums of integer DN values are exact in float64,
-    so the chunking does not change ``ρ̂``."""
-    well = predicted_unsaturated(y_i, unsat_j, ci, cj, nominal) & (y_i > WELL_EXPOSED_LOW * ci)
-    sums.sum_j += float(np.add.reduce(y_j, axis=None, dtype=np.float64, where=well))
-    sums.sum_i += float(np.add.reduce(y_i, axis=None, dtype=np.float64, where=well))
+def add_ratio_sums(sums: RatioSums, y_i: np.ndarray, y_j: np.ndarray, bounds: PairBounds, nominal: float) -> None:
+    """Add one chunk of frames i (shorter) and j (float32 DN above black; bounds per site,
+    broadcastable) to ``sums``. The sums of integer DN values are exact, so chunking does not change ``ρ̂``."""
+    well = predicted_unsaturated(y_i, y_j, bounds, nominal) & (y_i > bounds.low_i)
+    sums.sum_j += exact_sum(np.multiply(y_j, well, dtype=np.float32))
+    sums.sum_i += exact_sum(np.multiply(y_i, well, dtype=np.float32))
     sums.samples += int(np.count_nonzero(well))
 
 
+def exact_sum(values: np.ndarray) -> float:
+    """The sum of integer-valued float32 values of magnitude < 2^16, exactly: blocks of 256 sum below
+    2^24 (exact in float32, vectorised), the block sums in float64 (exact below 2^53)."""
+    flat = values.reshape(-1)
+    whole = flat.size // 256 * 256
+    return float(flat[:whole].reshape(-1, 256).sum(axis=1).sum(dtype=np.float64) + flat[whole:].sum(dtype=np.float64))
+
+
 def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[[np.ndarray], np.ndarray],
-               shape: tuple[int, int, int], ci: np.ndarray, cj: np.ndarray, nominal: float,
+               shape: tuple[int, int, int], bounds: PairBounds, nominal: float,
                rho: float) -> tuple[np.ndarray, np.ndarray]:
     """This pair's rows of the noise least-squares problem (module docstring), from a subsample of rows.
 
     ``planes_i(rows)``/``planes_j(rows)`` give (planes, len(rows), w) float32 DN above black of those
-    plane rows, ``shape`` is (planes, h, w), ``ci``/``cj`` the clips per plane as (planes, 1, 1).
+    plane rows, ``shape`` is (planes, h, w), ``bounds`` per plane as (planes, 1, 1).
     """
     # Interior rows only (the 4-neighbourhood), a subsample of rows to bound the cost on large frames.
     step = max(1, int(np.ceil(shape[0] * shape[1] * shape[2] / MAX_NOISE_SAMPLES)))
@@ -76,7 +109,7 @@ def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[
         return np.zeros((0, 2)), np.zeros(0)
     both = np.concatenate([centre - 1, centre, centre + 1])
     y_i, y_j = planes_i(both), planes_j(both)
-    usable = predicted_unsaturated(y_i, y_j < cj, ci, cj, nominal)
+    usable = predicted_unsaturated(y_i, y_j, bounds, nominal)
     level = 0.5 * (y_j.astype(np.float64) + rho * y_i)
     n = centre.size
     up, mid, down = level[:, :n], level[:, n:2 * n], level[:, 2 * n:]
@@ -88,19 +121,22 @@ def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[
 
 
 def _bins(residual: np.ndarray, level: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray]:
+    """Robust variance per quantile bin of ``level``. Sorted once, every bin is a slice: the same
+    bins as ``searchsorted(edges, level, "right") − 1`` (the top edge in the last bin) would give."""
     rows, rhs = [], []
     if level.size >= NOISE_BINS * MIN_BIN_SAMPLES:
+        order = np.argsort(level)
+        level, residual = level[order], residual[order]
         edges = np.unique(np.quantile(level, np.linspace(0.0, 1.0, NOISE_BINS + 1)))
-        index = np.clip(np.searchsorted(edges, level, side="right") - 1, 0, len(edges) - 2)
-        for k in range(len(edges) - 1):
-            in_bin = index == k
-            r = residual[in_bin]
+        starts = [0, *np.searchsorted(level, edges[1:-1], side="left").tolist(), level.size]
+        for lo, hi in zip(starts[:-1], starts[1:]):
+            r = residual[lo:hi]
             if r.size < MIN_BIN_SAMPLES:
                 continue
             var = (1.4826 * np.median(np.abs(r - np.median(r)))) ** 2
             if var <= 0:
                 continue
-            m = max(float(np.median(level[in_bin])), 0.0)
+            m = max(float(np.median(level[lo:hi])), 0.0)
             # Each bin's variance is known to a relative precision ~ 1/sqrt(n): weight accordingly.
             scale = np.sqrt(r.size) / var
             rows.append([scale * m * (1.0 + rho), scale * (1.0 + rho * rho)])

@@ -1,10 +1,11 @@
 """The merge's passes over the frames, chunk by chunk (``merge`` decides which pass runs when).
 
-A frame's raw uint16 ``data`` (``readers.RawFrame``, in its site layout) is cut into chunks of about
-:data:`CHUNK_SAMPLES` samples along its first axis. Per chunk, one pass subtracts the black level
-(float32), finds the photosites below their clip point, adds the exposure-ratio sums of the pair
-with the previous frame (``pairs``) and adds the frame to the estimator's sums (``estimators``),
-while the chunk is in the cache; no float copy of a whole frame is made. The last pass turns the
+A frame's float32 ``y`` (DN above black, ``readers.RawFrame``, in its site layout) is cut into chunks
+of about :data:`CHUNK_SAMPLES` samples along its first axis. Per chunk, one pass finds the photosites
+below their clip point, adds the exposure-ratio sums of the pair with the previous frame (``pairs``)
+and adds the frame to the estimator's sums (``estimators``), while the chunk is in the cache. Masks
+are applied by multiplying with them, not with ``where=`` (numpy's masked loops are ~30× slower on
+masks that change from photosite to photosite, as noise makes them near a clip point). The last pass turns the
 sums into radiance, the lower bound where clipped, and RGB (one pixel per Bayer quad, or per pixel
 of a linear DNG), again chunk by chunk, straight into the float32 output.
 
@@ -19,7 +20,7 @@ from typing import Iterator
 import numpy as np
 
 from .estimators import Accumulator, NoiseModel
-from .pairs import RatioSums, add_ratio_sums, noise_rows
+from .pairs import PairBounds, RatioSums, add_ratio_sums, noise_rows
 from .readers import FrameHeader, RawFrame
 
 #: Samples per chunk: float32 temporaries of 1 MiB, which stay in a core's L2 cache.
@@ -34,10 +35,6 @@ def chunks(shape: tuple[int, ...]) -> Iterator[slice]:
         yield slice(start, min(start + step, shape[0]))
 
 
-def _above_black(frame: RawFrame, rows: slice, black: np.ndarray) -> np.ndarray:
-    return np.subtract(frame.data[rows], black, dtype=np.float32)
-
-
 def frame_pass(acc: Accumulator, frame: RawFrame, index: int, clip: np.ndarray, *, accumulate: bool,
                pair: tuple[RawFrame, np.ndarray, float] | None = None,
                noise: NoiseModel | None = None) -> tuple[RatioSums | None, int]:
@@ -47,19 +44,18 @@ def frame_pass(acc: Accumulator, frame: RawFrame, index: int, clip: np.ndarray, 
     returned; with ``accumulate`` the frame is added to ``acc`` (``noise`` for the weights) and the
     number of its photosites below clip is returned (else 0).
     """
-    black = frame.per_site(frame.header.black, np.float32)
     clip32, clip64 = frame.per_site(clip, np.float32), frame.per_site(clip)
     sums = None
     if pair is not None:
         previous, previous_clip, nominal = pair
-        black_i, clip_i = previous.per_site(previous.header.black, np.float32), previous.per_site(previous_clip)
+        bounds = PairBounds.of(previous.per_site(previous_clip), clip64)
         sums = RatioSums()
     below = 0
-    for rows in chunks(frame.data.shape):
-        y = _above_black(frame, rows, black)
-        unsat = y < clip32
+    for rows in chunks(frame.y.shape):
+        y = frame.y[rows]
+        unsat = y < clip32  # the estimators compare with the float32 clip (as they always have)
         if pair is not None:
-            add_ratio_sums(sums, _above_black(previous, rows, black_i), y, unsat, clip_i, clip64, nominal)
+            add_ratio_sums(sums, previous.y[rows], y, bounds, nominal)
         if accumulate:
             acc.add(rows, y, unsat, index, clip64, noise)
             below += int(np.count_nonzero(unsat))
@@ -78,12 +74,11 @@ def pair_noise(previous: RawFrame, previous_clip: np.ndarray, frame: RawFrame, c
     shape = plane_shape(frame)
 
     def rows_of(f: RawFrame):
-        black = np.asarray(f.header.black, np.float32).reshape(-1, 1, 1)
-        return lambda idx: np.subtract(f.planes()[..., idx, :].reshape(shape[0], len(idx), shape[2]), black,
-                                       dtype=np.float32)
+        return lambda idx: f.planes()[..., idx, :].reshape(shape[0], len(idx), shape[2])
 
-    return noise_rows(rows_of(previous), rows_of(frame), shape, np.asarray(previous_clip).reshape(-1, 1, 1),
-                      np.asarray(clip).reshape(-1, 1, 1), nominal, rho)
+    bounds = PairBounds.of(np.asarray(previous_clip, np.float64).reshape(-1, 1, 1),
+                           np.asarray(clip, np.float64).reshape(-1, 1, 1))
+    return noise_rows(rows_of(previous), rows_of(frame), shape, bounds, nominal, rho)
 
 
 def finish(acc: Accumulator, header: FrameHeader, site_shape: tuple[int, ...], noise: NoiseModel | None,

@@ -2,13 +2,13 @@
 
 ``postprocess()`` with its defaults rescales a frame whose maximum lies within 75–100 % of white
 (``adjust_maximum_thr=0.75``), applies white balance and clips: exactly wrong for the short,
-highlight-bearing frames. We copy ``raw_image_visible`` (uint16) into a site layout with one plane
-per colour sample; the merge (``passes``) subtracts each plane's black level in float, chunk by
-chunk, and never clips negatives. Two layouts (:data:`LAYOUTS`):
+highlight-bearing frames. We take ``raw_image_visible`` in a site layout with one plane per colour
+sample and subtract each plane's black level in float (one pass, never clipping negatives). Two
+layouts (:data:`LAYOUTS`):
 
 - ``"cfa"``: a 2×2 Bayer mosaic (LibRaw's flat raw); four planes, one per photosite of the quad,
   each (H/2, W/2). ``black_level_per_channel`` is indexed by *colour index*, so it is looked up
-  through ``raw_colors_visible``.
+  through the colour of each quad position (``raw_pattern``, shifted by the visible area's margins).
 - ``"linear"``: a linear DNG, already demosaiced (PhotometricInterpretation LinearRaw, 3 samples
   per pixel: many phones, Adobe DNG Converter's linear mode; LibRaw's "stack" raw); three planes
   R, G, B at full resolution.
@@ -67,13 +67,13 @@ class FrameHeader:
 
 @dataclass
 class RawFrame:
-    """One frame: header, exposure, the raw samples and the measured clip levels.
+    """One frame: header, exposure, the samples above black and the measured clip levels.
 
-    ``data`` holds the raw uint16 values (LibRaw's buffer copied, the handle closed) in the *site
-    layout* of :data:`SITE_SHAPES`: (H/2, 2, W/2, 2) for a mosaic (axes: quad row, row in the quad,
-    quad column, column in the quad; plane k = 2·row + column of the quad), (H, W, 3) for a linear
-    DNG. A per-plane vector ``v`` broadcasts over it as ``v.reshape(SITE_SHAPES[layout])``; the
-    merge works in chunks of the first axis, so no float copy of a whole frame is ever made.
+    ``y`` is ``raw − black`` in DN, float32 (exact for 16-bit data and an integer black), in the
+    *site layout* of :data:`SITE_SHAPES`: (H/2, 2, W/2, 2) for a mosaic (axes: quad row, row in the
+    quad, quad column, column in the quad; plane k = 2·row + column of the quad), (H, W, 3) for a
+    linear DNG. A per-plane vector ``v`` broadcasts over it as ``v.reshape(SITE_SHAPES[layout])``;
+    the merge works on it in chunks of the first axis (``passes``).
     ``saturation`` (one per plane) is the level in DN above black where the frame really clips: the
     nominal white, or lower where the histogram shows a pile-up below it (some cameras clip below
     their stated white level).
@@ -82,7 +82,7 @@ class RawFrame:
     path: Path
     header: FrameHeader
     exposure: Exposure
-    data: np.ndarray
+    y: np.ndarray
     saturation: np.ndarray
     pileup: tuple[bool, ...]
 
@@ -92,7 +92,7 @@ class RawFrame:
 
     def planes(self) -> np.ndarray:
         """A view with the planes first: (2, 2, H/2, W/2) for a mosaic, (3, H, W) for a linear DNG."""
-        return self.data.transpose(1, 3, 0, 2) if self.header.layout == "cfa" else self.data.transpose(2, 0, 1)
+        return self.y.transpose(1, 3, 0, 2) if self.header.layout == "cfa" else self.y.transpose(2, 0, 1)
 
 
 @contextlib.contextmanager
@@ -180,32 +180,32 @@ def _layout(raw) -> str:
 
 
 def _cfa_planes(raw, path: Path) -> tuple[str, np.ndarray, list[int]]:
-    """The mosaic in the site layout (a copy), its pattern and each plane's colour index."""
-    colors = raw.raw_colors_visible
-    if colors.shape[0] < 2 or colors.shape[1] < 2:
-        raise UrushiInputError(f"{path.name}: image smaller than one 2x2 quad; pass a real photograph")
-    quad = colors[:2, :2]
+    """The visible mosaic in the site layout (a view of LibRaw's buffer), its pattern and each
+    plane's colour index."""
+    pattern = raw.raw_pattern  # the smallest repeating colour pattern of the whole raw image
+    visible = raw.raw_image_visible
+    if pattern is None or pattern.shape != (2, 2) or min(visible.shape) < 2:
+        shape = "no" if pattern is None else "x".join(map(str, pattern.shape))
+        raise UrushiInputError(f"{path.name}: colour filter array with a {shape} pattern, not a 2x2 Bayer "
+                               f"pattern (RGGB, BGGR, GRBG, GBRG); this sensor cannot be merged by Urushi")
+    top, left = raw.sizes.top_margin, raw.sizes.left_margin
+    colours = [int(pattern[(top + r) % 2, (left + c) % 2]) for r, c in QUAD_SITES]
     desc = raw.color_desc.decode(errors="replace")
-    letters = "".join(desc[i] if i < len(desc) else "?" for i in quad.ravel())
-    # A Bayer sensor repeats its 2×2 quad; X-Trans (6×6) or foveon data do not.
-    tiled = np.tile(quad, (colors.shape[0] // 2 + 1, colors.shape[1] // 2 + 1))[:colors.shape[0], :colors.shape[1]]
-    if sorted(letters) != ["B", "G", "G", "R"] or not np.array_equal(tiled, colors):
+    letters = "".join(desc[i] if i < len(desc) else "?" for i in colours)
+    if sorted(letters) != ["B", "G", "G", "R"]:
         raise UrushiInputError(f"{path.name}: colour filter array {letters!r} is not a 2x2 Bayer pattern "
                                f"(RGGB, BGGR, GRBG, GBRG); this sensor cannot be merged by Urushi")
-    visible = raw.raw_image_visible
     rows, cols = visible.shape[0] // 2 * 2, visible.shape[1] // 2 * 2
-    # A copy (``.copy()``, never ``ascontiguousarray``: that returns LibRaw's own buffer, freed on close).
-    data = visible[:rows, :cols].copy().reshape(rows // 2, 2, cols // 2, 2)
-    return letters, data, [int(quad[r, c]) for r, c in QUAD_SITES]
+    return letters, visible[:rows, :cols].reshape(rows // 2, 2, cols // 2, 2), colours
 
 
 def _linear_planes(raw, path: Path) -> tuple[str, np.ndarray, list[int]]:
-    """The R, G, B samples of a linear DNG (LibRaw keeps 4 per pixel, the 4th unused), copied."""
+    """The R, G, B samples of a linear DNG (a view: LibRaw keeps 4 per pixel, the 4th unused)."""
     desc = raw.color_desc.decode(errors="replace")[:raw.num_colors]
     if desc != "RGB":
         raise UrushiInputError(f"{path.name}: a linear (demosaiced) RAW with colours {desc!r}; only linear "
                                f"DNGs of R, G, B samples can be merged")
-    return desc, raw.raw_image_visible[..., :3].copy(), [0, 1, 2]
+    return desc, raw.raw_image_visible[..., :3], [0, 1, 2]
 
 
 #: layout → (planes reader, samples per visible pixel).
@@ -275,18 +275,23 @@ def read_frame(path: str | Path, exposure: Exposure, bytes_per_sample: float = 0
         white_by_colour = raw.camera_white_level_per_channel
         nominal = (np.full(4, float(raw.white_level)) if white_by_colour is None
                    else np.asarray(white_by_colour, dtype=np.float64))
-    black = [float(black_by_colour[c]) for c in colours]
-    white = [float(nominal[c]) for c in colours]
-    views = [data[:, r, :, c] for r, c in QUAD_SITES] if layout == "cfa" else [data[..., c] for c in range(3)]
-    tops = [int(t) for t in data.max(axis=(0, 2) if layout == "cfa" else (0, 1)).ravel()]
-    if max(t - b for t, b in zip(tops, black)) <= 0:
-        raise UrushiInputError(f"{path.name}: no image data: every sample is at or below the black level "
-                               f"({min(black):g} DN); pass a frame that was exposed")
-    levels = [clip_level(view, w, top) for view, w, top in zip(views, white, tops)]
+        black = [float(black_by_colour[c]) for c in colours]
+        white = [float(nominal[c]) for c in colours]
+        views = [data[:, r, :, c] for r, c in QUAD_SITES] if layout == "cfa" else [data[..., c] for c in range(3)]
+        # Reduce the outer axis first (row by row, vectorised), then the small rest: a multi-axis max
+        # over the strided view is ~10× slower.
+        tops = [int(t) for t in data.max(axis=0).max(axis=1 if layout == "cfa" else 0).ravel()]
+        if max(t - b for t, b in zip(tops, black)) <= 0:
+            raise UrushiInputError(f"{path.name}: no image data: every sample is at or below the black level "
+                                   f"({min(black):g} DN); pass a frame that was exposed")
+        levels = [clip_level(view, w, top) for view, w, top in zip(views, white, tops)]
+        site_black = np.asarray(black, np.float32).reshape(SITE_SHAPES[layout])
+        # float32 holds every 16-bit value and its difference to an integer black exactly.
+        y = np.subtract(data, site_black, dtype=np.float32)  # a copy: LibRaw's buffer is freed on close
     camera = " ".join(s for s in (exposure.make, exposure.model) if s)
     header = FrameHeader(shape=shape, layout=layout, pattern=letters, camera=camera,
                          black=tuple(black), white=tuple(white))
-    return RawFrame(path=path, header=header, exposure=exposure, data=data,
+    return RawFrame(path=path, header=header, exposure=exposure, y=y,
                     saturation=np.asarray([level - b for (level, _), b in zip(levels, black)]),
                     pileup=tuple(piled for _, piled in levels))
 
