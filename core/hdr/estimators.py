@@ -159,10 +159,15 @@ class Accumulator:
 
 
 def _mean_and_variance(num, den, s1, s2, where, noise):
-    """``num/den`` and ``(α·L·S1 + σ_r²·S2)/den²`` (module docstring) where ``where``; 0 and NaN elsewhere."""
-    radiance = np.divide(num, den, out=np.zeros(den.shape), where=where)
-    variance = np.full(den.shape, np.nan)
-    if noise is not None:
-        np.divide(noise.dn_per_electron * np.maximum(radiance, 0.0) * s1 + noise.read_noise_dn ** 2 * s2,
-                  den * den, out=variance, where=where)
+    """``num/den`` and ``(α·L·S1 + σ_r²·S2)/den²`` (module docstring) where ``where``; 0 and NaN elsewhere.
+
+    Arithmetic, not ``np.divide(..., where=)``: a denominator of 1 where ``where`` is false (``num`` is
+    0 there) keeps every value finite, and is exact where it is true (``den + 0``).
+    """
+    safe = den + ~where
+    radiance = num / safe * where
+    if noise is None:
+        return radiance, np.full(den.shape, np.nan)
+    variance = (noise.dn_per_electron * np.maximum(radiance, 0.0) * s1 + noise.read_noise_dn ** 2 * s2) / (safe * safe)
+    variance[~where] = np.nan
     return radiance, variance

@@ -149,7 +149,7 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
         # The measured chain fixes ratios only: anchor it to the EXIF times (median: robust to one bad frame).
         scale = math.exp(float(np.median(np.log(np.asarray(exposure_values) / np.asarray(run.acc.exposures)))))
     bound = np.max(np.asarray(run.clips) / np.asarray(exposure_values)[:, None], axis=0)
-    rgb, valid, variance, most = finish(run.acc, first[0], run.site_shape, run.noise, bound, scale)
+    rgb, valid, variance, most = finish(run.acc, first[0], run.noise, bound, scale)
     meta = {"files": names, "frames": run.frame_meta, "exposure_times_s": [e.time_s for _, e in frames],
             "clip_points_dn": [[float(c) for c in clip] for clip in run.clips],
             "clip_fraction": clip_fraction, "estimator": estimator,
@@ -185,7 +185,6 @@ class _Run:
     use_estimated_ratios: bool
     acc: Accumulator | None = None
     previous: tuple[RawFrame, np.ndarray, float] | None = None
-    site_shape: tuple[int, ...] = ()
     clips: list[np.ndarray] = field(default_factory=list)
     frame_meta: list[dict] = field(default_factory=list)
     ratio_meta: list[dict] = field(default_factory=list)
@@ -201,7 +200,6 @@ class _Run:
     def step(self, frame: RawFrame, clip: np.ndarray, h: float) -> None:
         """Pass over frame k = ``len(self.clips)`` with clip points ``clip`` and EXIF exposure ``h``."""
         k, fused = len(self.clips), self.estimator == "sum"
-        self.site_shape = frame.per_site(clip).shape
         for piled, level, white, black in zip(frame.pileup, frame.saturation, frame.header.white, frame.header.black):
             if piled:
                 self.say(f"{frame.path.name}: clips at {level + black:.0f} DN, below its nominal white {white:.0f} DN; "

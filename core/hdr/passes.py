@@ -21,7 +21,7 @@ import numpy as np
 
 from .estimators import Accumulator, NoiseModel
 from .pairs import PairBounds, RatioSums, add_ratio_sums, noise_rows
-from .readers import FrameHeader, RawFrame
+from .readers import FrameHeader, RawFrame, site_row
 
 #: Samples per chunk: float32 temporaries of 1 MiB, which stay in a core's L2 cache.
 CHUNK_SAMPLES = 1 << 18
@@ -81,7 +81,7 @@ def pair_noise(previous: RawFrame, previous_clip: np.ndarray, frame: RawFrame, c
     return noise_rows(rows_of(previous), rows_of(frame), shape, bounds, nominal, rho)
 
 
-def finish(acc: Accumulator, header: FrameHeader, site_shape: tuple[int, ...], noise: NoiseModel | None,
+def finish(acc: Accumulator, header: FrameHeader, noise: NoiseModel | None,
            bound: np.ndarray, scale: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, int]:
     """(h, w, 3) float32 RGB, (h, w) valid, (h, w, 3) float32 variance, and the most frames a
     photosite used. Radiance and variance are divided by ``scale`` (and its square); where a
@@ -91,29 +91,36 @@ def finish(acc: Accumulator, header: FrameHeader, site_shape: tuple[int, ...], n
     rgb = np.empty((shape[0], out_cols, 3), np.float32)
     variance = np.empty_like(rgb)
     valid = np.empty((shape[0], out_cols), bool)
-    bound = np.asarray(bound, np.float64).reshape(site_shape)
+    bound = site_row(bound, header.layout, shape)
     most = 0
     for rows in chunks(shape):
         radiance, used, var, count = acc.result(rows, noise)
         if scale != 1.0:
             radiance /= scale
             var /= scale * scale
-        radiance = np.where(used, radiance, bound)
-        rgb[rows], valid[rows], variance[rows] = _to_rgb(header, radiance, used, var)
+        radiance += bound * ~used  # radiance is 0 where a photosite was never used: the bound, exactly
+        _to_rgb(header, radiance, used, var, rgb[rows], valid[rows], variance[rows])
         most = max(most, int(count.max()))
     return rgb, valid, variance, most
 
 
-def _to_rgb(header: FrameHeader, radiance: np.ndarray, valid: np.ndarray,
-            variance: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """A chunk in the site layout to RGB: a mosaic's quad gives R, the mean of its greens and B."""
+def _to_rgb(header: FrameHeader, radiance: np.ndarray, used: np.ndarray, variance: np.ndarray,
+            rgb: np.ndarray, valid: np.ndarray, rgb_variance: np.ndarray) -> None:
+    """A chunk in the site layout into the output chunk: a mosaic's quad gives R, the mean of its
+    greens and B (variance: R, a quarter of the greens' sum, B); valid where no plane was clipped."""
     if header.layout == "linear":
-        return radiance, valid.all(axis=-1), variance
-    letters = header.pattern
+        rgb[...], rgb_variance[...] = radiance, variance
+        np.logical_and(np.logical_and(used[..., 0], used[..., 1]), used[..., 2], out=valid)
+        return
     sites = [divmod(k, 2) for k in range(4)]
-    (rr, rc), (br, bc) = sites[letters.index("R")], sites[letters.index("B")]
-    (g1r, g1c), (g2r, g2c) = (sites[k] for k, c in enumerate(letters) if c == "G")
-    r, v = radiance, variance
-    rgb = np.stack([r[:, rr, :, rc], 0.5 * (r[:, g1r, :, g1c] + r[:, g2r, :, g2c]), r[:, br, :, bc]], axis=-1)
-    var = np.stack([v[:, rr, :, rc], 0.25 * (v[:, g1r, :, g1c] + v[:, g2r, :, g2c]), v[:, br, :, bc]], axis=-1)
-    return rgb, valid.all(axis=(1, 3)), var
+    red, blue = sites[header.pattern.index("R")], sites[header.pattern.index("B")]
+    g1, g2 = (sites[k] for k, c in enumerate(header.pattern) if c == "G")
+
+    def at(a: np.ndarray, site: tuple[int, int]) -> np.ndarray:
+        return a[:, site[0], :, site[1]]
+
+    for out, a, half in ((rgb, radiance, 0.5), (rgb_variance, variance, 0.25)):
+        out[..., 0], out[..., 2] = at(a, red), at(a, blue)
+        out[..., 1] = half * (at(a, g1) + at(a, g2))
+    np.logical_and(np.logical_and(used[:, 0, :, 0], used[:, 0, :, 1]),
+                   np.logical_and(used[:, 1, :, 0], used[:, 1, :, 1]), out=valid)

@@ -65,6 +65,15 @@ class FrameHeader:
     white: tuple[float, ...]        # nominal saturation level per plane, DN
 
 
+def site_row(values: Sequence[float] | np.ndarray, layout: str, shape: tuple[int, ...],
+             dtype: type = np.float64) -> np.ndarray:
+    """A per-plane vector spread over one row (first index) of an array of ``shape`` in the site
+    layout, contiguous: broadcasting a (1, 2, 1, 2) vector instead would make numpy's inner loops
+    two elements long, several times slower."""
+    row = np.broadcast_to(np.asarray(values, dtype=dtype).reshape(SITE_SHAPES[layout]), (1, *shape[1:]))
+    return np.ascontiguousarray(row)
+
+
 @dataclass
 class RawFrame:
     """One frame: header, exposure, the samples above black and the measured clip levels.
@@ -87,8 +96,8 @@ class RawFrame:
     pileup: tuple[bool, ...]
 
     def per_site(self, values: Sequence[float] | np.ndarray, dtype: type = np.float64) -> np.ndarray:
-        """A per-plane vector shaped to broadcast over :attr:`data` (and any chunk of it)."""
-        return np.asarray(values, dtype=dtype).reshape(SITE_SHAPES[self.header.layout])
+        """A per-plane vector as one row of :attr:`y` (broadcasts over it and any chunk of it)."""
+        return site_row(values, self.header.layout, self.y.shape, dtype)
 
     def planes(self) -> np.ndarray:
         """A view with the planes first: (2, 2, H/2, W/2) for a mosaic, (3, H, W) for a linear DNG."""
@@ -213,23 +222,39 @@ LAYOUTS: dict[str, tuple[Callable[[object, Path], tuple[str, np.ndarray, list[in
     "cfa": (_cfa_planes, 1), "linear": (_linear_planes, 3)}
 
 
-def clip_level(plane: np.ndarray, nominal: float, top: int) -> tuple[float, bool]:
-    """The level (DN, raw scale) where this plane clips: ``nominal`` or a histogram pile-up below it.
+def clip_level(top_values: np.ndarray, size: int, nominal: float, top: int) -> tuple[float, bool]:
+    """The level (DN, raw scale) where a plane clips: ``nominal`` or a histogram pile-up below it.
 
-    ``top`` is the plane's maximum. Only the top ``PILEUP_BINS + REFERENCE_BINS`` DN values are
-    histogrammed (one comparison pass, not a histogram of every value). Returns the level and
-    whether a pile-up below ``nominal`` was found.
+    ``top`` is the plane's maximum, ``size`` its number of samples and ``top_values`` its samples
+    within the top ``PILEUP_BINS + REFERENCE_BINS`` DN (only those are histogrammed). Returns the
+    level and whether a pile-up below ``nominal`` was found.
     """
     if top >= nominal or top < PILEUP_BINS + REFERENCE_BINS:
         return float(nominal), False
     low = top - PILEUP_BINS - REFERENCE_BINS + 1
-    hist = np.bincount((plane[plane >= low] - low).ravel(), minlength=PILEUP_BINS + REFERENCE_BINS)
+    hist = np.bincount(top_values.astype(np.int64) - low, minlength=PILEUP_BINS + REFERENCE_BINS)
     pile = hist[REFERENCE_BINS:].sum()
     below = hist[:REFERENCE_BINS].sum()
     per_bin_ratio = (pile / PILEUP_BINS) / max(below / REFERENCE_BINS, 1e-12)
-    if pile >= max(16, PILEUP_MIN_FRACTION * plane.size) and per_bin_ratio >= PILEUP_RATIO:
+    if pile >= max(16, PILEUP_MIN_FRACTION * size) and per_bin_ratio >= PILEUP_RATIO:
         return float(top - PILEUP_BINS + 1), True
     return float(nominal), False
+
+
+def _clip_levels(data: np.ndarray, layout: str, white: list[float], tops: list[int]) -> list[tuple[float, bool]]:
+    """:func:`clip_level` of every plane, from one comparison pass over the whole frame: the samples
+    within the top DN of their plane are few, and are found with their plane in one ``nonzero``."""
+    span = PILEUP_BINS + REFERENCE_BINS
+    checked = [span <= top < w for top, w in zip(tops, white)]
+    size = data.size // len(tops)
+    if not any(checked):
+        return [clip_level(np.zeros(0, data.dtype), size, w, top) for w, top in zip(white, tops)]
+    lows = [top - span + 1 if check else np.iinfo(data.dtype).max for top, check in zip(tops, checked)]
+    coords = np.nonzero(data >= site_row(lows, layout, data.shape, data.dtype))
+    values = data[coords]
+    plane = coords[1] * 2 + coords[3] if layout == "cfa" else coords[2]
+    return [clip_level(values[plane == k] if check else values[:0], size, w, top)
+            for k, (w, top, check) in enumerate(zip(white, tops, checked))]
 
 
 def _size_check(path: Path, bytes_per_sample: float, what: str) -> Callable[[object], None]:
@@ -277,15 +302,14 @@ def read_frame(path: str | Path, exposure: Exposure, bytes_per_sample: float = 0
                    else np.asarray(white_by_colour, dtype=np.float64))
         black = [float(black_by_colour[c]) for c in colours]
         white = [float(nominal[c]) for c in colours]
-        views = [data[:, r, :, c] for r, c in QUAD_SITES] if layout == "cfa" else [data[..., c] for c in range(3)]
         # Reduce the outer axis first (row by row, vectorised), then the small rest: a multi-axis max
         # over the strided view is ~10× slower.
         tops = [int(t) for t in data.max(axis=0).max(axis=1 if layout == "cfa" else 0).ravel()]
         if max(t - b for t, b in zip(tops, black)) <= 0:
             raise UrushiInputError(f"{path.name}: no image data: every sample is at or below the black level "
                                    f"({min(black):g} DN); pass a frame that was exposed")
-        levels = [clip_level(view, w, top) for view, w, top in zip(views, white, tops)]
-        site_black = np.asarray(black, np.float32).reshape(SITE_SHAPES[layout])
+        levels = _clip_levels(data, layout, white, tops)
+        site_black = site_row(black, layout, data.shape, np.float32)
         # float32 holds every 16-bit value and its difference to an integer black exactly.
         y = np.subtract(data, site_black, dtype=np.float32)  # a copy: LibRaw's buffer is freed on close
     camera = " ".join(s for s in (exposure.make, exposure.model) if s)
