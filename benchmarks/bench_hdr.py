@@ -1,5 +1,6 @@
 """HDR merge: estimators (Σy/Σt, Debevec hat, inverse variance) on error, time and memory, and a
-large-frame run against the issue's target (9 frames of 24 MP: < 30 s, < 2 GiB peak).
+large-frame run against its floor (issue 17: 7 frames of 24 MP, ≤ 2× the floor's time, ≤ 30 B per
+photosite peak; the floor is ``floor_hdr.floor_merge``: rawpy unpack + one float32 Σy/ΣH + half-res).
 
 Synthetic DNG brackets (core.synthetic.raw_bracket: 14-bit in 16-bit DNG, black 512, white 16383,
 RGGB, Poisson + 2 DN read noise, 4 e-/DN) of a highlight with dynamic range 2e5 over a matte
@@ -25,23 +26,40 @@ SHAPE = (128, 128)
 FRAME_COUNTS = (3, 5, 7, 9)
 SHORTEST_S, LONGEST_S = 2e-5, 20.0            # fixed span; more frames = denser bracket
 LARGE_SHAPE = (4000, 6000)                    # 24 MP
-LARGE_FRAMES = 9
+LARGE_FRAMES = 7
+LARGE_ROUNDS = 3                              # floor and merge alternate, each in a fresh process
 
 # VmHWM (peak resident set of this process image): ru_maxrss would inherit the parent's peak across fork+exec.
 _PEAK = "int(next(l for l in open('/proc/self/status') if l.startswith('VmHWM')).split()[1]) / 1024"
 _MEASURE = r"""
 import json, sys, time
+import numpy as np
 from urushi.core import hdr
-paths = sys.argv[1:]
+out, paths = sys.argv[1], sys.argv[2:]
 t0 = time.perf_counter()
 image = hdr.merge(paths)
 seconds = time.perf_counter() - t0
-print(json.dumps({"seconds": seconds, "peak_rss_mib": PEAK,
-                  "shape": list(image.rgb.shape), "clipped_fraction": image.meta["clipped_fraction"]}))
+peak = PEAK  # before saving: the comparison copy is not the merge's
+np.save(out, np.where(image.valid[..., None], image.rgb, np.nan))
+print(json.dumps({"seconds": seconds, "peak_rss_mib": peak}))
+"""
+_FLOOR = r"""
+import json, sys, time
+import numpy as np
+sys.path.insert(0, BENCHMARKS)
+from floor_hdr import floor_merge
+from urushi.core import hdr  # the same imports as the merge, so that the baseline is the same
+out, times, paths = sys.argv[1], json.loads(sys.argv[2]), sys.argv[3:]
+t0 = time.perf_counter()
+rgb = floor_merge(paths, times)
+seconds = time.perf_counter() - t0
+peak = PEAK
+np.save(out, rgb)
+print(json.dumps({"seconds": seconds, "peak_rss_mib": peak}))
 """
 _BASELINE = r"""
 import json
-import numpy, scipy.optimize, rawpy, exifread
+import numpy, rawpy, exifread
 from urushi.core import hdr
 print(json.dumps({"peak_rss_mib": PEAK}))
 """
@@ -90,27 +108,49 @@ def _estimator_table(folder: Path, repeats: int) -> tuple[list[dict], str]:
     return rows, "\n".join(lines)
 
 
+def _fresh(code: str, *args: str) -> dict:
+    """Run ``code`` in a fresh interpreter (its own peak RSS); its last stdout line is JSON."""
+    code = code.replace("PEAK", _PEAK).replace("BENCHMARKS", repr(str(ROOT / "benchmarks")))
+    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, check=True,
+                          cwd=str(ROOT))
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
 def _large_run(folder: Path) -> str:
     from urushi.core.synthetic import raw_bracket as rb
 
     t0 = time.perf_counter()
     scene = _scene(LARGE_SHAPE, 300.0)[..., 1]   # a CFA map: the generator's own cost is not the point
-    paths = rb.write_bracket(scene, folder / "large", _times(LARGE_FRAMES), gain_dn_per_unit=GAIN, seed=1)
+    times = _times(LARGE_FRAMES)
+    paths = [str(p) for p in rb.write_bracket(scene, folder / "large", times, gain_dn_per_unit=GAIN, seed=1)]
     del scene
     generation = time.perf_counter() - t0
-    env_cmd = [sys.executable, "-c"]
-    baseline = json.loads(subprocess.run(env_cmd + [_BASELINE.replace("PEAK", _PEAK)], capture_output=True, text=True, check=True,
-                                         cwd=str(ROOT)).stdout)
-    done = subprocess.run(env_cmd + [_MEASURE.replace("PEAK", _PEAK), *map(str, paths)], capture_output=True, text=True, check=True,
-                          cwd=str(ROOT))
-    result = json.loads(done.stdout.strip().splitlines()[-1])
-    mp = LARGE_SHAPE[0] * LARGE_SHAPE[1] / 1e6
+    baseline = _fresh(_BASELINE)["peak_rss_mib"]
+    floor, merge = [], []
+    for _ in range(LARGE_ROUNDS):
+        floor.append(_fresh(_FLOOR, str(folder / "floor.npy"), json.dumps(times), *paths))
+        merge.append(_fresh(_MEASURE, str(folder / "merge.npy"), *paths))
+    ours, low = np.load(folder / "merge.npy"), np.load(folder / "floor.npy")
+    usable = np.isfinite(ours) & (low > 0)
+    difference = float(np.max(np.abs(ours[usable] / low[usable] - 1.0)))
+    sites = LARGE_SHAPE[0] * LARGE_SHAPE[1]
+
+    def row(name: str, runs: list[dict], target: str) -> str:
+        seconds = float(np.median([r["seconds"] for r in runs]))
+        peak = max(r["peak_rss_mib"] for r in runs)
+        per_site = (peak - baseline) * 2 ** 20 / sites
+        ratio = seconds / float(np.median([r["seconds"] for r in floor]))
+        return f"| {name} | {seconds:.2f} | {ratio:.2f} | {target} | {peak:.0f} | {per_site:.1f} |"
+
     return (f"Large frames, measured: {LARGE_FRAMES} DNG frames of {LARGE_SHAPE[1]} × {LARGE_SHAPE[0]} "
-            f"({mp:.0f} MP), Σy/Σt, one run in a fresh process (generating the bracket took {generation:.0f} s, not counted).\n\n"
-            "| frames | size | merge time (s) | target | peak RSS (MiB) | of which Python + libraries | target |\n"
-            "|---:|---|---:|---:|---:|---:|---:|\n"
-            f"| {LARGE_FRAMES} | {mp:.0f} MP | {result['seconds']:.1f} | < 30 | {result['peak_rss_mib']:.0f} | "
-            f"{baseline['peak_rss_mib']:.0f} | < 2048 |\n")
+            f"({sites / 1e6:.0f} MP), Σy/Σt; floor (`benchmarks/floor_hdr.py`: rawpy unpack + one float32 Σy/ΣH + "
+            f"half-res, nothing else) and `hdr.merge` alternate {LARGE_ROUNDS} times, each in a fresh process; "
+            f"median time, peak RSS over the rounds; B/photosite = (peak − {baseline:.0f} MiB of Python and "
+            f"libraries) / photosites of one frame (generating the bracket took {generation:.0f} s, not counted). "
+            f"Merge and floor agree to {difference:.1e} relative on every valid pixel (float32 rounding).\n\n"
+            "| run | time (s) | × floor | target | peak RSS (MiB) | B/photosite (target ≤ 30) |\n"
+            "|---|---:|---:|---:|---:|---:|\n"
+            + row("floor", floor, "1") + "\n" + row("`hdr.merge`", merge, "≤ 2") + "\n")
 
 
 def _plot(rows: list[dict], plot_dir: Path) -> Path:

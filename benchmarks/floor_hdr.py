@@ -1,7 +1,7 @@
 """The floor of ``hdr.merge`` (issue 17): what any merge of a RAW bracket must do, done once.
 
-Per frame: LibRaw unpacks it (rawpy), one float32 pass subtracts black, finds the photosites below
-their clip point and adds them to Σy and ΣH; at the end Σy/ΣH and the half-resolution RGB (R, mean
+Per frame: LibRaw unpacks it (rawpy), float32 passes over the whole frame subtract black, find the
+photosites below their clip point and add them to Σy and ΣH; at the end Σy/ΣH and the half-resolution RGB (R, mean
 of the greens, B of each quad). No metadata, ratio or noise estimate, variance, pile-up check or
 validation: the time and memory of a merge above this are what its extra work costs
 (``bench_hdr`` runs both in fresh processes, interleaved).
@@ -25,10 +25,12 @@ def floor_merge(paths: list[str], exposures_s: list[float], clip_fraction: float
         unsat = y < clip
         if sum_y is None:
             sum_y, sum_h = np.zeros_like(y), np.zeros_like(y)
-        np.add(sum_y, y, out=sum_y, where=unsat)
-        np.add(sum_h, np.float32(t), out=sum_h, where=unsat)
+        # Masks multiply: numpy's where= loops are ~30x slower on masks that noise makes irregular.
+        y *= unsat
+        sum_y += y
+        sum_h += unsat * np.float32(t)
         del y, unsat
-    radiance = np.divide(sum_y, sum_h, out=sum_y, where=sum_h > 0)
+    radiance = sum_y / (sum_h + (sum_h == 0))
     return np.stack([radiance[0::2, 0::2], 0.5 * (radiance[0::2, 1::2] + radiance[1::2, 0::2]),
                      radiance[1::2, 1::2]], axis=-1)
 
