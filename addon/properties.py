@@ -11,7 +11,8 @@ import sys
 
 import bpy
 
-from . import capture_props, fit_props, hdr_props, library_props, material_props, roughness_props
+from . import campaign_props, capture_props, fit_props, hdr_props, library_props, material_props, roughness_props
+from .campaign_props import UrushiCampaignProperties
 from .capture_props import UrushiCaptureProperties
 from .fit_props import UrushiFitFlatProperties
 from .hdr_props import UrushiHDRProperties
@@ -31,13 +32,14 @@ class UrushiSceneProperties(bpy.types.PropertyGroup):
     material: bpy.props.PointerProperty(type=UrushiMaterialProperties)
     fit_flat: bpy.props.PointerProperty(type=UrushiFitFlatProperties)
     capture: bpy.props.PointerProperty(type=UrushiCaptureProperties)
+    campaign: bpy.props.PointerProperty(type=UrushiCampaignProperties)
 
 
 #: Registered in this order: each workflow's ``classes`` (groups that others point to first in
 #: each tuple), then the root that points to them all.
 classes: tuple[type, ...] = (*roughness_props.classes, *hdr_props.classes, *library_props.classes,
                              *material_props.classes, *fit_props.classes, *capture_props.classes,
-                             UrushiSceneProperties)
+                             *campaign_props.classes, UrushiSceneProperties)
 
 
 def _not_animatable(cls: type) -> type:

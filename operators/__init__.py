@@ -13,6 +13,7 @@ from . import measure_roughness
 from . import merge_hdr
 from . import fit_flat
 from . import build_capture_scene, fit_curved
+from . import campaign_open, campaign_run
 from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
 
 classes: tuple[type, ...] = (
@@ -36,4 +37,6 @@ classes: tuple[type, ...] = (
     material_preview.URUSHI_OT_material_preview,
     build_capture_scene.URUSHI_OT_build_capture_scene,
     fit_curved.URUSHI_OT_fit_curved,
+    campaign_open.URUSHI_OT_campaign_open,
+    campaign_run.URUSHI_OT_campaign_run,
 )

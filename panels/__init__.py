@@ -11,6 +11,7 @@ from . import roughness
 from . import fit_flat
 from . import material
 from . import capture
+from . import campaign
 
 classes: tuple[type, ...] = (
     main.URUSHI_PT_main,
@@ -23,4 +24,6 @@ classes: tuple[type, ...] = (
     material.URUSHI_PT_material,
     material.URUSHI_PT_material_properties,
     capture.URUSHI_PT_capture,
+    campaign.URUSHI_UL_campaign_steps,
+    campaign.URUSHI_PT_campaign,
 )

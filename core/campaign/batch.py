@@ -107,3 +107,18 @@ def run_campaign(path: str | os.PathLike, out: str | os.PathLike, *, jobs: Optio
         calibration_source=cal_note, report=str(report),
         failures=tuple((r.id, r.error) for r in rows if r.status == "failed"),
         warnings=tuple(f"{r.id}: {w}" for r in rows for w in r.warnings))
+
+
+def campaign_table(path: str | os.PathLike, out: str | os.PathLike | None = None) -> list[dict[str, str]]:
+    """The steps of a campaign file as rows (step id, sample, kind, status, error), with the
+    statuses of an earlier run in ``out`` when there is one (else "pending"): what the Blender
+    panel lists before and after a run."""
+    spec = load_campaign(path)
+    folder = Path(out).resolve() if out else spec.path.parent / "campaign-out"
+    earlier = load_state(folder / "batch.json") if out else {}
+    rows = []
+    for step in campaign_steps(spec, folder):
+        row = earlier.get(step.id, {})
+        rows.append({"id": step.id, "sample": step.sample, "kind": step.kind,
+                     "status": str(row.get("status", "pending")), "error": str(row.get("error", ""))})
+    return rows

@@ -230,19 +230,20 @@ def load_campaign(path: str | Path) -> CampaignSpec:
     errors: list[str] = []
     for key in data:
         if key not in ("campaign", "defaults", "sample"):
-            errors.append(f"line {_line_of(text, rf'^\s*\[?\s*{re.escape(key)}\b')}: unknown table or key {key!r} "
-                          "(known: [campaign], [defaults.STEP], [[sample]])")
+            where = _line_of(text, r"^\s*\[?\s*" + re.escape(key) + r"\b")
+            errors.append(f"line {where}: unknown table or key {key!r} (known: [campaign], [defaults.STEP], [[sample]])")
     head = data.get("campaign", {})
     name = head.get("name", path.stem) if isinstance(head, dict) else path.stem
     calibration = head.get("calibration", "fit") if isinstance(head, dict) else "fit"
+    cal_line = _line_of(text, r"^\s*calibration\s*=")
     if not isinstance(calibration, str):
-        errors.append(f"line {_line_of(text, r'^\s*calibration\s*=')}: calibration must be \"fit\", \"paper\" "
+        errors.append(f"line {cal_line}: calibration must be \"fit\", \"paper\" "
                       "or a file name")
         calibration = "fit"
     elif calibration not in ("fit", "paper"):
         resolved = (path.parent / calibration)
         if not resolved.is_file():
-            errors.append(f"line {_line_of(text, r'^\s*calibration\s*=')}: calibration file {calibration!r} not found")
+            errors.append(f"line {cal_line}: calibration file {calibration!r} not found")
         calibration = str(resolved.resolve())
     defaults = _options(data.get("defaults", {}), "[defaults]", errors)
     raw_samples = data.get("sample", [])
