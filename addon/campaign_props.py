@@ -1,7 +1,5 @@
 """Settings and step table of the Campaign panel (``scene.urushi.campaign``, ``urushi batch``)."""
 
-from __future__ import annotations
-
 import bpy
 
 

@@ -1,7 +1,5 @@
 """Settings, progress and last result of the capture scene and curved-object fit (paper §6)."""
 
-from __future__ import annotations
-
 import math
 
 import bpy

@@ -1,7 +1,5 @@
 """Settings and last result of the flat-sample fit ("Fit Beckmann Roughness", paper §4.2)."""
 
-from __future__ import annotations
-
 import bpy
 
 from ..core.capture.description import PAPER_DEG_PER_PX

@@ -5,8 +5,6 @@ The bracket and the white reference are lists of :class:`UrushiHDRFrame`; the me
 ``operators/merge_hdr.py`` and only read by ``panels/hdr.py``.
 """
 
-from __future__ import annotations
-
 import bpy
 
 _ESTIMATOR_ITEMS = [

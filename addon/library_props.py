@@ -7,8 +7,6 @@ Blender properties cannot be ``None``, so every optional number has a ``has_…`
 dictionaries (settings, spectra) are JSON text. Convert with :mod:`urushi.addon.library`.
 """
 
-from __future__ import annotations
-
 import bpy
 
 _SOURCE_ITEMS = [

@@ -1,7 +1,5 @@
 """Settings of the "measured material" workflow (``scene.urushi.material``)."""
 
-from __future__ import annotations
-
 import bpy
 
 from .materials import BUILDER_INFO

@@ -5,10 +5,6 @@ Each workflow defines its own ``PropertyGroup`` in this package and is listed in
 .blend file keeps the whole measurement with it.
 """
 
-from __future__ import annotations
-
-import sys
-
 import bpy
 
 from . import campaign_props, capture_props, fit_props, hdr_props, library_props, material_props, roughness_props
@@ -47,14 +43,13 @@ def _not_animatable(cls: type) -> type:
     no ``options`` gets none (Blender's default is ``{'ANIMATABLE'}``, which puts a keyframe dot
     on every field and would let a frame change alter a measurement's inputs).
 
-    With ``from __future__ import annotations`` the annotations are strings that Blender
-    evaluates when it registers the class; they are evaluated here the same way (in the
-    class's module) so that their keywords can be completed.
+    The property modules do not use ``from __future__ import annotations``, so their annotations
+    are the deferred properties themselves (no source is evaluated here).
     """
-    namespace = vars(sys.modules[cls.__module__])
     for name, prop in cls.__annotations__.items():
         if isinstance(prop, str):
-            prop = cls.__annotations__[name] = eval(prop, namespace)  # noqa: S307 (our own source)
+            raise TypeError(f"{cls.__module__}.{cls.__name__}.{name}: a string annotation; property modules "
+                            "must not use `from __future__ import annotations`")
         keywords = getattr(prop, "keywords", None)  # bpy.props' deferred property: function + keywords
         if keywords is not None:
             keywords.setdefault("options", set())

@@ -1,7 +1,5 @@
 """Settings and last result of "Measure Roughness" (``scene.urushi.roughness``)."""
 
-from __future__ import annotations
-
 import bpy
 
 _UNITS = [("nm", "nm", "Nanometres"), ("um", "µm", "Micrometres"), ("mm", "mm", "Millimetres"), ("m", "m", "Metres")]

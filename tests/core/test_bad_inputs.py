@@ -389,6 +389,16 @@ ERRORS: tuple[Row, ...] = (
         r"gone\.json: No such file or directory; check the path"),
     Row("predict:level-zero", lambda d, k: ["predict", "--R", "0.1", "--level", "0"],
         r"interval level 0\.0 is not between 0 and 1"),
+    # ---- batch: campaign files
+    Row("batch:missing-file", lambda d, k: ["batch", str(d / "none.toml"), "-o", str(d / "out")],
+        r"none\.toml: cannot read the campaign file"),
+    Row("batch:not-toml", lambda d, k: ["batch", str(text(d / "c.toml", "[campaign\n")), "-o", str(d / "out")],
+        r"c\.toml: not valid TOML: .*line 1"),
+    Row("batch:no-samples", lambda d, k: ["batch", str(text(d / "c.toml", "[campaign]\nname = 'x'\n")),
+                                           "-o", str(d / "out")], r"no samples: add one \[\[sample\]\] table"),
+    Row("batch:output-is-a-file", lambda d, k: ["batch", str(text(d / "c.toml", f"[[sample]]\nname = 'a'\nscans = "
+                                                                f"['{k.grid(d).name}']\n")),
+                                                 "-o", str(text(d / "out", "x"))], r"-o .*out: a file of that name"),
     # ---- demo
     Row("demo:out-is-a-file", lambda d, k: ["demo", "--quick", "--no-blender", "--out", str(text(d / "out", "x"))],
         r"out is a file; give --out a folder"),
