@@ -10,6 +10,7 @@ from __future__ import annotations
 import bpy
 
 from . import operators, panels
+from .panels import menus
 from .addon import preferences, properties
 from .core.util import limits
 
@@ -17,7 +18,7 @@ _cli_handle = None
 
 
 def _classes() -> tuple[type, ...]:
-    return preferences.classes + properties.classes + operators.classes + panels.classes
+    return preferences.classes + properties.classes + operators.classes + panels.classes + menus.classes
 
 
 def _cli_command(argv: list[str]) -> int:
@@ -33,7 +34,7 @@ def register() -> None:
         bpy.utils.register_class(cls)
     properties.register_pointers()
     preferences.apply_memory_limit()
-    operators.register_menus()
+    menus.register_menus()
     if hasattr(bpy.utils, "register_cli_command"):  # Blender 4.2+
         _cli_handle = bpy.utils.register_cli_command("urushi", _cli_command)
 
@@ -44,7 +45,7 @@ def unregister() -> None:
     if _cli_handle is not None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
-    operators.unregister_menus()
+    menus.unregister_menus()
     limits.set_session_limit(None)
     properties.unregister_pointers()
     for cls in reversed(_classes()):

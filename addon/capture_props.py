@@ -1,8 +1,10 @@
 """Settings, progress and last result of the capture scene and curved-object fit (paper §6)."""
 
-from __future__ import annotations
+import math
 
 import bpy
+
+from ..core.capture.description import PAPER_DEG_PER_PX
 
 _PRESETS = (("flat", "Flat (Fig. 9)", "Co-located camera and light at 1160 mm"),
             ("sake-cup", "Sake Cup (§6.1)", "Camera 500 mm tilted 15°, light 1300 mm tilted 15° the other way"),
@@ -16,24 +18,30 @@ class UrushiCaptureProperties(bpy.types.PropertyGroup):
     """``scene.urushi.capture``: the capture description, fit options, progress and result."""
 
     preset: bpy.props.EnumProperty(name="Preset", items=_PRESETS, default="sake-cup")
-    camera_distance_mm: bpy.props.FloatProperty(name="Camera Distance (mm)", default=500.0, min=1.0)
-    camera_tilt_deg: bpy.props.FloatProperty(name="Camera Tilt (°)", default=15.0, min=-89.9, max=89.9,
-                                             description="From +Z towards +X")
-    light_distance_mm: bpy.props.FloatProperty(name="Light Distance (mm)", default=1300.0, min=1.0)
-    light_tilt_deg: bpy.props.FloatProperty(name="Light Tilt (°)", default=15.0, min=-89.9, max=89.9,
-                                            description="From +Z towards -X")
-    light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0,
-                                             description="0 = point light")
-    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=0.0246, min=1e-5, max=5.0, precision=5)
+    # Lengths in Blender units (m at unit scale 1) and angles in radians, shown in the scene's units;
+    # capture_of converts them to the description's mm and degrees.
+    camera_distance: bpy.props.FloatProperty(name="Camera Distance", subtype='DISTANCE', unit='LENGTH',
+                                             default=0.5, min=1e-3, soft_max=5.0, precision=3)
+    camera_tilt: bpy.props.FloatProperty(name="Camera Tilt", subtype='ANGLE', unit='ROTATION',
+                                         default=math.radians(15.0), min=math.radians(-89.9),
+                                         max=math.radians(89.9), description="From +Z towards +X")
+    light_distance: bpy.props.FloatProperty(name="Light Distance", subtype='DISTANCE', unit='LENGTH',
+                                            default=1.3, min=1e-3, soft_max=5.0, precision=3)
+    light_tilt: bpy.props.FloatProperty(name="Light Tilt", subtype='ANGLE', unit='ROTATION',
+                                        default=math.radians(15.0), min=math.radians(-89.9),
+                                        max=math.radians(89.9), description="From +Z towards -X")
+    light_radius: bpy.props.FloatProperty(name="Light Radius", subtype='DISTANCE', unit='LENGTH', default=0.0,
+                                          min=0.0, soft_max=0.05, precision=4, description="0 = point light")
+    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0, precision=5)
     width: bpy.props.IntProperty(name="Width (px)", default=512, min=1)
     height: bpy.props.IntProperty(name="Height (px)", default=512, min=1)
-    mesh_path: bpy.props.StringProperty(name="Mesh", subtype='FILE_PATH', description="OBJ or PLY of the object")
+    mesh_path: bpy.props.StringProperty(name="Mesh", description="OBJ or PLY of the object")
     mesh_units: bpy.props.EnumProperty(name="Mesh Units", items=[(u, u, "") for u in ("mm", "cm", "m", "um")],
                                        default="mm")
     object: bpy.props.PointerProperty(name="Object", type=bpy.types.Object,
                                       description="An existing object instead of a mesh file (linked into the "
                                                   "capture scene, not moved or copied)")
-    hdr_path: bpy.props.StringProperty(name="HDR Photo", subtype='FILE_PATH', description="Linear HDR EXR")
+    hdr_path: bpy.props.StringProperty(name="HDR Photo", description="Linear HDR EXR")
     method: bpy.props.EnumProperty(name="Method", items=_METHODS, default="analytic")
     amplitude: bpy.props.EnumProperty(name="Amplitude", items=(("free", "Free", ""), ("absolute", "Absolute",
                                       "Photo normalized by a white reference")), default="free")
@@ -65,9 +73,10 @@ def capture_of(props):
 
     if props.preset != "CUSTOM":
         return capture.preset(props.preset, width=props.width, height=props.height, deg_per_px=props.deg_per_px,
-                              light_radius_mm=props.light_radius_mm)
-    return capture.Capture(props.camera_distance_mm, props.camera_tilt_deg, props.light_distance_mm,
-                           props.light_tilt_deg, props.light_radius_mm, props.width, props.height, props.deg_per_px)
+                              light_radius_mm=1e3 * props.light_radius)
+    return capture.Capture(1e3 * props.camera_distance, math.degrees(props.camera_tilt), 1e3 * props.light_distance,
+                           math.degrees(props.light_tilt), 1e3 * props.light_radius, props.width, props.height,
+                           props.deg_per_px)
 
 
 def copy_settings(src, dst) -> None:

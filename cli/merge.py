@@ -3,32 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import math
 from pathlib import Path
 from typing import Any
 
-from ..core.util.numbers import integer, number, range_problem
-
 NAME = "merge"
 HELP = "merge bracketed RAW photos into a linear HDR EXR, optionally relative to a white reference"
-
-
-#: Exposure times a camera can take [s]: 1 ns to a day (``1e-320`` made every pixel +inf).
-EXPOSURE_RANGE_S = (1e-9, 86400.0)
-
-
-def exposure(text: str) -> str:
-    """The argparse type of ``--exposure FILE=SECONDS``: the text, once its time is finite and in range."""
-    from ..core.hdr.metadata import parse_overrides
-    from ..core.util.errors import UrushiInputError
-
-    try:
-        ((_, seconds),) = parse_overrides([text]).items()
-    except UrushiInputError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-    if range_problem(seconds, *EXPOSURE_RANGE_S):
-        raise argparse.ArgumentTypeError(f"{text!r}: the time is out of range; give an exposure time in "
-                                         f"[{EXPOSURE_RANGE_S[0]:g}, {EXPOSURE_RANGE_S[1]:g}] s, e.g. 1/250")
-    return text
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -40,22 +20,49 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="output EXR (RGBA float32; variance in OUT.variance.exr)")
     parser.add_argument("--white", nargs="+", default=None, metavar="RAW",
                         help="RAW frame(s) of the matte white standard: divide by its robust mean per channel")
-    parser.add_argument("--white-region", type=number(0.0, 1.0, lo_open=True, what="a fraction"), default=None, metavar="FRACTION",
+    parser.add_argument("--white-region", type=float, default=None, metavar="FRACTION",
                         help="central fraction of the white image's width and height to average (default 0.5)")
-    parser.add_argument("--white-box", type=integer(0, 1 << 31, what="pixels"), nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
-                        help="explicit white region in output (half-resolution) pixels, half-open")
-    parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS", type=exposure,
+    parser.add_argument("--white-box", type=int, nargs=4, default=None, metavar=("X0", "Y0", "X1", "Y1"),
+                        help="explicit white region in output pixels (half resolution for a mosaic), half-open")
+    parser.add_argument("--exposure", action="append", default=[], metavar="FILE=SECONDS",
                         help="override a frame's exposure time, e.g. IMG_1.ARW=1/250 (repeatable)")
-    parser.add_argument("--clip-fraction", type=number(what="a fraction"), default=DEFAULT_CLIP_FRACTION,
+    parser.add_argument("--clip-fraction", type=float, default=DEFAULT_CLIP_FRACTION,
                         help="a photosite counts while below this fraction of (white − black) (default 0.98)")
     parser.add_argument("--estimator", choices=ESTIMATORS, default="sum",
                         help="sum: Σy/Σt (default); debevec: hat weights; inverse-variance: noise-aware")
-    parser.add_argument("--read-noise-dn", type=number(0.0, 1e9, what="a read noise in DN"), default=None,
+    parser.add_argument("--read-noise-dn", type=float, default=None,
                         help="read noise in DN (with --dn-per-electron; default: estimated from the bracket)")
-    parser.add_argument("--dn-per-electron", type=number(0.0, 1e9, lo_open=True, what="a gain in DN per electron"), default=None, help="conversion gain, DN per electron")
+    parser.add_argument("--dn-per-electron", type=float, default=None, help="conversion gain, DN per electron")
     parser.add_argument("--use-estimated-ratios", action="store_true",
                         help="use exposure ratios measured between frames instead of the EXIF times")
     parser.add_argument("--no-variance", action="store_true", help="do not write OUT.variance.exr")
+
+
+def _check_options(args: argparse.Namespace) -> None:
+    """Refuse out-of-range or non-finite numbers here, so that the message names the flag."""
+    from ..core.util.errors import UrushiInputError
+
+    if args.white_region is not None and args.white_box is not None:
+        raise UrushiInputError("--white-region and --white-box both given; pass one of them")
+    if (args.read_noise_dn is None) != (args.dn_per_electron is None):
+        raise UrushiInputError("give both --read-noise-dn and --dn-per-electron, or neither (then the noise "
+                               "is estimated from the bracket)")
+    ranges = [("--clip-fraction", args.clip_fraction, 0.0, 1.0, "e.g. 0.98"),
+              ("--white-region", args.white_region, 0.0, 1.0, "e.g. 0.5"),
+              ("--read-noise-dn", args.read_noise_dn, None, math.inf, "≥ 0, e.g. 2.5"),
+              ("--dn-per-electron", args.dn_per_electron, 0.0, math.inf, "> 0, e.g. 0.25")]
+    for flag, value, low, high, example in ranges:
+        if value is None:
+            continue
+        inside = (value >= 0 if low is None else value > low) and value <= high and math.isfinite(value)
+        if not inside:
+            bounds = f"a finite number {example}" if high == math.inf else f"in ({low:g}, {high:g}], {example}"
+            raise UrushiInputError(f"{flag} {value}: must be {bounds}")
+    if args.white_box is not None:
+        x0, y0, x1, y1 = args.white_box
+        if not (0 <= x0 < x1 and 0 <= y0 < y1):
+            raise UrushiInputError(f"--white-box {x0} {y0} {x1} {y1}: need 0 ≤ X0 < X1 and 0 ≤ Y0 < Y1 "
+                                   f"(half-open, in output pixels)")
 
 
 def files(args: argparse.Namespace):
@@ -73,8 +80,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core import hdr
     from ..core.util.errors import UrushiInputError
 
-    if args.white_region is not None and args.white_box is not None:
-        raise UrushiInputError("--white-region and --white-box both given; pass one of them")
+    _check_options(args)
     if args.output.suffix.lower() != ".exr":
         raise UrushiInputError(f"-o {args.output}: the output is OpenEXR; give a file name ending in .exr")
     image = hdr.merge(args.raw, white=args.white, clip_fraction=args.clip_fraction, estimator=args.estimator,
@@ -84,7 +90,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                       progress=ctx.progress, warn=ctx.warn)
     if not args.no_variance:
         ctx.output(hdr.variance_path(args.output))  # written by image.write beside the EXR
-    image.write(ctx.output(args.output), variance=not args.no_variance)
+    image.write(ctx.output(args.output), variance=not args.no_variance)  # staged: moved in on success
     out = args.output
     meta = image.meta
     return {"out": str(out), "frames": len(meta["files"]), "clipped_fraction": meta["clipped_fraction"],

@@ -118,6 +118,9 @@ class Staging:
     def folder(self, final: str | os.PathLike) -> Path:
         """An empty temporary folder whose contents go into the folder ``final`` on commit."""
         final = Path(final)
+        for tmp, staged in self._folders:  # asked again (one plot per image): the same folder
+            if staged == final:
+                return tmp
         if final.exists() and not final.is_dir():
             from .errors import UrushiInputError
 

@@ -62,3 +62,12 @@ def test_memory_limit_preference_sets_the_limit(empty_scene, monkeypatch) -> Non
         addon_utils.disable("urushi", default_set=True)
     monkeypatch.delenv(limits.ENV_VAR)
     assert limits.max_memory_bytes() == 2 << 30  # unregistering clears the session limit
+
+
+def test_no_setting_or_result_is_animatable(registered) -> None:
+    from urushi.addon import properties
+
+    for cls in properties.classes:
+        for prop in cls.bl_rna.properties:
+            if prop.identifier != "rna_type":
+                assert not prop.is_animatable, f"{cls.__name__}.{prop.identifier} is animatable"

@@ -30,7 +30,7 @@ COMMANDS = {
     "scene-blend": (["scene", "--mesh", "{IN}", "-o", "{OUT}"], "cup.blend"),
     "material": (["material", "--m", "0.01", "--calibration", "{IN}", "-o", "{OUT}"], "m.blend"),
     "fit-curved-plot": (["fit-curved", "--hdr", "{IN2}", "--mesh", "{IN}", "--plot", "{OUTDIR}"],
-                        "second_fit_curved_analytic.png"),  # the plot is named after the photo
+                        "second_fit_curved_auto.png"),  # the plot is named after the photo and --method
 }
 
 
