@@ -22,7 +22,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--ratio", type=number(what="a variance ratio"), default=None,
                         help="deming: var(m error)/var(R error); default from the R_stderr and m_stderr columns")
     parser.add_argument("--plot", metavar="DIR", help="write the Fig. 14 style plot calibration.png into DIR")
-    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"), default=0.95, help="probability of the plotted bands (0.95)")
+    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"),
+                        default=0.95, help="probability of the plotted bands (0.95)")
 
 
 def files(args: argparse.Namespace):

@@ -32,10 +32,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", choices=curved.PROFILES, default="line",
                         help="line: across the highlight line (Fig. 19, default); mask: every pixel of the region")
     parser.add_argument("--register", action="store_true", help="shift the photo onto the model's highlight")
-    parser.add_argument("--ior", type=number(what="a refractive index"), default=1.5, help="refractive index of the coating (default 1.5)")
-    parser.add_argument("--noise-target", type=number(0.0, 1.0, lo_open=True, what="a relative noise"), default=0.01, help="plan's noise target (default 0.01)")
-    parser.add_argument("--m-min", type=number(what="a Beckmann m"), default=curved.M_BOUNDS[0], help="search interval low end")
-    parser.add_argument("--m-max", type=number(what="a Beckmann m"), default=curved.M_BOUNDS[1], help="search interval high end")
+    parser.add_argument("--ior", type=number(what="a refractive index"),
+                        default=1.5, help="refractive index of the coating (default 1.5)")
+    parser.add_argument("--noise-target", type=number(0.0, 1.0, lo_open=True, what="a relative noise"),
+                        default=0.01, help="plan's noise target (default 0.01)")
+    parser.add_argument("--m-min", type=number(what="a Beckmann m"),
+                        default=curved.M_BOUNDS[0], help="search interval low end")
+    parser.add_argument("--m-max", type=number(what="a Beckmann m"),
+                        default=curved.M_BOUNDS[1], help="search interval high end")
     parser.add_argument("--calibration", metavar="FILE", help="calibration JSON for R (default: the paper's eq. 13)")
     parser.add_argument("--plot", metavar="DIR", help="write the captured vs fitted profile plot here")
 

@@ -17,14 +17,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("image", metavar="IMAGE", nargs="+",
                         help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present); several: one "
                              "result per image, in order, under 'results'")
-    parser.add_argument("--deg-per-px", type=number(what="the angle of one pixel in degrees"), required=True, metavar="DEG",
+    parser.add_argument("--deg-per-px", type=number(what="the angle of one pixel in degrees"),
+                        required=True, metavar="DEG",
                         help="angle of one pixel at the image centre in degrees (the paper: 0.0246)")
-    parser.add_argument("--distance-mm", type=number(0.0, 1e9, lo_open=True, what="a distance in mm"), default=1160.0, metavar="D",
+    parser.add_argument("--distance-mm", type=number(0.0, 1e9, lo_open=True, what="a distance in mm"),
+                        default=1160.0, metavar="D",
                         help="camera (and co-located light) distance from the sample, mm (default 1160)")
     parser.add_argument("--light-radius-mm", type=number(0.0, 1e9, what="a radius in mm"), default=0.0, metavar="R",
                         help="radius of the light, mm; > 0 turns the light model on (default 0: point light)")
     parser.add_argument("--light-shape", choices=("disk", "sphere"), default="disk", help="shape of the light (default disk)")
-    parser.add_argument("--light-position-mm", type=number(-1e9, 1e9, what="a coordinate in mm"), nargs=3, metavar=("X", "Y", "Z"),
+    parser.add_argument("--light-position-mm", type=number(-1e9, 1e9, what="a coordinate in mm"),
+                        nargs=3, metavar=("X", "Y", "Z"),
                         help="light centre in mm when it is not at the camera (world axes of docs/design.md)")
     parser.add_argument("--no-light-model", action="store_true",
                         help="treat the light as a point even with --light-radius-mm (the bias is reported)")
@@ -44,8 +47,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="intensity channel (default Y, Rec. 709 luminance)")
     parser.add_argument("--peak", type=number(-1e9, 1e9, what="a pixel coordinate"), nargs=2, metavar=("X", "Y"),
                         help="manual peak position in pixels (x = column, y = row from the top)")
-    parser.add_argument("--fit-radius-px", type=number(what="a radius in pixels"), metavar="R", help="radius of the fitted disc (default 5 half widths)")
-    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"), default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
+    parser.add_argument("--fit-radius-px", type=number(what="a radius in pixels"),
+                        metavar="R", help="radius of the fitted disc (default 5 half widths)")
+    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"),
+                        default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
     parser.add_argument("--white-reflectance", type=number(0.0, 1.0, lo_open=True, what="a reflectance"), default=1.0,
                         help="physical mode: reflectance of the white reference (default 1.0)")
     parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12); "

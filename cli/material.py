@@ -14,8 +14,10 @@ HELP = "build a measured Blender material from m, R (through eq. 13) or a librar
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
-    which.add_argument("--m", type=number(what="a Beckmann m"), dest="m", metavar="M", help="Beckmann roughness m (RMS slope)")
-    which.add_argument("--R", type=number(what="a roughness R"), dest="R", metavar="R", help="laser roughness R → m by the calibration")
+    which.add_argument("--m", type=number(what="a Beckmann m"),
+                       dest="m", metavar="M", help="Beckmann roughness m (RMS slope)")
+    which.add_argument("--R", type=number(what="a roughness R"),
+                       dest="R", metavar="R", help="laser roughness R → m by the calibration")
     which.add_argument("--sample", metavar="NAME",
                        help="a sample of --library (default: the paper's presets, e.g. 'sake cup')")
     parser.add_argument("--library", metavar="FILE", help="sample library JSON/CSV for --sample")
@@ -23,7 +25,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="calibration JSON or library for R → m (default: the paper's m = -0.0023 + 0.0831·R)")
     parser.add_argument("--builder", choices=("cook-torrance", "principled"), default="cook-torrance",
                         help="cook-torrance: Beckmann, eq. 14, Cycles (default); principled: GGX-matched, Cycles and EEVEE")
-    parser.add_argument("--ior", type=number(what="a refractive index"), help="refractive index (default: the sample's, else 1.50 for urushi)")
+    parser.add_argument("--ior", type=number(what="a refractive index"),
+                        help="refractive index (default: the sample's, else 1.50 for urushi)")
     parser.add_argument("--spectrum", metavar="CSV", help="diffuse spectral reflectance CSV (wavelength_nm, value)")
     parser.add_argument("--illuminant", default="D65", metavar="NAME|CSV",
                         help="illuminant for --spectrum: D65, A, LED-B1 … (colour-science) or a CSV (default D65)")

@@ -20,7 +20,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON (from `urushi calibrate -o`) or a sample library JSON/CSV "
                              "to calibrate from; default: the paper's m = -0.0023 + 0.0831·R")
-    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"), default=0.95, help="probability of the intervals (0.95)")
+    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"),
+                        default=0.95, help="probability of the intervals (0.95)")
     parser.add_argument("--negative", choices=("clamp", "raise"), default="clamp",
                         help="a prediction below the floor (m 1e-5, R 0): clamp with a warning (default) or fail")
 

@@ -15,7 +15,8 @@ HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("file", metavar="FILE", help="height map; x3p carries its units, other formats need "
                                                      "--height-unit and --pitch-um (XYZ lists: --xy-unit)")
-    parser.add_argument("--pitch-um", nargs="+", type=number(0.0, 1e6, lo_open=True, what="a pitch in um"), metavar=("DX", "DY"),
+    parser.add_argument("--pitch-um", nargs="+", type=number(0.0, 1e6, lo_open=True, what="a pitch in um"),
+                        metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
     parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
@@ -33,11 +34,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(or --region); docs/roughness.md")
     parser.add_argument("--normals", choices=("pca", "gradient", "plane3x3"), default="pca",
                         help="normal estimator (default pca, as MATLAB pcnormals)")
-    parser.add_argument("--k", type=integer(3, 64, what="a neighbour count"), default=6, help="neighbours of the pca estimator, query point included (default 6)")
+    parser.add_argument("--k", type=integer(3, 64, what="a neighbour count"),
+                        default=6, help="neighbours of the pca estimator, query point included (default 6)")
     parser.add_argument("--crop", nargs=4, type=integer(0, 1 << 31, what="grid points"), metavar=("X0", "Y0", "W", "H"),
                         help="region of interest in grid points (column, row, width, height), applied first "
                              "(before detrending)")
-    parser.add_argument("--region", nargs=4, type=integer(0, 1 << 31, what="grid points"), metavar=("X0", "Y0", "W", "H"),
+    parser.add_argument("--region", nargs=4, type=integer(0, 1 << 31, what="grid points"),
+                        metavar=("X0", "Y0", "W", "H"),
                         help="analysis region in grid points of the (cropped) map, applied after detrending: "
                              "R, Sdq, Sq count only its points")
     parser.add_argument("--sdq-differences", metavar="central|forward", default="central",

@@ -27,11 +27,15 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--camera-tilt-deg", type=number(what="an angle in degrees"), metavar="T", help="from +Z towards +X")
     g.add_argument("--light-distance-mm", type=number(what="a distance in mm"), metavar="D")
     g.add_argument("--light-tilt-deg", type=number(what="an angle in degrees"), metavar="T", help="from +Z towards -X")
-    g.add_argument("--light-radius-mm", type=number(what="a radius in mm"), metavar="R", help="sphere light radius, 0 = point light")
+    g.add_argument("--light-radius-mm", type=number(what="a radius in mm"),
+                   metavar="R", help="sphere light radius, 0 = point light")
     intr = g.add_mutually_exclusive_group()
-    intr.add_argument("--deg-per-px", type=number(what="an angle in degrees"), metavar="DEG", help="angle of one pixel at the centre")
-    intr.add_argument("--focal-mm", type=number(0.0, 1e6, lo_open=True, what="a focal length in mm"), metavar="F", help="focal length (with --sensor-mm)")
-    g.add_argument("--sensor-mm", type=number(0.0, 1e6, lo_open=True, what="a sensor width in mm"), metavar="W", help="sensor width for --focal-mm")
+    intr.add_argument("--deg-per-px", type=number(what="an angle in degrees"),
+                      metavar="DEG", help="angle of one pixel at the centre")
+    intr.add_argument("--focal-mm", type=number(0.0, 1e6, lo_open=True, what="a focal length in mm"),
+                      metavar="F", help="focal length (with --sensor-mm)")
+    g.add_argument("--sensor-mm", type=number(0.0, 1e6, lo_open=True, what="a sensor width in mm"),
+                   metavar="W", help="sensor width for --focal-mm")
     g.add_argument("--width", type=integer(what="pixels"), metavar="W", help="image width in pixels")
     g.add_argument("--height", type=integer(what="pixels"), metavar="H", help="image height in pixels")
 
@@ -89,7 +93,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_scene_arguments(parser)
     parser.add_argument("--m", type=number(1e-5, 1.0, what="a Beckmann m"), metavar="M",
                         help="give the object a Cook-Torrance material of Beckmann m (default: none)")
-    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"), default=1.5, help="refractive index of that material (default 1.5)")
+    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"),
+                        default=1.5, help="refractive index of that material (default 1.5)")
     parser.add_argument("--noise-target", type=number(0.0, 1.0, lo_open=True, what="a relative noise"), default=0.01,
                         help="per-pixel noise of the plan's render relative to the peak (default 0.01)")
     parser.add_argument("--capture-out", metavar="JSON", help="also write the capture description as JSON")

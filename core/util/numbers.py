@@ -80,7 +80,8 @@ def number(lo: Optional[float] = None, hi: Optional[float] = None, *, lo_open: b
     return parse
 
 
-def integer(lo: Optional[int] = None, hi: Optional[int] = None, *, what: str = "a whole number") -> Callable[[str], int]:
+def integer(lo: Optional[int] = None, hi: Optional[int] = None, *,
+            what: str = "a whole number") -> Callable[[str], int]:
     """An argparse type: an integer within ``[lo, hi]`` (the bound keeps the work it sizes finite)."""
     bounds = _range_text(lo, hi, False, False)
 
