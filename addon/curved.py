@@ -10,9 +10,9 @@ scene renders):
   when the highlight is narrower than the first resolves) → numpy model for any m
   (:class:`urushi.core.fit.curved.SpecularModel`) → fit → one verification render at the final
   m with the simulation plan.
-* ``interreflection``: the analytic fit, then the indirect light (Glossy Indirect × Glossy
-  Color passes with the plan's bounces) rendered at its m and held fixed while the direct part
-  is refitted, once more if m moved (:mod:`urushi.core.fit.curved.interreflection`).
+* ``interreflection``: the analytic fit, then an all-paths render at its m (the plan's bounces);
+  the render minus the analytic model there is held fixed while the analytic part is refitted,
+  re-rendered at a secant step while m moves (:mod:`urushi.core.fit.curved.interreflection`).
 * ``auto`` (default): ``interreflection`` where the plan found glossy interreflection inside
   the fit region, else ``analytic``.
 * ``render``: one render per search evaluation (specular-only material with the trial m),
@@ -138,18 +138,19 @@ class _Renders:
         return self._timed("lambert", None, self.plan.samples, 1,
                            lambda: render_luminance(self.scene, self.plan, self.obj, _white_material()))
 
-    def indirect(self, m: float, ior: float) -> np.ndarray:
-        """(H, W) luminance of Glossy Indirect × Glossy Color at m with the plan's bounces: the light
-        that reached the camera after more than one reflection."""
+    def all_paths(self, m: float, ior: float) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W) luminance of the specular material at m with the plan's bounces, and of its part that
+        reached the camera after more than one reflection (Glossy Indirect × Glossy Color)."""
         plan = self.plan.with_changes(passes=("combined", "glossy_indirect", "glossy_color"))
 
-        def run() -> np.ndarray:
+        def run() -> tuple[np.ndarray, np.ndarray]:
             render.apply_plan(self.scene, plan)
             with _MaterialSwap(self.obj, specular_material(m, ior)):
                 out = render.render_passes(self.scene, plan.passes)
             # Cycles splits light from colour: the indirect glossy radiance is light x colour (Fresnel).
-            return curved.luminance(out["glossy_indirect"] * out["glossy_color"])
-        return self._timed("indirect", float(m), plan.samples, 1, run)
+            return (curved.luminance(out["combined"]),
+                    curved.luminance(out["glossy_indirect"] * out["glossy_color"]))
+        return self._timed("all paths", float(m), plan.samples, 1, run)
 
     def specular(self, kind: str, m: float, ior: float, existing: Optional[bpy.types.Material] = None) -> np.ndarray:
         def run() -> np.ndarray:
@@ -286,25 +287,27 @@ def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lamb
 def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
                      bounds: tuple[float, float], opts: dict, progress: Optional[ProgressCallback]
                      ) -> tuple[curved.ProfileFit, float, int]:
-    """Analytic direct light + rendered indirect light (``core.fit.curved.interreflection``).
+    """Analytic direct light + a rendered correction (``core.fit.curved.interreflection``).
 
-    Geometry render and analytic fit (m₀, direct only); the indirect light rendered at m₀ and
-    held fixed while the direct part is refitted; once more at the new m when it moved by
-    more than ``INDIRECT_RERENDER`` (the fixed point of "indirect at m ↔ fit" is the full
-    model's optimum, and each round shrinks the distance to it by about the indirect share).
-    2–3 renders besides the geometry. Returns (fit, indirect share in the fitted region, s).
+    Geometry render and analytic fit (m₀, direct only); one all-paths render at m₀ with the
+    plan's bounces; refit ``S_direct(m) + (render(m₀) − S_direct(m₀))``, the correction held
+    fixed; render again while m moved by more than ``INDIRECT_RERENDER``, at the secant step of the
+    fixed-point map (:func:`urushi.core.fit.curved.next_render_m`). 1–3 renders besides the geometry. Returns (fit, indirect share in the fitted region, s).
     """
     fit, spec, s, geom = _analytic(renders, meas, ior, need_lambert, bounds, None, opts, progress)
     lambert = geom.lambert() if need_lambert else None
-    indirect = None
+    total = indirect = None
+    m_render, history = fit.m, []
     for _ in range(curved.INDIRECT_ROUNDS):
-        m_render = fit.m
-        indirect = renders.indirect(m_render, ior)
-        fit = curved.fit_profile(meas, curved.WithIndirect(spec, curved.FixedIndirect(indirect)), lambert=lambert,
-                                 bounds=bounds, xatol=ANALYTIC_XATOL, progress=progress, **opts)
+        total, indirect = renders.all_paths(m_render, ior)
+        correction = curved.FixedCorrection(total - spec(m_render))
+        fit = curved.fit_profile(meas, curved.WithIndirect(spec, correction), lambert=lambert, bounds=bounds,
+                                 xatol=ANALYTIC_XATOL, progress=progress, **opts)
+        history.append((m_render, fit.m))
         if abs(math.log(fit.m / m_render)) <= curved.INDIRECT_RERENDER:
             break
-    return fit, curved.indirect_share(indirect, spec(fit.m)), s
+        m_render = curved.next_render_m(history)
+    return fit, curved.indirect_share(indirect, total - indirect), s
 
 
 def _render_method(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,

@@ -122,12 +122,12 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     print(f"interreflection: m = {auto.m:.5f} ({auto.renders} renders, indirect share {auto.indirect_share:.3f}, "
           f"{auto.seconds:.2f} s); render m = {with_b.m:.5f} ({with_b.renders} renders, {with_b.seconds:.2f} s)")
     assert auto.method == "interreflection" and "glossy reflection" in auto.method_reason
-    assert auto.renders <= 4 and "indirect" in [e.kind for e in auto.render_log]
+    assert auto.renders <= 4 and "all paths" in [e.kind for e in auto.render_log]
     # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
     assert 0.1 < auto.indirect_share < 0.3
-    # Measured −2.9 %: on facets far below a pixel the analytic direct part (s capped at 24) limits it,
-    # not the indirect term (docs/capture.md); the render method remains the reference here.
-    assert err_i < 0.05
+    # Measured −0.85 % (render method −0.4 %, analytic direct only −2.0 %): the rendered correction
+    # absorbs the indirect light and the analytic model's error on facets far below a pixel.
+    assert err_i < 0.01
 
 
 def test_bowl_auto_runs_analytic_when_its_interreflections_miss_the_fit_region(empty_scene) -> None:

@@ -195,3 +195,26 @@ def test_supersample_from_the_highlight_width_meets_its_bias() -> None:
         errors[bias] = abs(fit.m / m_true - 1)
         assert errors[bias] < bias, (s, errors[bias])
     assert errors[1e-3] < errors[1e-2]
+
+
+def test_interreflection_pieces() -> None:
+    """issue 21: auto's choice, the fixed correction and the secant step of the render updates."""
+    assert curved.choose_method("auto", 2, "x: glossy")[0] == "interreflection"
+    assert curved.choose_method("auto", 0, "convex")[0] == "analytic"
+    assert curved.choose_method("render", 2, "x") == ("render", "--method render given")
+    g = shapes.exact_geometry(CAP, "sphere", 0.02, 2, (50, 50, 70, 70))
+    spec = g.specular_model()
+    extra = 0.1 * spec(0.02)
+    model = curved.WithIndirect(spec, curved.FixedCorrection(extra))
+    keep = np.zeros(spec.shape_px, bool)
+    keep[5:10, 5:10] = True
+    assert np.allclose(model(0.021), spec(0.021) + extra)
+    assert np.allclose(model.restrict(keep)(0.021)[keep], model(0.021)[keep])
+    assert curved.indirect_share(extra, spec(0.02)) == pytest.approx(0.1 / 1.1)
+    # A linear fixed-point map fit(m) = m* + 0.7 (m − m*) in ln m: one secant step lands on m*.
+    star = 0.02
+    fmap = lambda m: np.exp(np.log(star) + 0.7 * (np.log(m) - np.log(star)))  # noqa: E731
+    m0 = 0.021
+    m1 = float(fmap(m0))
+    assert curved.next_render_m([(m0, m1)]) == m1
+    assert curved.next_render_m([(m0, m1), (m1, float(fmap(m1)))]) == pytest.approx(star, rel=1e-9)

@@ -1,21 +1,25 @@
-"""The interreflection-aware analytic model (issue 21): direct light in numpy, the rest from renders.
+"""The interreflection-aware analytic model (issue 21): the analytic model plus a rendered correction.
 
 On a concave object (a cup, a bowl, grooves) light reaches the camera after two or more
 glossy reflections; the analytic :class:`~.specular.SpecularModel` is direct light only and
-biases m there (+1.9 % on the demo's sake cup, +2.8 … +5.4 % on sub-pixel V-grooves). The
-photo is modelled as ``A · (S_direct(m) + S_indirect(m)) + B · L + C`` with
+biases m there. The photo is modelled as ``A · (S_direct(m) + Δ) + B · L + C`` with
 
-* ``S_direct`` the analytic model (exact, any m, ~1 ms per evaluation), and
-* ``S_indirect`` Cycles' Glossy Indirect × Glossy Color passes of the specular material
-  rendered with the plan's bounces (equal to an all-paths minus a direct-only render, to
-  1e-7 of the peak on the V-grooved plate), at the analytic m and held fixed while the direct
-  part is refitted (:class:`FixedIndirect`), re-rendered at the new m while m moves by more than
-  :data:`INDIRECT_RERENDER`. The alternative tried first, linear in ln m between renders at
-  two m (:class:`LinearizedIndirect`), amplifies the renders' Monte-Carlo noise by 1/Δln m
-  (10× at ±10 %) and moved m by −4.7 … −11.6 % on the V-grooved plate; held fixed, the noise
-  enters once, and the fixed point of "indirect at m ↔ fit" is the full model's optimum.
+* ``S_direct`` the analytic model (any m, ~1 ms per evaluation), and
+* ``Δ = R(m_r) − S_direct(m_r)``: a Cycles render R of the specular material with the plan's
+  bounces at a recent m_r minus the analytic model there, held fixed (:class:`FixedCorrection`).
+  Δ is the indirect light *and* whatever the analytic direct model misses (facets far below a
+  pixel); at m = m_r the model equals the render. m_r is updated by a secant step on the
+  fixed-point map m_r ↦ fitted m (:func:`next_render_m`) until m moves < 0.3 %.
 
-The caller (``addon.curved``) renders, this module only combines: everything here is numpy.
+Alternatives tried on the V-grooved plate (0.5 mm pitch, 40² px at 0.12°/px, all-paths photo of
+m = 0.02; ``tests/bpy/test_curved_fit.py``): the indirect light alone (Glossy Indirect × Glossy
+Color, equal to an all-paths minus a direct-only render to 1e-7) held fixed gave −2.9 %, no
+better than direct only (−2.0 %), because the analytic direct part of sub-pixel facets is off by
+up to 14 % RMS at s = 4; linear in ln m between renders at two m it gave −4.7 … −11.6 % (the
+difference of two 64-spp renders over Δln m = 0.1 amplifies their noise 10×). The correction
+gives −0.85 % (render method −0.4 %) with 4 renders.
+
+The caller (``addon.curved``) renders; this module only combines: everything here is numpy.
 """
 
 from __future__ import annotations
@@ -26,19 +30,15 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ...util.errors import UrushiInputError
-
-#: Step in ln m between the two renders of :class:`LinearizedIndirect` (the alternative).
-INDIRECT_STEP = 0.10
-#: Re-render the indirect light when the refit moved m by more than this in ln m (0.3 %);
-#: at most INDIRECT_ROUNDS renders of it.
+#: Render again when the refit moved m by more than this in ln m (0.3 %); at most
+#: INDIRECT_ROUNDS all-paths renders.
 INDIRECT_RERENDER = 3e-3
-INDIRECT_ROUNDS = 2
+INDIRECT_ROUNDS = 3
 
 
 @dataclass(frozen=True)
-class FixedIndirect:
-    """``S_indirect(m) ≈ I(m_render)``: the rendered indirect image, independent of m."""
+class FixedCorrection:
+    """A rendered image added to the analytic model, independent of m (``R(m_r) − S_direct(m_r)``)."""
 
     image: np.ndarray
 
@@ -47,40 +47,8 @@ class FixedIndirect:
 
 
 @dataclass(frozen=True)
-class LinearizedIndirect:
-    """``S_indirect(m) ≈ I₀ + (ln m − ln m₀) · ∂I/∂ln m`` from renders at two m.
-
-    Examples
-    --------
-    >>> lin = LinearizedIndirect.from_renders([(0.02, np.ones((2, 2))), (0.022, 3 * np.ones((2, 2)))])
-    >>> float(lin(0.021)[0, 0]) > 1.0
-    True
-    """
-
-    m0: float
-    image0: np.ndarray
-    slope: np.ndarray
-
-    @classmethod
-    def from_renders(cls, renders: list[tuple[float, np.ndarray]], near: Optional[float] = None) -> "LinearizedIndirect":
-        """The line through the two renders nearest ``near`` in ln m (the first two without it)."""
-        if len(renders) < 2:
-            raise UrushiInputError("the indirect term needs renders at two different m")
-        pts = sorted(renders, key=lambda r: abs(math.log(r[0] / near))) if near else list(renders)
-        (ma, ia), (mb, ib) = pts[:2]
-        du = math.log(mb / ma)
-        if du == 0.0:
-            raise UrushiInputError("the indirect term needs renders at two different m")
-        ia, ib = np.asarray(ia, dtype=np.float64), np.asarray(ib, dtype=np.float64)
-        return cls(m0=float(ma), image0=ia, slope=(ib - ia) / du)
-
-    def __call__(self, m: float) -> np.ndarray:
-        return self.image0 + (math.log(m) - math.log(self.m0)) * self.slope
-
-
-@dataclass(frozen=True)
 class WithIndirect:
-    """``m ↦ S_direct(m) + S_indirect(m)``; restricts like a :class:`~.specular.SpecularModel`."""
+    """``m ↦ S_direct(m) + correction(m)``; restricts like a :class:`~.specular.SpecularModel`."""
 
     direct: Any                     # SpecularModel (or a restricted one)
     indirect: LinearizedIndirect
@@ -90,6 +58,28 @@ class WithIndirect:
 
     def __call__(self, m: float) -> np.ndarray:
         return self.direct(m) + self.indirect(m)
+
+
+def next_render_m(history: list[tuple[float, float]]) -> float:
+    """Where to render next: ``(m rendered, m fitted)`` pairs of the fixed-point map m ↦ fit(m).
+
+    One pair: the fitted m (plain iteration). Two or more: the secant root of fit(m) − m on
+    ln m through the last two (the map contracts by about the indirect share, so plain
+    iteration crawls; the secant step lands near the fixed point at once).
+
+    Examples
+    --------
+    >>> round(next_render_m([(0.0196, 0.0192), (0.0192, 0.0194)]), 5)
+    0.01933
+    """
+    (ma, fa), (mb, fb) = history[-2:] if len(history) >= 2 else (history[-1], history[-1])
+    if len(history) < 2:
+        return fb
+    ua, ub = math.log(ma), math.log(mb)
+    ha, hb = math.log(fa) - ua, math.log(fb) - ub
+    if hb == ha:
+        return fb
+    return math.exp(ub - hb * (ub - ua) / (hb - ha))
 
 
 def indirect_share(indirect: np.ndarray, direct: np.ndarray, mask: Optional[np.ndarray] = None) -> float:
