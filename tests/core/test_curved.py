@@ -218,3 +218,20 @@ def test_interreflection_pieces() -> None:
     m1 = float(fmap(m0))
     assert curved.next_render_m([(m0, m1)]) == m1
     assert curved.next_render_m([(m0, m1), (m1, float(fmap(m1)))]) == pytest.approx(star, rel=1e-9)
+
+
+def test_bracket_from_a_close_start_takes_four_evaluations_else_falls_back() -> None:
+    """issue 17: the render method's search from the analytic m."""
+    import math
+
+    calls = []
+
+    def objective(m):
+        calls.append(m)
+        return (math.log(m / 0.0203)) ** 2 + 0.3 * (math.log(m / 0.0203)) ** 3
+
+    m, why = curved.bracket_log_m(objective, 0.02, curved.M_BOUNDS)
+    assert why is None and len(calls) == 4 and m == pytest.approx(0.0203, rel=2e-3)
+    calls.clear()
+    m, why = curved.bracket_log_m(objective, 0.01, curved.M_BOUNDS)   # 70 % off: the bracket cannot hold
+    assert "steps of 4 %" in why and len(calls) > 4 and m == pytest.approx(0.0203, rel=5e-3)
