@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.optimize import brentq
 
 from urushi.core.optics import ggx_match
 from urushi.core.optics.microfacet import beckmann_ndf, ggx_ndf
@@ -33,17 +34,29 @@ def test_the_chosen_k_is_the_least_squares_minimum():
     assert cost(k) < cost(k * 1.01) and cost(k) < cost(k * 0.99)
 
 
+def half_maximum_tan(ndf, m: float) -> float:
+    """tan θ where ``ndf(tan²θ)`` falls to half its peak (brentq on the log, in [0, 10 m])."""
+    peak = float(ndf(np.zeros(1))[0])
+    return brentq(lambda t: math.log(float(ndf(np.array([t * t]))[0]) / peak) + math.log(2.0), 0.0, 10 * m,
+                  xtol=1e-16, rtol=1e-14)
+
+
 def test_other_criteria():
     m = 0.01
     assert ggx_match.ggx_k(m, "fwhm") == pytest.approx(math.sqrt(math.log(2) / (math.sqrt(2) - 1)))
     assert ggx_match.ggx_k(m, "curvature") == pytest.approx(math.sqrt(2))
     assert ggx_match.ggx_k(m, "absolute") == pytest.approx(0.961, abs=2e-3)
     assert ggx_match.ggx_k(m, "free-amplitude") == pytest.approx(1.1615, abs=2e-3)
-    # Equal FWHM, checked on the NDFs themselves (small-angle limit).
-    k = ggx_match.ggx_k(1e-4, "fwhm")
-    t_b = 1e-4 * math.sqrt(math.log(2))
-    t_g = k * 1e-4 * math.sqrt(math.sqrt(2) - 1)
-    assert t_b == pytest.approx(t_g, rel=1e-9)
+    # Equal FWHM, checked on the NDFs themselves: solve D(t) = D(0)/2 for each.
+    for m_small in (1e-4, 1e-3):
+        k = ggx_match.ggx_k(m_small, "fwhm")
+        t_b = half_maximum_tan(lambda t2: beckmann_ndf(t2, m_small), m_small)
+        t_g = half_maximum_tan(lambda t2: ggx_ndf(t2, k * m_small), m_small)
+        assert t_g == pytest.approx(t_b, rel=5 * m_small ** 2)  # small-angle limit: equal to O(m²)
+        assert t_b == pytest.approx(m_small * math.sqrt(math.log(2)), rel=2 * m_small ** 2)
+    # a wrong k gives a different half width (the check can fail)
+    t_wrong = half_maximum_tan(lambda t2: ggx_ndf(t2, 1.2 * 1e-4), 1e-4)
+    assert abs(t_wrong / half_maximum_tan(lambda t2: beckmann_ndf(t2, 1e-4), 1e-4) - 1) > 0.05
     # The default criterion has the smallest shape residual of all.
     residuals = {c: ggx_match.ggx_alpha_for_beckmann(m, c)[1] for c in ggx_match.CRITERIA}
     assert min(residuals, key=residuals.get) == "peak-normalised"
