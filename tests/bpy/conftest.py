@@ -4,7 +4,10 @@ from __future__ import annotations
 
 import pytest
 
-bpy = pytest.importorskip("bpy", reason="tests/bpy needs Blender's bpy module: run them with `make test` (.venv / .venv-42)")
+try:  # a required dependency: missing bpy is a broken setup, never a skip
+    import bpy
+except ImportError as exc:
+    raise ImportError("tests/bpy needs Blender's bpy module: run them with `make test` (.venv / .venv-42)") from exc
 
 
 @pytest.fixture()

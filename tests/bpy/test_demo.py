@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 
 def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_path: Path) -> None:
@@ -18,9 +18,16 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     b = run.blender
     cup = b["cup"]
     # 128² px photo rendered with every light path at the true m; the analytic fit has direct
-    # light only and sees a highlight a few pixels wide: measured 0.0201 vs 0.0190 (+6 %).
-    assert abs(cup["m_fit"] / cup["m_true"] - 1) < 0.12, cup
-    assert cup["R_from_recovered"] == pytest.approx(0.256, rel=0.15)
+    # light only (interreflection inside the cup is a model error) and sees a highlight a few
+    # pixels wide: measured 0.02001 vs 0.01897, +5.5 % on bpy 5.2 and 4.2 alike. The window
+    # holds that known bias and nothing else: an unbiased, low or worse fit is a change to explain.
+    assert 0.03 < cup["m_fit"] / cup["m_true"] - 1 < 0.08, cup
+    assert cup["m_stderr"] < 0.1 * cup["m_fit"]
+    # R through eq. 13 inverted, with the demo's own calibration and with the paper's (exactly)
+    assert cup["R_from_recovered"] == pytest.approx((cup["m_fit"] - run.calibration.c0) / run.calibration.c1, rel=1e-9)
+    assert cup["R_from_paper"] == pytest.approx((cup["m_fit"] + 0.0023) / 0.0831, rel=1e-9)
+    # the paper's line maps m_true back to R_true, so the +5.5 % of m shows as +5 % of R there
+    assert 0.03 < cup["R_from_paper"] / cup["R_true"] - 1 < 0.08, cup
     assert [row["material"] for row in b["materials"]] == [f"Urushi {s.sample.name}" for s in run.samples]
     for row, s in zip(b["materials"], run.samples):
         assert row["m"] == pytest.approx(s.fit.m, rel=1e-9)

@@ -7,7 +7,7 @@ import json
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.core.synthetic.highlight import flat_highlight  # noqa: E402
 

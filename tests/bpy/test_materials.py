@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import materials, node_compat, render, scenes  # noqa: E402
+from urushi.core import fit  # noqa: E402
 from urushi.core.optics import ggx_match  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
 from urushi.core.optics.microfacet import f0_from_ior  # noqa: E402
@@ -187,9 +188,6 @@ def test_mirror_cutoff_warning_matches_the_render(empty_scene):
 
 
 def test_fit_flat_recovers_m_from_the_cook_torrance_render(empty_scene):
-    fit = pytest.importorskip("urushi.core.fit", reason="core.fit (fit_flat, another issue) is not in the tree yet")
-    if not hasattr(fit, "fit_flat"):
-        pytest.skip("core.fit.fit_flat (another issue) is not written yet: cannot check m recovery")
     mat = materials.build_material("CT", M, ior=IOR, base_color=(0, 0, 0))
     img = _render(mat)
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)

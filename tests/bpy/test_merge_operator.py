@@ -7,7 +7,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.core import hdr  # noqa: E402
 from urushi.core.synthetic import raw_bracket as rb  # noqa: E402

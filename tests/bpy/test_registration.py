@@ -28,8 +28,22 @@ def test_register_unregister_register_leaves_no_leftovers(empty_scene) -> None:
     assert set(dir(bpy.types)) == before
 
 
-def test_doctor_operator_reports_all_dependencies(registered) -> None:
+def test_doctor_operator_reports_all_dependencies(registered, capfd) -> None:
+    import numpy
+    import scipy
+
+    from urushi.core.util.environment import DEPENDENCIES
+
+    capfd.readouterr()
     assert bpy.ops.urushi.doctor() == {'FINISHED'}
+    # Background Blender prints operator reports as "Info: …": one line per dependency with
+    # the version that is actually imported, then the verdict.
+    lines = [line for line in capfd.readouterr().out.splitlines() if line.startswith("Info: ")]
+    names = [line.split()[1] for line in lines[:-1]]
+    assert names == [name for name, _ in DEPENDENCIES]
+    assert f"Info: numpy {numpy.__version__}" in lines and f"Info: scipy {scipy.__version__}" in lines
+    assert not any(line.endswith(" missing") for line in lines)
+    assert lines[-1] == "Info: All dependencies importable"
 
 
 def test_cli_command_is_registered_with_blender(registered) -> None:

@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import render, scenes  # noqa: E402
 from urushi.core.capture import description as capture, simulation_plan as sp  # noqa: E402

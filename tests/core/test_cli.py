@@ -34,14 +34,26 @@ def test_doctor_lists_every_dependency() -> None:
     assert payload["python"]["version"] == ".".join(map(str, sys.version_info[:3]))
 
 
-@pytest.mark.parametrize("argv", [["no-such-command"], ["version", "--no-such-option"], []])
+@pytest.mark.parametrize("argv", [["no-such-command"], ["version", "--no-such-option"]])
 def test_usage_errors_exit_2_with_one_line(argv: list[str]) -> None:
     done = urushi(*argv)
     assert done.returncode == 2
     lines = [line for line in done.stderr.splitlines() if line.strip()]
-    if argv:
-        assert len(lines) == 1 and lines[0].startswith("urushi: error: "), done.stderr
-        assert "Traceback" not in done.stderr
+    assert len(lines) == 1 and lines[0].startswith("urushi: error: "), done.stderr
+    assert "Traceback" not in done.stderr
+    assert done.stdout == ""
+
+
+def test_no_command_prints_the_usage_and_exits_2() -> None:
+    from urushi.cli import COMMANDS
+
+    done = urushi()
+    assert done.returncode == 2
+    assert done.stderr == ""
+    assert done.stdout.startswith("usage: urushi ")
+    listed = [line.split()[0] for line in done.stdout.split("positional arguments:")[1].split("options:")[0]
+              .splitlines()[2:] if line.startswith("    ") and not line.startswith("     ")]
+    assert listed == list(COMMANDS)
 
 
 def test_help_goes_to_stdout() -> None:

@@ -87,7 +87,15 @@ def test_result_dataclass_plot_and_calibration(tmp_path) -> None:
     assert withcal.R_interval[0] < withcal.R < withcal.R_interval[1]
     out = tmp_path / "profile.png"
     curved.plot_profiles(res, out)
-    assert out.stat().st_size > 5000
+    import matplotlib.image
+
+    png = matplotlib.image.imread(out)[..., :3]
+    assert png.shape == (572, 704, 3)  # 6.4 × 5.2 in at 110 dpi
+    r, g, b = png[..., 0], png[..., 1], png[..., 2]
+    # each series is drawn: the red fit line, the black photo points, the blue residuals
+    assert np.count_nonzero((r > 0.8) & (g < 0.2) & (b < 0.2)) > 200
+    assert np.count_nonzero(png.max(axis=-1) < 0.1) > 200
+    assert np.count_nonzero((b > 0.8) & (r < 0.2) & (g < 0.2)) > 50
 
 
 def test_geometry_from_passes_recovers_visibility() -> None:

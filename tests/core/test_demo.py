@@ -13,19 +13,33 @@ import pytest
 
 
 @pytest.fixture(scope="module")
-def demo_out(tmp_path_factory) -> tuple[Path, dict]:
+def demo_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
     out = tmp_path_factory.mktemp("demo")
     done = subprocess.run([sys.executable, "-m", "urushi", "demo", "--out", str(out), "--quick", "--no-blender",
                            "--json"], capture_output=True, text=True, cwd=str(out), timeout=120)
     assert done.returncode == 0, done.stderr[-3000:]
+    return out, done
+
+
+@pytest.fixture(scope="module")
+def demo_out(demo_run) -> tuple[Path, dict]:
+    out, done = demo_run
     return out, json.loads(done.stdout)
 
 
-def test_progress_names_every_step_with_times(demo_out) -> None:
+def test_progress_names_every_step_with_times(demo_out, demo_run) -> None:
     out, result = demo_out
+    stderr = demo_run[1].stderr
     assert set(result["step_seconds"]) == {"laser height maps → R", "RAW brackets → HDR → m", "R–m calibration",
                                            "Blender: materials, sake cup fit-curved, renders", "report"}
-    assert all(v >= 0 for v in result["step_seconds"].values())
+    # The durations are the ones the progress lines reported ("step k/5 NAME: done in X s"),
+    # in order, and together no longer than the elapsed time of the last progress line.
+    done = re.findall(r"step (\d)/5 (.+?): done in ([\d.]+) s .*\(([\d.]+) s\)$", stderr, flags=re.M)
+    assert [int(k) for k, *_ in done] == [1, 2, 3, 4, 5]
+    assert [name for _, name, *_ in done] == list(result["step_seconds"])
+    for _, name, shown, _ in done:
+        assert float(shown) == pytest.approx(result["step_seconds"][name], abs=0.051), name
+    assert sum(result["step_seconds"].values()) <= float(done[-1][3]) + 0.05
 
 
 def test_recovered_values_match_the_truth(demo_out) -> None:

@@ -129,8 +129,34 @@ def test_xml_is_parsed_only_where_doctype_is_refused() -> None:
                 if any(m.startswith(("xml.", "lxml", "defusedxml")) or m == "xml" for m in mods):
                     parsers.add(rel)
     assert parsers <= XML_PARSERS, f"new XML parsers must refuse DOCTYPE/entities first: {parsers - XML_PARSERS}"
-    source = (REPO / "core/heightmap/x3p.py").read_text(encoding="utf-8")
-    assert "<!doctype" in source and "<!entity" in source  # the refusal (tested on a hostile file in the corpus)
+
+
+
+#: main.xml declaring a DOCTYPE or entities (internal, external, nested expansion): x3p never needs one.
+HOSTILE_MAIN_XML = {
+    "internal entity": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e "x">]><r>&e;</r>',
+    "external entity": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/passwd">]><r>&e;</r>',
+    "entity expansion": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">'
+                        b']><r>&b;&b;&b;</r>',
+    "DOCTYPE in upper and lower case": b'<?xml version="1.0"?><!doctype r [<!Entity e "x">]><r>&e;</r>',
+}
+
+
+@pytest.mark.parametrize("case", sorted(HOSTILE_MAIN_XML))
+def test_every_xml_parser_refuses_doctype_and_entities(tmp_path, case) -> None:
+    # Behaviour, not a substring of the source: the one XML parser (XML_PARSERS) is given each
+    # hostile main.xml inside an otherwise plain x3p archive and must refuse it by name.
+    import zipfile
+
+    from urushi.core.heightmap import x3p
+    from urushi.core.util.errors import UrushiInputError
+
+    assert XML_PARSERS == {"core/heightmap/x3p.py"}  # a new parser needs its own case here
+    path = tmp_path / "hostile.x3p"
+    with zipfile.ZipFile(path, "w") as zf:
+        zf.writestr("main.xml", HOSTILE_MAIN_XML[case])
+    with pytest.raises(UrushiInputError, match="DOCTYPE"):
+        x3p.read(path)
 
 
 def test_manifest_asks_for_file_access_only() -> None:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-colour = pytest.importorskip("colour")
+import colour  # a required dependency (pyproject): missing it must fail, not skip
 
 from urushi.core.optics import spectra  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
