@@ -8,7 +8,7 @@ ENV_DEPS := requirements/pins.txt pyproject.toml tools/make_venv.sh
 # pytest exits 5 when it collected nothing: that is broken setup, never success.
 PYTEST = run_pytest() { "$$@" || { rc=$$?; [ $$rc -eq 5 ] && echo "urushi: no tests were collected: the test setup is broken" >&2; return $$rc; }; }; run_pytest
 
-.PHONY: all env test test-core test-bpy test-42 test-blender demo bench extension clean
+.PHONY: all env test test-core test-bpy test-42 test-blender demo bench mutate extension clean
 
 all: test
 
@@ -43,6 +43,12 @@ demo: $(VENV)/.urushi-ready
 ## bench: accuracy-versus-time benchmarks into docs/benchmarks.md
 bench: $(VENV)/.urushi-ready
 	$(PY) benchmarks/run.py
+
+## mutate: mutation testing of the core numerics (cosmic-ray), within MUTATE_BUDGET seconds
+##         (default 1800; MUTATE_MODULES="microfacet regression" picks modules); scores in docs/testing.md
+MUTATE_BUDGET ?= 1800
+mutate: $(VENV)/.urushi-ready
+	$(PY) tools/mutate/run.py --budget-s $(MUTATE_BUDGET) $(if $(MUTATE_MODULES),--modules $(MUTATE_MODULES))
 
 ## extension: per-platform extension zips in dist/
 extension: $(VENV)/.urushi-ready
