@@ -82,7 +82,7 @@ def _check_m(m: float) -> float:
     m = float(m)
     if not (math.isfinite(m) and M_RANGE[0] <= m <= M_RANGE[1]):
         raise UrushiInputError(f"Beckmann m = {m:g} is outside {M_RANGE[0]:g}…{M_RANGE[1]:g}; "
-                               "check the value (m is the RMS slope, e.g. 0.0193 for the sake cup)")
+                               "check the value (m is the RMS slope, e.g. 0.019 for the paper's sake cup)")
     return m
 
 

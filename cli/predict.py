@@ -36,7 +36,7 @@ def _check_inputs(args: argparse.Namespace) -> None:
                                "(eq. 7) and at most 1; give R as a fraction (0.0554, not 5.54 % or degrees)")
     if args.m is not None and args.m > 0 and not M_RANGE[0] <= args.m <= M_RANGE[1]:
         raise UrushiInputError(f"m = {args.m:g} is outside the valid Beckmann range {M_RANGE[0]:g} … {M_RANGE[1]:g}; "
-                               "m is the RMS slope of the microfacets (e.g. 0.0193 for the sake cup)")
+                               "m is the RMS slope of the microfacets (e.g. 0.019 for the paper's sake cup)")
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import curved as fit, render, scenes  # noqa: E402
 from urushi.core.capture import description as capture, simulation_plan as sp
@@ -49,7 +47,9 @@ def test_both_methods_recover_m_within_3_percent(empty_scene, shape) -> None:
     assert a.verify_rmse_rel < 0.02
     # m = 0.02 spans a few pixels here (ρ ≈ 0.55): the first 4×4-sample geometry suffices.
     assert a.supersample == 4 and r.supersample == 0
-    assert a.seconds < r.seconds
+    # The analytic method is faster because it renders less (its speed-up is timed in
+    # benchmarks/bench_curved.py, not asserted here: a shared machine makes wall clocks flaky).
+    assert a.renders < r.renders
     print(f"\n{shape}: analytic m={a.m:.5f} in {a.seconds:.2f} s ({a.renders} renders), "
           f"render m={r.m:.5f} in {r.seconds:.2f} s ({r.renders} renders): ratio {r.seconds / a.seconds:.1f}x")
 
@@ -63,21 +63,22 @@ def test_plan_render_agrees_with_all_effects_and_is_faster(empty_scene) -> None:
     plan = sp.make_plan(CAP, mesh, variance=sp.single_sample_variance(meas.image, CAP), peak=meas.peak,
                         border_px=meas.border_px, noise_target=0.01)
     reference = sp.all_effects_plan(CAP, plan.samples)
-    times = {}
     images = {}
     for name, p in (("plan", plan), ("all", reference)):
         render.apply_plan(empty_scene, p)
-        started = time.perf_counter()
         with fit._MaterialSwap(built.object, mat):
             images[name] = curved.luminance(render.render_passes(empty_scene)["combined"])
-        times[name] = time.perf_counter() - started
     x0, y0, x1, y1 = plan.border_px
     diff = images["plan"] - images["all"][y0:y1, x0:x1]
     rms = float(np.sqrt(np.mean(diff ** 2))) / float(images["all"].max())
     assert rms <= plan.noise_target, rms
-    assert times["plan"] < times["all"]
-    print(f"\nplan vs all effects: rms {100 * rms:.3f} % of the peak (target {100 * plan.noise_target:g} %), "
-          f"{times['all'] / times['plan']:.1f}x faster ({plan.samples} spp, border {plan.border_px})")
+    # Faster by doing less (the time itself is in benchmarks/, not asserted on a shared machine):
+    # fewer pixels × samples, and no more bounces of any kind than the reference.
+    assert images["plan"].size * plan.samples < images["all"].size * reference.samples
+    assert images["plan"].shape == (y1 - y0, x1 - x0)
+    for bounces in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces"):
+        assert getattr(plan, bounces) <= getattr(reference, bounces)
+    assert plan.max_bounces < reference.max_bounces
 
 
 def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
