@@ -193,7 +193,9 @@ def test_fit_flat_recovers_m_from_the_cook_torrance_render(empty_scene):
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)
     result = fit.fit_flat(rgba, DPP, distance_m=D)
     print(f"fit_flat on the Cook–Torrance render: m = {result.m:.6g} (truth {M})")
-    assert result.m == pytest.approx(M, rel=0.02)
+    # measured +0.034 % (5.2.3) and +0.037 % (4.2.23); Cycles is seeded, so 0.2 % leaves room for
+    # other Cycles builds while a 1 % error of the fit or the material would fail
+    assert result.m == pytest.approx(M, rel=2e-3)
 
 
 def test_eevee_renders_the_principled_builder(empty_scene):
