@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import functools
 import importlib.util
+import math
 from pathlib import Path
 
 import pytest
@@ -74,7 +75,7 @@ def test_footprint_off_is_biased_by_the_box_variance():
     # lobe: m high by ≈ 1/(24 σ²) = +0.68 % at m = 0.0015 (σ = 2.47 px).
     m = 0.0015
     off = fit.fit_flat(image(m), DEG, footprint=False, compare=False)
-    sigma_px = m / 2 ** 0.5 / (DEG * 3.141592653589793 / 180)
+    sigma_px = m / math.sqrt(2.0) / math.radians(DEG)
     assert off.m / m - 1 == pytest.approx(1 / (24 * sigma_px ** 2), rel=0.15)
 
 
