@@ -86,7 +86,8 @@ def sample_work(db_path: Path, max_mutants: int, seed: int) -> int:
 def run_module(name: str, budget_s: float, max_mutants: int, seed: int, timeout_s: float) -> dict:
     files, tests = MODULES[name]
     env = dict(os.environ)
-    with tempfile.TemporaryDirectory(prefix=f"urushi-mutate-{name}-") as tmp:
+    # ignore_cleanup_errors: a test run stopped at the budget may still be writing its caches
+    with tempfile.TemporaryDirectory(prefix=f"urushi-mutate-{name}-", ignore_cleanup_errors=True) as tmp:
         pkg = scratch_copy(Path(tmp))
         env["PYTHONPATH"] = tmp  # the scratch copy's `urushi` comes before the editable install
         env["MPLBACKEND"] = "Agg"
@@ -100,9 +101,13 @@ def run_module(name: str, budget_s: float, max_mutants: int, seed: int, timeout_
                                 stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
         try:
             proc.wait(timeout=budget_s)
-        except subprocess.TimeoutExpired:  # the budget is spent: stop, report what ran
+        except subprocess.TimeoutExpired:  # the budget is spent: stop the session's group, report what ran
             os.killpg(proc.pid, signal.SIGTERM)
-            proc.wait()
+            try:
+                proc.wait(timeout=30)
+            except subprocess.TimeoutExpired:
+                os.killpg(proc.pid, signal.SIGKILL)
+                proc.wait()
         elapsed = time.monotonic() - started
         return summarize(name, db, total, elapsed)
 
