@@ -1,0 +1,52 @@
+"""Cook–Torrance BRDF of core/optics/microfacet.py against the renderer for tests (issue 23).
+
+``tests/truth/render.py`` has its own Beckmann (eq. 10), exact Fresnel and Smith Λ; the BRDF
+is D F G2 / (4 cos θ_l cos θ_v) with D = eq. 10 / π. Also the horizon: a light or a viewer
+below the surface reflects nothing (a surviving mutant of `make mutate` let a viewer below
+the horizon through).
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from urushi.core.optics.microfacet import cook_torrance_specular
+
+_spec = importlib.util.spec_from_file_location("urushi_truth_render", Path(__file__).parents[1] / "truth" / "render.py")
+truth = importlib.util.module_from_spec(_spec)
+_spec.loader.exec_module(truth)
+
+
+def direction(theta_deg: float, phi_deg: float) -> np.ndarray:
+    t, p = math.radians(theta_deg), math.radians(phi_deg)
+    return np.array([math.sin(t) * math.cos(p), math.sin(t) * math.sin(p), math.cos(t)])
+
+
+@pytest.mark.parametrize("m", [0.003, 0.02, 0.3])
+@pytest.mark.parametrize("theta_l,theta_v,phi", [(0.0, 0.1, 0.0), (15.0, 15.2, 180.0), (40.0, 35.0, 170.0),
+                                                 (70.0, 60.0, 200.0)])
+def test_cook_torrance_equals_the_independent_formula(m, theta_l, theta_v, phi):
+    n = np.array([0.0, 0.0, 1.0])
+    l, v = direction(theta_l, 0.0), direction(theta_v, phi)
+    h = l + v
+    tan2 = lambda d: (d[0] ** 2 + d[1] ** 2) / d[2] ** 2  # noqa: E731
+    d = truth.beckmann_eq10(np.array(tan2(h)), m) / math.pi
+    f = truth.fresnel_unpolarized(np.array(l @ h / np.linalg.norm(h)), 1.5)
+    g2 = 1.0 / (1.0 + truth.smith_lambda_beckmann(np.array(tan2(l)), m) + truth.smith_lambda_beckmann(np.array(tan2(v)), m))
+    want = float(d * f * g2 / (4.0 * l[2] * v[2]))
+    got = float(cook_torrance_specular(n, l, v, m, ior=1.5))
+    assert got == pytest.approx(want, rel=1e-10, abs=1e-300)
+
+
+@pytest.mark.parametrize("below", ["light", "viewer", "both"])
+def test_nothing_is_reflected_from_below_the_horizon(below):
+    n = np.array([0.0, 0.0, 1.0])
+    up, down = direction(20.0, 0.0), direction(100.0, 180.0)  # 10° below the horizon
+    l = down if below in ("light", "both") else up
+    v = down if below in ("viewer", "both") else direction(25.0, 180.0)
+    assert float(cook_torrance_specular(n, l, v, 0.3, ior=1.5)) == 0.0
