@@ -15,6 +15,7 @@ import importlib.util
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from urushi.core import fit
@@ -87,3 +88,17 @@ def test_physical_amplitude_gives_f0_and_ior(m):
     assert rel(res.m, m) < 8e-4, res.m / m - 1
     assert res.implied_f0 == pytest.approx(0.04, rel=1e-3)
     assert res.implied_ior == pytest.approx(1.5, rel=5e-4)
+
+
+@pytest.mark.parametrize("m", [0.00287, 0.011236])
+def test_phong_and_gaussian_fits_match_beckmann_near_the_peak(m):
+    # θ = 2φ: Phong cos^n θ and Gaussian exp(−p θ²) equal eq. 10 to O(m²) near the peak when
+    # n = 1/(2m²), p = 1/(4m²); so on a Beckmann image their parameters follow from m and their
+    # relative standard errors are twice m's (the same width, parameter ∝ m⁻²).
+    img = image(m)
+    noisy = img + np.random.default_rng(3).normal(0.0, 0.003 * img.max(), img.shape)
+    beck = fit.fit_flat(noisy, DEG, compare=False)
+    for model, scale in (("phong", 2.0), ("gaussian", 4.0)):
+        res = fit.fit_flat(noisy, DEG, model=model, compare=False)
+        assert res.m * scale * m * m == pytest.approx(1.0, abs=3e-3), model
+        assert (res.m_stderr / res.m) / (beck.m_stderr / beck.m) == pytest.approx(2.0, rel=0.02), model
