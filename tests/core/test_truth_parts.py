@@ -84,3 +84,27 @@ def test_light_samples_span_a_disc_of_the_stated_radius(shape):
 def test_point_light_is_one_point_at_the_centre():
     pts, w = light_samples((0.1, 0.0, 1.0), 0.0, 4, 8)
     assert pts.tolist() == [[0.1, 0.0, 1.0]] and w.tolist() == [1.0]
+
+
+@pytest.mark.parametrize("normal", [(0.0, 0.0, 1.0), (0.02, 0.0, 1.0), (0.0, 0.02, 1.0), (-0.01, 0.015, 1.0)])
+def test_flat_tan2_about_a_tilted_normal_from_an_independent_pinhole(normal):
+    from urushi.core.capture.geometry import flat_tan2
+
+    w, h, deg, d = 9, 7, 0.5, 1.16
+    f = 1.0 / math.tan(math.radians(deg))
+    ys, xs = np.mgrid[0:h, 0:w].astype(np.float64)
+    p = np.stack([(xs - (w - 1) / 2) * d / f, ((h - 1) / 2 - ys) * d / f, np.zeros_like(xs)], axis=-1)
+    half = np.array([0.0, 0.0, d]) - p  # co-located light: h ∝ v
+    n = np.asarray(normal) / np.linalg.norm(normal)
+    cos = half @ n
+    sin2 = np.sum(np.cross(half, n) ** 2, axis=-1)
+    assert flat_tan2(w, h, deg, d, normal=normal) == pytest.approx(sin2 / cos ** 2, rel=1e-10, abs=1e-20)
+
+
+def test_light_defaults_and_shape_names():
+    from urushi.core.capture.geometry import light_position
+
+    assert light_position(1.3).tolist() == [0.0, 0.0, 1.3]  # untilted: straight above
+    for bad in ("box", "torus", "Disk"):
+        with pytest.raises(ValueError, match="light shape"):
+            light_samples((0.0, 0.0, 1.0), 0.004, 2, 6, bad)
