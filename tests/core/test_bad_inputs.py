@@ -266,7 +266,7 @@ ERRORS: tuple[Row, ...] = (
         r"pitch .* must be one or two positive lengths"),
     Row("roughness:units-on-x3p", lambda d, k: ["roughness", str(k.x3p(d)), "--height-unit", "um"],
         r"x3p files carry their units .*do not pass"),
-    Row("roughness:k-too-small", lambda d, k: hm(k.grid(d), "--k", "2"), r"k = 2 .*use k >= 3"),
+    Row("roughness:k-too-small", lambda d, k: hm(k.grid(d), "--k", "2"), r"--k 2: .*use --k 3 or more"),
     Row("roughness:crop-outside", lambda d, k: hm(k.grid(d), "--crop", "40", "40", "20", "20"),
         r"crop 40 40 20 20 does not fit the 48 x 48 map"),
     Row("roughness:unknown-format", lambda d, k: hm(text(d / "scan.dat", "1 2 3\n")),
@@ -318,13 +318,13 @@ ERRORS: tuple[Row, ...] = (
     Row("merge:output-folder-missing", lambda d, k: ["merge", *map(str, k.bracket(d)), "-o", str(d / "no" / "o.exr")],
         r"folder .* does not exist; create it first"),
     Row("merge:clip-fraction-zero", lambda d, k: merge(d, *k.bracket(d), extra=("--clip-fraction", "0")),
-        r"clip fraction 0\.0; it must be in \(0, 1\]"),
+        r"--clip-fraction 0\.0: must be in \(0, 1\]"),
     # ---- fit-flat: HDR images of a flat sample
     Row("fit-flat:text-renamed-exr", lambda d, k: ff(text(d / "flat.exr", "not an image\n")),
         r"not an image OpenImageIO can read .*pass an EXR file"),
     Row("fit-flat:empty-exr", lambda d, k: ff(text(d / "flat.exr", "")), r"not an image OpenImageIO can read"),
     Row("fit-flat:truncated-exr", lambda d, k: ff(truncate(k.highlight(d), 0.4)),
-        r"(cannot be read; the file may be truncated|not an image OpenImageIO can read)"),
+        r"(cannot be read.*the file may be truncated|not an image OpenImageIO can read)"),
     Row("fit-flat:all-nan", lambda d, k: ff(write_exr(d / "flat.exr", np.full((64, 64, 3), np.nan))),
         r"no valid pixels; check the alpha channel"),
     Row("fit-flat:image-1x1", lambda d, k: ff(write_exr(d / "flat.exr", np.ones((1, 1, 3)))),
@@ -582,7 +582,7 @@ def test_inputs_over_the_memory_limit_are_refused_before_allocating(make_argv, k
                                                                     monkeypatch) -> None:
     from urushi.core.util import limits
 
-    monkeypatch.setenv(limits.ENV_VAR, "0.0001")  # 105 kB: less than either input needs
+    monkeypatch.setenv(limits.ENV_VAR, "0.00005")  # 52 kB: less than either input needs
     run_row(Row(make_argv(tmp_path, kit)[0] + ":limit", make_argv,
                 r"needs about [\d.]+ GiB of memory, more than the limit of 0\.00 GiB; crop or subsample the input, "
                 r"or raise the limit with URUSHI_MAX_MEMORY_GIB="), tmp_path, kit, capfd)

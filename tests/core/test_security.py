@@ -131,15 +131,16 @@ def test_xml_is_parsed_only_where_doctype_is_refused() -> None:
     assert parsers <= XML_PARSERS, f"new XML parsers must refuse DOCTYPE/entities first: {parsers - XML_PARSERS}"
 
 
-
 #: main.xml declaring a DOCTYPE or entities (internal, external, nested expansion): x3p never needs one.
 HOSTILE_MAIN_XML = {
     "internal entity": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e "x">]><r>&e;</r>',
     "external entity": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY e SYSTEM "file:///etc/passwd">]><r>&e;</r>',
     "entity expansion": b'<?xml version="1.0"?><!DOCTYPE r [<!ENTITY a "aaaaaaaaaa"><!ENTITY b "&a;&a;&a;&a;">'
                         b']><r>&b;&b;&b;</r>',
-    "DOCTYPE in upper and lower case": b'<?xml version="1.0"?><!doctype r [<!Entity e "x">]><r>&e;</r>',
+    "DOCTYPE in lower case": b'<?xml version="1.0"?><!doctype r [<!Entity e "x">]><r>&e;</r>',
 }
+#: The refusal names the DOCTYPE, or (lower-case keywords are not XML) the damaged XML.
+REFUSAL = "DOCTYPE|not valid XML"
 
 
 @pytest.mark.parametrize("case", sorted(HOSTILE_MAIN_XML))
@@ -155,7 +156,7 @@ def test_every_xml_parser_refuses_doctype_and_entities(tmp_path, case) -> None:
     path = tmp_path / "hostile.x3p"
     with zipfile.ZipFile(path, "w") as zf:
         zf.writestr("main.xml", HOSTILE_MAIN_XML[case])
-    with pytest.raises(UrushiInputError, match="DOCTYPE"):
+    with pytest.raises(UrushiInputError, match=REFUSAL):
         x3p.read(path)
 
 

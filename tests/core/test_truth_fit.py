@@ -53,7 +53,7 @@ def test_light_disc_fit_within_twice_the_documented_accuracy(m):
     # docs/fit.md: 4 mm disc, light model on: ≤ 0.07 % (profile), ≤ 0.03 % (2-D)
     img = image(m, LIGHT)
     prof = fit.fit_flat(img, DEG, light_radius_m=LIGHT, compare=False)
-    assert prof.light_model and rel(prof.m, m) < 1.4e-3, prof.m / m - 1
+    assert prof.to_dict()["light_model"] and rel(prof.m, m) < 1.4e-3, prof.m / m - 1
     flat2d = fit.fit_flat(img, DEG, light_radius_m=LIGHT, method="2d", compare=False)
     assert rel(flat2d.m, m) < 6e-4, flat2d.m / m - 1
 
@@ -86,8 +86,8 @@ def test_physical_amplitude_gives_f0_and_ior(m):
     # renderer's own code; ior 1.5 → F0 = 0.04.
     res = fit.fit_flat(image(m, physical=True), DEG, amplitude="physical", compare=False)
     assert rel(res.m, m) < 8e-4, res.m / m - 1
-    assert res.implied_f0 == pytest.approx(0.04, rel=1e-3)
-    assert res.implied_ior == pytest.approx(1.5, rel=5e-4)
+    assert res.to_dict()["implied_f0"] == pytest.approx(0.04, rel=1e-3)
+    assert res.to_dict()["implied_ior"] == pytest.approx(1.5, rel=5e-4)
 
 
 @pytest.mark.parametrize("m", [0.00287, 0.011236])

@@ -86,8 +86,6 @@ def expected_mask() -> np.ndarray:
     return mask
 
 
-@pytest.mark.xfail(strict=True, reason="main's reader looks for Record3/ValidPointsLink; the ISO place "
-                   "Record3/DataLink/ValidPointsLink comes with the heightmap branch (issue 14): remove this marker then")
 def test_hand_made_iso_mask_is_read_bit_for_bit(tmp_path):
     path = tmp_path / "fixture.x3p"
     write_fixture(path)
@@ -100,8 +98,6 @@ def test_hand_made_iso_mask_is_read_bit_for_bit(tmp_path):
     assert np.all(np.isnan(hm.z[~hm.mask]))  # the junk values never become heights
 
 
-@pytest.mark.xfail(strict=True, reason="main's writer puts ValidPointsLink in Record3, not Record3/DataLink; "
-                   "fixed on the heightmap branch (issue 14): remove this marker then")
 def test_writer_puts_the_mask_where_the_standard_says_lsb_first(tmp_path):
     path = tmp_path / "written.x3p"
     z = Z_OFF + Z_INC * raw_heights().astype(np.float64)

@@ -36,10 +36,12 @@ MODULES: dict[str, tuple[list[str], list[str]]] = {
     "fit-model": (["core/fit/model.py"], ["tests/core/test_truth_parts.py", "tests/core/test_truth_fit.py"]),
     "fit-flat": (["core/fit/flat.py", "core/fit/profile.py", "core/fit/varpro.py"],
                  ["tests/core/test_truth_fit.py", "tests/core/test_profile.py"]),
-    "curved": (["core/fit/curved.py"], ["tests/core/test_curved.py"]),
-    "heightmap": (["core/heightmap/normals.py", "core/heightmap/detrend.py", "core/heightmap/statistics.py"],
+    "curved": (["core/fit/curved/quadrature.py", "core/fit/curved/specular.py", "core/fit/curved/search.py"],
+               ["tests/core/test_curved.py"]),
+    "heightmap": (["core/heightmap/normals.py", "core/heightmap/pca.py", "core/heightmap/detrend.py",
+                   "core/heightmap/statistics.py"],
                   ["tests/core/test_heightmap.py", "tests/core/test_heightmap_properties.py"]),
-    "x3p": (["core/heightmap/x3p.py"], ["tests/core/test_truth_x3p.py", "tests/core/test_heightmap_io.py"]),
+    "x3p": (["core/heightmap/x3p.py"], ["tests/core/test_truth_x3p.py", "tests/core/test_x3p.py"]),
     "hdr": (["core/hdr/merge.py", "core/hdr/estimators.py"], ["tests/core/test_hdr.py"]),
 }
 
