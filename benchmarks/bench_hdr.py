@@ -26,6 +26,7 @@ SHAPE = (128, 128)
 FRAME_COUNTS = (3, 5, 7, 9)
 SHORTEST_S, LONGEST_S = 2e-5, 20.0            # fixed span; more frames = denser bracket
 LARGE_SHAPE = (4000, 6000)                    # 24 MP
+LARGE_SIZES = ((1000, 1500), (2000, 3000), LARGE_SHAPE)   # 1.5, 6 and 24 MP: the growth with size
 LARGE_FRAMES = 7
 LARGE_ROUNDS = 3                              # floor and merge alternate, each in a fresh process
 
@@ -116,41 +117,53 @@ def _fresh(code: str, *args: str) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _large_run(folder: Path) -> str:
+def _one_size(folder: Path, shape: tuple[int, int], baseline: float) -> dict:
+    """Floor and merge of a 7-frame bracket of ``shape``, interleaved; medians, peaks and agreement."""
     from urushi.core.synthetic import raw_bracket as rb
 
     t0 = time.perf_counter()
-    scene = _scene(LARGE_SHAPE, 300.0)[..., 1]   # a CFA map: the generator's own cost is not the point
+    scene = _scene(shape, 300.0 * shape[0] / LARGE_SHAPE[0])[..., 1]   # a CFA map: its cost is not the point
     times = _times(LARGE_FRAMES)
-    paths = [str(p) for p in rb.write_bracket(scene, folder / "large", times, gain_dn_per_unit=GAIN, seed=1)]
+    paths = [str(p) for p in rb.write_bracket(scene, folder, times, gain_dn_per_unit=GAIN, seed=1)]
     del scene
     generation = time.perf_counter() - t0
-    baseline = _fresh(_BASELINE)["peak_rss_mib"]
     floor, merge = [], []
     for _ in range(LARGE_ROUNDS):
         floor.append(_fresh(_FLOOR, str(folder / "floor.npy"), json.dumps(times), *paths))
         merge.append(_fresh(_MEASURE, str(folder / "merge.npy"), *paths))
     ours, low = np.load(folder / "merge.npy"), np.load(folder / "floor.npy")
     usable = np.isfinite(ours) & (low > 0)
-    difference = float(np.max(np.abs(ours[usable] / low[usable] - 1.0)))
-    sites = LARGE_SHAPE[0] * LARGE_SHAPE[1]
+    for path in folder.iterdir():
+        path.unlink()
+    sites = shape[0] * shape[1]
+    result = {"sites": sites, "generation": generation,
+              "difference": float(np.max(np.abs(ours[usable] / low[usable] - 1.0)))}
+    for name, runs in (("floor", floor), ("merge", merge)):
+        result[name] = float(np.median([r["seconds"] for r in runs]))
+        result[name + "_peak"] = max(r["peak_rss_mib"] for r in runs)
+        result[name + "_bytes"] = (result[name + "_peak"] - baseline) * 2 ** 20 / sites
+    return result
 
-    def row(name: str, runs: list[dict], target: str) -> str:
-        seconds = float(np.median([r["seconds"] for r in runs]))
-        peak = max(r["peak_rss_mib"] for r in runs)
-        per_site = (peak - baseline) * 2 ** 20 / sites
-        ratio = seconds / float(np.median([r["seconds"] for r in floor]))
-        return f"| {name} | {seconds:.2f} | {ratio:.2f} | {target} | {peak:.0f} | {per_site:.1f} |"
 
-    return (f"Large frames, measured: {LARGE_FRAMES} DNG frames of {LARGE_SHAPE[1]} × {LARGE_SHAPE[0]} "
-            f"({sites / 1e6:.0f} MP), Σy/Σt; floor (`benchmarks/floor_hdr.py`: rawpy unpack + one float32 Σy/ΣH + "
-            f"half-res, nothing else) and `hdr.merge` alternate {LARGE_ROUNDS} times, each in a fresh process; "
-            f"median time, peak RSS over the rounds; B/photosite = (peak − {baseline:.0f} MiB of Python and "
-            f"libraries) / photosites of one frame (generating the bracket took {generation:.0f} s, not counted). "
-            f"Merge and floor agree to {difference:.1e} relative on every valid pixel (float32 rounding).\n\n"
-            "| run | time (s) | × floor | target | peak RSS (MiB) | B/photosite (target ≤ 30) |\n"
-            "|---|---:|---:|---:|---:|---:|\n"
-            + row("floor", floor, "1") + "\n" + row("`hdr.merge`", merge, "≤ 2") + "\n")
+def _large_run(folder: Path) -> str:
+    baseline = _fresh(_BASELINE)["peak_rss_mib"]
+    sizes = [_one_size(folder / f"large{k}", shape, baseline) for k, shape in enumerate(LARGE_SIZES)]
+    n = np.log([r["sites"] for r in sizes])
+    growth = {name: float(np.polyfit(n, np.log([r[name] for r in sizes]), 1)[0]) for name in ("floor", "merge")}
+    lines = ["| size | floor (s) | `hdr.merge` (s) | × floor (target ≤ 2) | peak RSS floor / merge (MiB) | "
+             "B/photosite floor / merge (target ≤ 30) | merge vs floor, max rel. |",
+             "|---|---:|---:|---:|---:|---:|---:|"]
+    for r in sizes:
+        lines.append(f"| {r['sites'] / 1e6:.1f} MP | {r['floor']:.2f} | {r['merge']:.2f} | {r['merge'] / r['floor']:.2f} | "
+                     f"{r['floor_peak']:.0f} / {r['merge_peak']:.0f} | {r['floor_bytes']:.1f} / {r['merge_bytes']:.1f} | "
+                     f"{r['difference']:.1e} |")
+    return (f"Large frames, measured: brackets of {LARGE_FRAMES} DNG frames (Σy/Σt) at three sizes; the floor "
+            f"(`benchmarks/floor_hdr.py`: rawpy unpack + one float32 Σy/ΣH + half-res, nothing else) and "
+            f"`hdr.merge` alternate {LARGE_ROUNDS} times, each in a fresh process; median time, peak RSS over the "
+            f"rounds; B/photosite = (peak − {baseline:.0f} MiB of Python and libraries) / photosites of one frame "
+            f"(generating the brackets took {sum(r['generation'] for r in sizes):.0f} s, not counted). Time grows "
+            f"as photosites^{growth['merge']:.2f} for the merge, ^{growth['floor']:.2f} for the floor (fitted over the "
+            f"three sizes). Merge and floor differ by float32 rounding only.\n\n" + "\n".join(lines) + "\n")
 
 
 def _plot(rows: list[dict], plot_dir: Path) -> Path:

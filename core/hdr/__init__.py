@@ -38,6 +38,19 @@ def _check_overrides(overrides: Mapping[str, float], paths: Sequence[str | os.Pa
                                    f"path given on the command line")
 
 
+def _given_noise(read_noise_dn: float | None, dn_per_electron: float | None) -> NoiseModel | None:
+    """The noise model the caller gives (both values, finite, read noise ≥ 0, gain > 0), or None."""
+    if (read_noise_dn is None) != (dn_per_electron is None):
+        raise UrushiInputError("noise model: give both the read noise (DN) and the conversion gain (DN per "
+                               "electron), or neither (then they are estimated from the bracket)")
+    if read_noise_dn is None:
+        return None
+    if not (0 <= read_noise_dn < math.inf and 0 < dn_per_electron < math.inf):  # type: ignore[operator]
+        raise UrushiInputError(f"noise model: read noise {read_noise_dn} DN, gain {dn_per_electron} DN per "
+                               f"electron; need a finite read noise ≥ 0 and a finite gain > 0")
+    return NoiseModel(dn_per_electron=float(dn_per_electron), read_noise_dn=float(read_noise_dn), source="given")
+
+
 def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike] | None = None, *,
           clip_fraction: float = DEFAULT_CLIP_FRACTION, estimator: str = "sum",
           exposures: Mapping[str, float] | Sequence[str] | None = None,
@@ -88,15 +101,7 @@ def merge(paths: Sequence[str | os.PathLike], white: Sequence[str | os.PathLike]
     """
     from ..version import __version__
 
-    if (read_noise_dn is None) != (dn_per_electron is None):
-        raise UrushiInputError("noise model: give both the read noise (DN) and the conversion gain (DN per "
-                               "electron), or neither (then they are estimated from the bracket)")
-    noise = None
-    if read_noise_dn is not None:
-        if not (0 <= read_noise_dn < math.inf and 0 < dn_per_electron < math.inf):  # type: ignore[operator]
-            raise UrushiInputError(f"noise model: read noise {read_noise_dn} DN, gain {dn_per_electron} DN per "
-                                   f"electron; need a finite read noise ≥ 0 and a finite gain > 0")
-        noise = NoiseModel(dn_per_electron=float(dn_per_electron), read_noise_dn=float(read_noise_dn), source="given")
+    noise = _given_noise(read_noise_dn, dn_per_electron)
     overrides = parse_overrides(exposures)
     _check_overrides(overrides, list(paths) + list(white or []))
     options = dict(clip_fraction=clip_fraction, estimator=estimator, exposures=overrides,

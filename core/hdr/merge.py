@@ -162,7 +162,7 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
             "warnings": run.warnings}
     if run.noise is None:
         run.say(f"{role}: too few usable photosites to estimate the noise; variance is NaN "
-                f"(give read_noise_dn and dn_per_electron)")
+                f"(give the noise model: --read-noise-dn and --dn-per-electron)")
     return Bracket(rgb=rgb, valid=valid, variance=variance, header=first[0], noise=run.noise, meta=meta)
 
 

@@ -9,7 +9,6 @@ give a time and they agree, the exact EXIF rational is kept (LibRaw stores float
 from __future__ import annotations
 
 import logging
-import math
 import os
 from dataclasses import dataclass
 from fractions import Fraction

@@ -124,3 +124,9 @@ def test_exr_larger_than_the_memory_limit_is_refused_before_reading(exr, monkeyp
     monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "1e-6")
     with pytest.raises(UrushiInputError, match=r"reading hdr\.exr \(16 x 16 x 4\)"):
         hdr.read(exr)
+
+
+@pytest.mark.parametrize("read_noise, gain", [(float("inf"), 0.25), (2.0, float("nan")), (-1.0, 0.25), (2.0, None)])
+def test_noise_model_given_through_the_api_is_checked(bracket, read_noise, gain) -> None:
+    with pytest.raises(UrushiInputError, match="noise model: "):
+        hdr.merge(bracket, read_noise_dn=read_noise, dn_per_electron=gain)
