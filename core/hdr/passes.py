@@ -74,7 +74,10 @@ def pair_noise(previous: RawFrame, previous_clip: np.ndarray, frame: RawFrame, c
     shape = plane_shape(frame)
 
     def rows_of(f: RawFrame):
-        return lambda idx: f.planes()[..., idx, :].reshape(shape[0], len(idx), shape[2])
+        # Whole rows of ``y`` first (contiguous copies), then the planes of those few rows.
+        if f.header.layout == "cfa":
+            return lambda idx: f.y[idx].transpose(1, 3, 0, 2).reshape(shape[0], len(idx), shape[2])
+        return lambda idx: f.y[idx].transpose(2, 0, 1)
 
     bounds = PairBounds.of(np.asarray(previous_clip, np.float64).reshape(-1, 1, 1),
                            np.asarray(clip, np.float64).reshape(-1, 1, 1))

@@ -324,7 +324,7 @@ ERRORS: tuple[Row, ...] = (
         r"not an image OpenImageIO can read .*pass an EXR file"),
     Row("fit-flat:empty-exr", lambda d, k: ff(text(d / "flat.exr", "")), r"not an image OpenImageIO can read"),
     Row("fit-flat:truncated-exr", lambda d, k: ff(truncate(k.highlight(d), 0.4)),
-        r"(cannot be read; the file may be truncated|not an image OpenImageIO can read)"),
+        r"(cannot be read \(.+\); the file may be truncated|not an image OpenImageIO can read)"),
     Row("fit-flat:all-nan", lambda d, k: ff(write_exr(d / "flat.exr", np.full((64, 64, 3), np.nan))),
         r"no valid pixels; check the alpha channel"),
     Row("fit-flat:image-1x1", lambda d, k: ff(write_exr(d / "flat.exr", np.ones((1, 1, 3)))),
