@@ -101,7 +101,11 @@ def test_exr_attributes_that_are_not_utf8_are_ignored_not_fatal(bracket, exr, tm
     bad.write_bytes(data.replace(b"Urushi", b"\xff\xfe\xfa\x80\x81\x82"))
     image = hdr.read(bad)
     assert np.array_equal(image.rgb, hdr.read(exr).rgb)
-    assert image.meta["software"].startswith("\ufffd") and image.meta["files"] == [p.name for p in bracket]
+    # OpenImageIO 3 hands the bytes over (read with U+FFFD); older bindings raise on them (attribute dropped).
+    if "files" in image.meta:
+        assert image.meta["software"].startswith("\ufffd") and image.meta["files"] == [p.name for p in bracket]
+    else:
+        assert image.meta == {"source_file": "bad.exr", "channels": ["R", "G", "B", "A"], "software": ""}
     json.dumps(image.meta, ensure_ascii=False).encode()  # printable as UTF-8 (no lone surrogates)
     image.write(tmp_path / "again.exr")
     # Metadata that is no longer JSON (its first byte replaced): the pixels still read, meta names the file.
