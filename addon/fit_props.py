@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import bpy
 
+from ..core.capture.description import PAPER_DEG_PER_PX
+
 _MODELS = (("beckmann", "Beckmann", "Paper's eq. 10"), ("ggx", "GGX", "Paper's eq. 11"),
            ("phong", "Phong", "Eq. 8 (exponent)"), ("gaussian", "Gaussian", "Eq. 9"))
 _AMPLITUDES = (("free", "Free", "Amplitude fitted (default)"),
@@ -16,15 +18,20 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
 
     source: bpy.props.EnumProperty(name="Source", items=(("FILE", "EXR File", "An HDR EXR on disk"),
                                                          ("IMAGE", "Image", "An Image datablock")), default="FILE")
-    filepath: bpy.props.StringProperty(name="HDR Image", subtype='FILE_PATH',
+    filepath: bpy.props.StringProperty(name="HDR Image",
                                        description="HDR EXR of the flat sample (RGBA, A = 0 invalid)")
     image: bpy.props.PointerProperty(name="Image", type=bpy.types.Image, description="Image datablock with the highlight")
-    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=0.0246, min=1e-5, max=5.0, precision=4,
-                                        description="Angle of one pixel at the image centre (the paper: 0.0246°)")
-    distance_mm: bpy.props.FloatProperty(name="Distance (mm)", default=1160.0, min=1.0, precision=1,
-                                         description="Camera and co-located light distance from the sample")
-    light_radius_mm: bpy.props.FloatProperty(name="Light Radius (mm)", default=0.0, min=0.0, precision=2,
-                                             description="Radius of the LED; > 0 models its blur")
+    deg_per_px: bpy.props.FloatProperty(name="Degrees per Pixel", default=PAPER_DEG_PER_PX, min=1e-5, max=5.0,
+                                        precision=4, description="Angle of one pixel at the image centre "
+                                                                 f"(the paper: {PAPER_DEG_PER_PX}°)")
+    # Lengths in Blender units (m at unit scale 1), shown in the scene's length unit.
+    distance: bpy.props.FloatProperty(name="Distance", subtype='DISTANCE', unit='LENGTH', default=1.16, min=1e-3,
+                                      soft_min=0.1, soft_max=5.0, precision=3,
+                                      description="Camera and co-located light distance from the sample "
+                                                  "(the paper: 1160 mm)")
+    light_radius: bpy.props.FloatProperty(name="Light Radius", subtype='DISTANCE', unit='LENGTH', default=0.0,
+                                          min=0.0, soft_max=0.05, precision=4,
+                                          description="Radius of the LED; > 0 models its blur")
     light_model: bpy.props.BoolProperty(name="Model Light Size", default=True,
                                         description="Model the light's area (off: the bias is reported)")
     footprint: bpy.props.BoolProperty(name="Pixel Footprint", default=True, description="Integrate over each pixel's area")
@@ -47,7 +54,9 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
     hwhm_px: bpy.props.FloatProperty(name="Half Width (px)", precision=2)
     implied_f0: bpy.props.FloatProperty(name="Implied F0", precision=4)
     result_model: bpy.props.StringProperty(name="Fitted Model")
-    plot_path: bpy.props.StringProperty(name="Plot", subtype='FILE_PATH')
     plot_image: bpy.props.PointerProperty(type=bpy.types.Image)
     warnings: bpy.props.StringProperty()
     result_json: bpy.props.StringProperty(description="The fit's to_dict() as JSON")
+
+
+classes: tuple[type, ...] = (UrushiFitFlatProperties,)

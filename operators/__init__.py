@@ -1,20 +1,24 @@
 """Operators: one workflow per file, thin wrappers that call core/addon and report errors.
 
-``classes`` is registered in order and unregistered in reverse (node_wrangler style).
+``classes`` is registered in order and unregistered in reverse (node_wrangler style). The shared
+shapes are ``_base.UrushiOperator`` (poll reasons, errors → reports) and ``_job.JobOperator``
+(long work: modal with progress and Esc). Menus and drop handlers are UI: panels/menus.py.
 """
 
 from __future__ import annotations
 
-from . import doctor
+from . import choose_file, doctor
 from . import create_material, material_preview
 from . import measure_roughness
 from . import merge_hdr
 from . import fit_flat
 from . import build_capture_scene, fit_curved
+from . import campaign_open, campaign_run
 from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,
+    choose_file.URUSHI_OT_choose_file,
     measure_roughness.URUSHI_OT_measure_roughness,
     merge_hdr.URUSHI_OT_hdr_add_files,
     merge_hdr.URUSHI_OT_hdr_clear_files,
@@ -33,21 +37,6 @@ classes: tuple[type, ...] = (
     material_preview.URUSHI_OT_material_preview,
     build_capture_scene.URUSHI_OT_build_capture_scene,
     fit_curved.URUSHI_OT_fit_curved,
+    campaign_open.URUSHI_OT_campaign_open,
+    campaign_run.URUSHI_OT_campaign_run,
 )
-
-#: (menu type name, draw function) pairs appended on register.
-_menus: tuple[tuple[str, object], ...] = ()
-
-
-def register_menus() -> None:
-    import bpy
-
-    for menu, draw in _menus:
-        getattr(bpy.types, menu).append(draw)
-
-
-def unregister_menus() -> None:
-    import bpy
-
-    for menu, draw in reversed(_menus):
-        getattr(bpy.types, menu).remove(draw)
