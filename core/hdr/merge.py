@@ -27,7 +27,7 @@ import numpy as np
 from ..util.errors import UrushiInputError
 from ..util.progress import ProgressCallback, report
 from . import pairs
-from .estimators import Accumulator, NoiseModel, frame_bits
+from .estimators import ESTIMATORS, Accumulator, NoiseModel, frame_bits
 from .metadata import Exposure, override_for, parse_overrides
 from .pairs import RatioSums
 from .passes import finish, frame_pass, pair_noise
@@ -120,6 +120,8 @@ def merge_bracket(paths: Sequence[str | os.PathLike], *, role: str = "bracket", 
     """Merge one bracket into RGB (see the module docstring); ``noise`` overrides estimation."""
     if not 0.0 < clip_fraction <= 1.0:
         raise UrushiInputError(f"clip fraction {clip_fraction}; it must be in (0, 1], e.g. 0.98")
+    if estimator not in ESTIMATORS:
+        raise UrushiInputError(f"estimator {estimator!r}; choose one of {', '.join(ESTIMATORS)}")
     frames = _order(paths, parse_overrides(exposures), role, min_frames)
     frame_bits(len(frames))  # refuse too many frames before reading any
     names = [p.name for p, _ in frames]

@@ -134,3 +134,8 @@ def test_exr_larger_than_the_memory_limit_is_refused_before_reading(exr, monkeyp
 def test_noise_model_given_through_the_api_is_checked(bracket, read_noise, gain) -> None:
     with pytest.raises(UrushiInputError, match="noise model: "):
         hdr.merge(bracket, read_noise_dn=read_noise, dn_per_electron=gain)
+
+
+def test_unknown_estimator_through_the_api_is_an_input_error(bracket) -> None:
+    with pytest.raises(UrushiInputError, match="estimator 'median'; choose one of sum, debevec, inverse-variance"):
+        hdr.merge(bracket, estimator="median")
