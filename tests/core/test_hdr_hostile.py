@@ -139,3 +139,47 @@ def test_noise_model_given_through_the_api_is_checked(bracket, read_noise, gain)
 def test_unknown_estimator_through_the_api_is_an_input_error(bracket) -> None:
     with pytest.raises(UrushiInputError, match="estimator 'median'; choose one of sum, debevec, inverse-variance"):
         hdr.merge(bracket, estimator="median")
+
+
+def _mutations(data: bytes, seed: int, count: int) -> list[bytes]:
+    """Seeded byte flips, truncations, deleted chunks and header edits of ``data``."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        b = bytearray(data)
+        kind = k % 4
+        if kind == 0:
+            for i in rng.integers(0, len(b), rng.integers(1, 20)):
+                b[i] = int(rng.integers(256))
+        elif kind == 1:
+            del b[int(rng.integers(len(b))):]
+        elif kind == 2:
+            start = int(rng.integers(len(b)))
+            del b[start:start + int(rng.integers(1, 2000))]
+        else:
+            for i in rng.integers(0, min(len(b), 600), rng.integers(1, 6)):
+                b[i] = int(rng.integers(256))
+        out.append(bytes(b))
+    return out
+
+
+def test_seeded_mutations_of_a_raw_frame_exit_0_or_2(bracket, tmp_path, capfd) -> None:
+    for k, data in enumerate(_mutations(bracket[0].read_bytes(), seed=15, count=40)):
+        frame = tmp_path / f"m{k}" / bracket[0].name
+        frame.parent.mkdir()
+        frame.write_bytes(data)
+        code = main(["merge", str(frame), *map(str, bracket[1:]), "-o", str(frame.parent / "out.exr")])
+        err = capfd.readouterr().err
+        assert code in (0, 2) and "Traceback" not in err, (k, err)
+        assert code == 0 or not (frame.parent / "out.exr").exists()
+
+
+def test_seeded_mutations_of_an_exr_read_or_refuse(exr, tmp_path) -> None:
+    for k, data in enumerate(_mutations(exr.read_bytes(), seed=15, count=40)):
+        path = tmp_path / f"m{k}.exr"
+        path.write_bytes(data)
+        try:
+            image = hdr.read(path)
+        except UrushiInputError:
+            continue
+        json.dumps(image.meta, ensure_ascii=False).encode()   # whatever was read can be reported
