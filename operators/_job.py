@@ -19,8 +19,9 @@ from ..addon import jobs
 from ..core.util.progress import Cancelled
 from ._base import UrushiOperator
 
-#: bl_idname of each job operator now running (one at a time per operator).
-_running: set[str] = set()
+#: The job operator classes now running (one job at a time per operator). Classes, not
+#: ``bl_idname``: an operator instance reads its idname as "URUSHI_OT_x", its class as "urushi.x".
+_running: set[type] = set()
 
 
 class JobOperator(UrushiOperator):
@@ -31,7 +32,7 @@ class JobOperator(UrushiOperator):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        if cls.bl_idname in _running:
+        if cls in _running:
             cls.poll_message_set(f"{cls.bl_label} is running; Esc cancels it")
             return False
         return super().poll(context)
@@ -76,7 +77,7 @@ class JobOperator(UrushiOperator):
     def _start(self, context: bpy.types.Context, work: jobs.Work) -> set[str]:
         self._runner = jobs.JobRunner(work)
         self._runner.start()
-        _running.add(self.bl_idname)
+        _running.add(type(self))
         wm = context.window_manager
         self._timer = wm.event_timer_add(self.TIMER_S, window=context.window)
         wm.modal_handler_add(self)
@@ -100,7 +101,7 @@ class JobOperator(UrushiOperator):
         wm.progress_end()
         if context.workspace is not None:
             context.workspace.status_text_set(None)
-        _running.discard(self.bl_idname)
+        _running.discard(type(self))
 
     def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         if event.type == 'ESC':

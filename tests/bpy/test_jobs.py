@@ -128,11 +128,12 @@ def test_run_inline_calls_blender_directly(empty_scene) -> None:
 def test_a_running_job_operator_is_greyed_out_with_a_reason(registered) -> None:
     from urushi.operators import _job
 
-    _job._running.add("urushi.calibrate")
+    cls = bpy.types.URUSHI_OT_calibrate
+    _job._running.add(cls)
     try:
         assert not bpy.ops.urushi.calibrate.poll()
         with pytest.raises(RuntimeError, match="Calibrate R–m is running; Esc cancels it"):
             bpy.ops.urushi.calibrate()
     finally:
-        _job._running.discard("urushi.calibrate")
+        _job._running.discard(cls)
     assert bpy.ops.urushi.calibrate.poll()
