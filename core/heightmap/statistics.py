@@ -10,47 +10,173 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Callable, Optional
 
 import numpy as np
-from scipy import ndimage
 
 from ..util.errors import UrushiInputError
+from .normals import central_slopes
 
 
 @dataclass(frozen=True)
 class Spread:
-    """Spread of a set of unit normals about their mean direction."""
+    """Spread of a set of unit normals about their mean direction, in total and per tangent axis."""
 
-    R: float                              #: √J, eq. 7
+    R: float                              #: √J, eq. 7; R² = R_u² + R_v²
     J: float                              #: mean sin²θᵢ
     n0: tuple[float, float, float]        #: normalized mean normal, eqs. 2–3
     n: int                                #: number of normals
+    R_u: float = 0.0                      #: √λ1 of the tangent second moments (largest spread)
+    R_v: float = 0.0                      #: √λ2 (smallest spread)
+    angle_deg: float = 0.0                #: direction of R_u from the projected +x axis, [0°, 180°)
 
 
-def spread(normals: np.ndarray) -> Spread:
-    """R = √J of unit normals ``(N, 3)`` about their normalized mean n0 (eqs. 2, 3, 7).
+#: Rows of normals handled at once by :func:`spread` (bounds its temporaries).
+SPREAD_ROWS = 128
 
-    Normals are renormalized first (eq. 3 requires ‖nᵢ‖ = 1). n0 is the normalized vector
-    mean, as in the paper (eq. 2 with eq. 3) and Gwyddion's facet analysis; orient the
-    normals consistently (+z) before calling, because the mean depends on their sign.
+
+def _chunks(normals: np.ndarray, used: Optional[np.ndarray], unit: bool):
+    """Normals ``(m, 3)`` chunk by chunk: rows of an ``(N, 3)`` list or the ``used`` points of a map."""
+    if used is None:
+        flat = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
+        blocks = (flat[s:s + (1 << 18)] for s in range(0, flat.shape[0], 1 << 18))
+    else:
+        blocks = (_used(normals[r:r + SPREAD_ROWS], used[r:r + SPREAD_ROWS])
+                  for r in range(0, used.shape[0], SPREAD_ROWS))
+    for b in blocks:
+        if b.shape[0]:
+            yield b if unit else b / np.sqrt(np.einsum("ij,ij->i", b, b))[:, None]  # eq. 3: |n_i| = 1
+
+
+def _used(normals: np.ndarray, used: np.ndarray) -> np.ndarray:
+    """The used normals of a band as ``(m, 3)``: a view when every point is used (no gather)."""
+    return normals.reshape(-1, 3) if used.all() else normals[used]
+
+
+def tangent_basis(n0: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Orthonormal (u, v) ⟂ n0: u along the scan's +x projected onto the tangent plane, v = n0 × u."""
+    axis = np.array([1.0, 0.0, 0.0]) if abs(n0[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
+    u = axis - (axis @ n0) * n0
+    u /= np.linalg.norm(u)
+    return u, np.cross(n0, u)
+
+
+def spread(normals: np.ndarray, used: Optional[np.ndarray] = None, unit: bool = False) -> Spread:
+    """R = √J of unit normals about their normalized mean n0 (eqs. 2, 3, 7), and its anisotropy.
+
+    Normals are renormalized first (eq. 3 requires ‖nᵢ‖ = 1) unless ``unit`` says they
+    already are (Urushi's estimators return unit normals). n0 is the normalized vector mean,
+    as in the paper (eq. 2 with eq. 3) and Gwyddion's facet analysis; orient the normals
+    consistently (+z) before calling, because the mean depends on their sign.
+
+    With (u, v) the tangent basis of n0 (:func:`tangent_basis`), aᵢ = nᵢ·u, bᵢ = nᵢ·v and
+    C = mean [aᵢ bᵢ]ᵀ[aᵢ bᵢ]: J = trace C = mean (aᵢ² + bᵢ²) = mean |nᵢ × n0|² = mean sin²θᵢ
+    (eq. 7); the eigenvalues λ1 ≥ λ2 of C give R_u = √λ1, R_v = √λ2 (R² = R_u² + R_v²) and the
+    angle of R_u's axis from u (issue 19). One pass, cancellation-free: the moments are
+    accumulated about a provisional axis p (the mean normal of the first chunk) as
+    dᵢ = nᵢ − p, and C = Uᵀ[mean ddᵀ − q d̄ᵀ − d̄ qᵀ + qqᵀ]U with q = n0 − p, U = [u v] — every
+    term is of the size of the spread (never 1 − a number close to 1, eq. 5), so tiny spreads
+    keep their digits.
+
+    Parameters
+    ----------
+    normals
+        ``(N, 3)`` normals, or an ``(ny, nx, 3)`` map with ``used`` ``(ny, nx)`` selecting points.
+    used
+        Points of the map that count (None: all rows of an ``(N, 3)`` list).
+    unit
+        The normals are unit vectors already: skip renormalizing.
+
+    Examples
+    --------
+    >>> sp = spread(np.array([[0.1, 0.0, 1.0], [-0.1, 0.0, 1.0], [0.0, 0.05, 1.0], [0.0, -0.05, 1.0]]))
+    >>> round(sp.R_u / sp.R_v, 3), sp.angle_deg
+    (1.993, 0.0)
     """
-    n = np.asarray(normals, dtype=np.float64).reshape(-1, 3)
-    if n.shape[0] == 0:
-        raise UrushiInputError("roughness: no valid normal to average; check the mask, the crop and the detrend border")
-    x, y, z = n[:, 0], n[:, 1], n[:, 2]
-    inv = 1.0 / np.sqrt(x * x + y * y + z * z)
-    x, y, z = x * inv, y * inv, z * inv
-    total = np.array([x.sum(), y.sum(), z.sum()])
+    p, count = None, 0
+    dsum, dd = np.zeros(3), np.zeros((3, 3))
+    for b in _chunks(normals, used, unit):
+        if p is None:
+            p = b.mean(axis=0)
+        d = np.empty((3, b.shape[0]))  # components as rows: the 3 x 3 product runs 2-3x faster than on (m, 3)
+        np.subtract(b.T, p[:, None], out=d)
+        dsum += d.sum(axis=1)
+        dd += np.einsum("ij,kj->ik", d, d)  # not BLAS: its threads stall on a loaded machine
+        count += b.shape[0]
+    if count == 0:
+        raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
+                               "detrend border")
+    total = p + dsum / count  # the mean normal (eq. 2)
     length = float(np.linalg.norm(total))
     if not length > 0:
         raise UrushiInputError("roughness: the normals cancel (no mean direction); orient them to one hemisphere")
     n0 = total / length
-    # |nᵢ × n0|² = sin²θᵢ, component by component (np.cross is slow on millions of rows).
-    cx = y * n0[2] - z * n0[1]
-    cy = z * n0[0] - x * n0[2]
-    cz = x * n0[1] - y * n0[0]
-    J = float(np.mean(cx * cx + cy * cy + cz * cz))
-    return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=int(n.shape[0]))
+    u, v = tangent_basis(n0)
+    q, dbar = n0 - p, dsum / count
+    e = dd / count - np.outer(q, dbar) - np.outer(dbar, q) + np.outer(q, q)  # mean (n - n0)(n - n0)'
+    uv = np.stack([u, v], axis=1)
+    (caa, cab), (_, cbb) = uv.T @ e @ uv
+    J = float(caa + cbb)
+    half = math.hypot(0.5 * (caa - cbb), cab)
+    lam1 = 0.5 * J + half
+    lam2 = max(J - lam1, 0.0)  # so that λ1 + λ2 = J exactly: R² = R_u² + R_v²
+    angle = 0.5 * math.degrees(math.atan2(2.0 * cab, caa - cbb)) % 180.0
+    return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=count,
+                  R_u=math.sqrt(lam1), R_v=math.sqrt(lam2), angle_deg=angle)
+
+
+#: Blocks per axis of the jackknife behind the anisotropy's standard error.
+ANISOTROPY_BLOCKS = 4
+#: Most points the jackknife reads (a row subsample beyond that).
+ANISOTROPY_SAMPLE_POINTS = 250_000
+
+
+def _ratio(m: np.ndarray) -> float:
+    """R_u/R_v of tangent second moments ``(caa, cbb, cab)`` (sums; the count cancels)."""
+    caa, cbb, cab = m
+    half = math.hypot(0.5 * (caa - cbb), cab)
+    lam2 = 0.5 * (caa + cbb) - half
+    return math.sqrt((0.5 * (caa + cbb) + half) / lam2) if lam2 > 0 else math.inf
+
+
+def anisotropy_stderr(normals: np.ndarray, used: np.ndarray, n0: tuple[float, float, float],
+                      blocks: int = ANISOTROPY_BLOCKS, sample_points: int = ANISOTROPY_SAMPLE_POINTS) -> float:
+    """Standard error of R_u/R_v by a delete-one-block jackknife over ``blocks`` × ``blocks`` tiles.
+
+    Neighbouring normals are correlated, so a per-point error would be far too small; tiles much
+    larger than the correlation length are nearly independent. The tiles split the bounding box
+    of the ``used`` points; maps over ``sample_points`` points are read on every s-th row.
+
+    Examples
+    --------
+    >>> rng = np.random.default_rng(2)
+    >>> n = np.dstack([rng.normal(0, 0.05, (80, 80)), rng.normal(0, 0.05, (80, 80)), np.ones((80, 80))])
+    >>> n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    >>> 0 < anisotropy_stderr(n, np.ones((80, 80), bool), (0.0, 0.0, 1.0)) < 0.05
+    True
+    """
+    rows_any, cols_any = np.flatnonzero(used.any(axis=1)), np.flatnonzero(used.any(axis=0))
+    if rows_any.size < blocks or cols_any.size < blocks:
+        return math.nan
+    u, v = tangent_basis(np.asarray(n0, dtype=np.float64))
+    step = max(1, math.ceil(rows_any.size * cols_any.size / sample_points))
+    row_edges = np.linspace(rows_any[0], rows_any[-1] + 1, blocks + 1).astype(int)
+    col_edges = np.linspace(cols_any[0], cols_any[-1] + 1, blocks + 1).astype(int)
+    moments = []
+    for r0, r1 in zip(row_edges[:-1], row_edges[1:]):
+        for c0, c1 in zip(col_edges[:-1], col_edges[1:]):
+            b = normals[r0:r1:step, c0:c1][used[r0:r1:step, c0:c1]]
+            a_, b_ = b @ u, b @ v
+            # einsum, not BLAS dot: a threaded ddot of a few thousand numbers stalls on a loaded machine
+            moments.append((float(np.einsum("i,i->", a_, a_)), float(np.einsum("i,i->", b_, b_)),
+                            float(np.einsum("i,i->", a_, b_))))
+    moments = np.array(moments)
+    total = moments.sum(axis=0)
+    leave_out = np.array([_ratio(total - m) for m in moments])
+    if not np.all(np.isfinite(leave_out)):
+        return math.nan
+    count = len(moments)
+    return float(math.sqrt((count - 1) / count * np.sum((leave_out - leave_out.mean()) ** 2)))
 
 
 def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
@@ -61,17 +187,75 @@ def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
 
 def height_stats(deviation: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
     """(Sq, Sa): RMS and mean absolute deviation from the mean over valid points, metres."""
-    d = deviation[mask]
-    d = d - d.mean()
-    return float(np.sqrt(np.mean(d * d))), float(np.mean(np.abs(d)))
+    n = int(np.count_nonzero(mask))
+    d = deviation - np.sum(deviation, where=mask) / n  # masked reductions: no gathered copy
+    sa = float(np.sum(np.abs(d), where=mask) / n)
+    d *= d
+    return float(np.sqrt(np.sum(d, where=mask) / n)), sa
 
 
-def sdq(zx: np.ndarray, zy: np.ndarray, mask: np.ndarray) -> float:
-    """ISO 25178-2 RMS gradient √⟨z_x² + z_y²⟩ over points of ``mask`` with both slopes finite."""
-    ok = mask & np.isfinite(zx) & np.isfinite(zy)
-    if not ok.any():
+def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
+                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
+    zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
+    g2 = zx * zx
+    g2 += zy * zy  # NaN where either slope is missing
+    ok = mask & np.isfinite(g2)
+    n = int(np.count_nonzero(ok))
+    return float(np.sqrt(np.sum(g2, where=ok) / n)) if n else float("nan")
+
+
+def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
+                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
+    n = int(np.count_nonzero(mask))
+    if n == 0:
         return float("nan")
-    return float(np.sqrt(np.mean(zx[ok] ** 2 + zy[ok] ** 2)))
+    zero = np.where(mask, z, 0.0)
+    total = 0.0
+    for axis, h in ((1, pitch[0]), (0, pitch[1])):
+        d = np.diff(zero, axis=axis) / h
+        both = np.logical_and(mask[:, 1:], mask[:, :-1]) if axis == 1 else np.logical_and(mask[1:], mask[:-1])
+        total += float(np.sum(d[both] ** 2))
+    return float(np.sqrt(total / n))
+
+
+#: Sdq methods: name → (function, description recorded in the settings).
+SDQ_METHODS: dict[str, tuple[Callable[..., float], str]] = {
+    "central": (_sdq_central, "central differences (one-sided next to invalid points) of the detrended heights, "
+                              "mean of z_x^2 + z_y^2 over the points"),
+    "forward": (_sdq_forward, "forward differences within the region, (sum dx^2 + sum dy^2) / number of points "
+                              "(surfalize's Sdq)"),
+}
+
+
+def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences: str = "central",
+        slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> float:
+    """ISO 25178-2 RMS gradient Sdq of heights ``z`` over the points of ``mask`` (dimensionless).
+
+    ISO 25178-2 leaves the difference scheme to the implementation; on noisy real scans the
+    two differ by up to 2x, because central differences average out noise at the pitch scale.
+
+    Parameters
+    ----------
+    z, mask
+        Heights in metres and the points that count.
+    pitch
+        ``(dx, dy)`` in metres.
+    differences
+        ``central`` (default): √⟨z_x² + z_y²⟩ with central differences (one-sided next to an
+        invalid point). ``forward``: √((Σ Δx² + Σ Δy²)/N) with forward differences between
+        pairs of points inside ``mask`` and N the number of points, as surfalize computes it.
+    slopes
+        Precomputed central slopes ``(z_x, z_y)`` (central only).
+
+    Examples
+    --------
+    >>> z = np.tile(np.arange(4.0), (4, 1)) * 1e-6
+    >>> sdq(z, np.ones((4, 4), bool), (1e-6, 1e-6), "forward")  # 12 unit steps over 16 points
+    0.8660254037844386
+    """
+    if differences not in SDQ_METHODS:
+        raise UrushiInputError(f"--sdq-differences {differences!r} unknown; use {' or '.join(SDQ_METHODS)}")
+    return SDQ_METHODS[differences][0](z, mask, pitch, slopes)
 
 
 def _quadratic_residual_filters() -> np.ndarray:
@@ -83,26 +267,52 @@ def _quadratic_residual_filters() -> np.ndarray:
     return q[:, 6:].T.reshape(3, 3, 3)
 
 
-def noise_sigma_from_residuals(z: np.ndarray, mask: np.ndarray) -> tuple[float, int]:
+#: Most 3 × 3 neighbourhoods the noise estimate evaluates (a row subsample beyond that).
+NOISE_SAMPLE_POINTS = 250_000
+
+
+def noise_sigma_from_residuals(z: np.ndarray, mask: np.ndarray,
+                               sample_points: int = NOISE_SAMPLE_POINTS) -> tuple[float, int]:
     """Height noise σz from the residuals of local quadratic fits over 3 × 3 points.
 
     A full quadratic (6 coefficients) fitted to 9 points leaves 3 degrees of freedom, so
     for white noise E[RSS] = 3σz², while smooth relief leaks in only through third and
     higher derivatives. Relief that is itself white at the pitch scale cannot be told from
-    noise: the estimate is an upper bound of the instrument noise.
+    noise: the estimate is an upper bound of the instrument noise. Neighbourhoods count
+    when all 9 points are valid; on maps over ``sample_points`` points only every s-th row is
+    evaluated (all columns), enough for σz to ~0.3 % (the standard error of a mean of
+    ~250k squared residuals of 3 degrees of freedom each).
 
     Returns
     -------
     (sigma, n)
         σz in the units of ``z`` and the number of 3 × 3 neighbourhoods used.
+
+    Examples
+    --------
+    >>> z = np.random.default_rng(1).normal(scale=2.0, size=(200, 200))
+    >>> round(noise_sigma_from_residuals(z, np.ones(z.shape, bool))[0], 1)
+    2.0
     """
-    full = ndimage.binary_erosion(mask, structure=np.ones((3, 3), bool), border_value=0)
+    ny, nx = z.shape
+    if ny < 3 or nx < 3:
+        return float("nan"), 0
+    step = max(1, math.ceil((ny - 2) * nx / sample_points))
+    rows = np.arange(1, ny - 1, step)
+    zf = np.where(mask, z, 0.0)
+    full = np.ones((rows.size, nx - 2), dtype=bool)
+    rss = np.zeros(full.shape)
+    filters = _quadratic_residual_filters()
+    resid = np.zeros((3,) + full.shape)
+    for a in range(3):
+        for b in range(3):
+            full &= mask[rows + a - 1, b:b + nx - 2]
+            patch = zf[rows + a - 1, b:b + nx - 2]
+            for f in range(3):
+                resid[f] += filters[f, a, b] * patch
+    for f in range(3):
+        rss += resid[f] * resid[f]
     n = int(np.count_nonzero(full))
     if n == 0:
         return float("nan"), 0
-    zf = np.where(mask, z, 0.0)
-    rss = np.zeros(z.shape)
-    for f in _quadratic_residual_filters():
-        r = ndimage.correlate(zf, f, mode="constant", cval=0.0)
-        rss += r * r
     return float(np.sqrt(np.mean(rss[full]) / 3.0)), n
