@@ -5,9 +5,14 @@ from __future__ import annotations
 import bpy
 
 from ..core.capture.description import PAPER_DEG_PER_PX
+from ..core.fit.model import MODELS
+from ..core.optics.microfacet import LOBES
 
-_MODELS = (("beckmann", "Beckmann", "Paper's eq. 10"), ("ggx", "GGX", "Paper's eq. 11"),
-           ("phong", "Phong", "Eq. 8 (exponent)"), ("gaussian", "Gaussian", "Eq. 9"))
+#: Model choices: every lobe of the registry (core/optics/microfacet.LOBES), so a new lobe is
+#: offered here without a change; labels only where the name is not a Title Case word.
+_LABELS = {"ggx": "GGX"}
+_MODELS = tuple((name, _LABELS.get(name, name.title()), f"Fit the {LOBES[name].parameter_name}") for name in MODELS)
+#: Descriptions of core.fit.flat.AMPLITUDE_MODES (the keys are checked against it in the tests).
 _AMPLITUDES = (("free", "Free", "Amplitude fitted (default)"),
                ("paper", "Paper", "f absolute as eq. 10 (image normalized so)"),
                ("physical", "Physical", "Fresnel and shadowing included; the amplitude is F0"))
@@ -42,7 +47,8 @@ class UrushiFitFlatProperties(bpy.types.PropertyGroup):
                                                          ("2d", "2-D", "Every pixel of the fitted disc")),
                                    default="profile")
     channel: bpy.props.EnumProperty(name="Channel", items=(("Y", "Luminance", "Rec. 709 Y"), ("R", "R", ""),
-                                                           ("G", "G", ""), ("B", "B", "")), default="Y")
+                                                           ("G", "G", ""), ("B", "B", ""),
+                                                           ("mean", "Mean RGB", "(R + G + B) / 3")), default="Y")
     sample_name: bpy.props.StringProperty(name="Sample", description="Library sample to store m in (default: file name)")
 
     has_result: bpy.props.BoolProperty(default=False, options={'HIDDEN'})

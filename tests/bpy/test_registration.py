@@ -45,3 +45,15 @@ def test_no_setting_or_result_is_animatable(registered) -> None:
         for prop in cls.bl_rna.properties:
             if prop.identifier != "rna_type":
                 assert not prop.is_animatable, f"{cls.__name__}.{prop.identifier} is animatable"
+
+
+def test_flat_fit_choices_are_the_cores(registered) -> None:
+    """The panel offers exactly the fit's models, amplitude modes, methods and channels."""
+    from urushi.core.fit import flat, model
+
+    rna = bpy.context.scene.urushi.fit_flat.bl_rna.properties
+    items = {name: [item.identifier for item in rna[name].enum_items] for name in ("model", "amplitude", "method",
+                                                                                   "channel")}
+    assert items["model"] == list(model.MODELS) and "GGX" in [i.name for i in rna["model"].enum_items]
+    assert items["amplitude"] == list(flat.AMPLITUDE_MODES) and items["method"] == list(flat.METHODS)
+    assert items["channel"] == list(flat.CHANNELS)
