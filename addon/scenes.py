@@ -22,6 +22,8 @@ from dataclasses import dataclass
 
 import bpy
 
+from ..core.capture.description import PAPER_DEG_PER_PX
+
 #: Power (W) given to the capture's point light. A Cycles point light of power P has radiant
 #: intensity I = P / (4π) W/sr (checked against a white Lambertian plane in
 #: ``tests/bpy/test_materials.py``), so this gives I = 1 W/sr and the irradiance at a point
@@ -50,12 +52,14 @@ class CaptureObjects:
 
 
 def wait_for_preview_renders(timeout_s: float = 60.0) -> None:
-    """Let running material-preview renders end before render settings change.
+    """Let running material-preview renders end before the render engine changes.
 
-    Changing render settings while Blender renders a material preview in its job thread
-    deadlocks Blender 5.2 in a window: the main thread waits for the job while it holds
-    Python's GIL, and the job's Cycles render waits for the GIL (seen in the real-Blender GUI
-    suite under load). ``time.sleep`` releases the GIL, so the preview can finish meanwhile.
+    Changing the engine while Blender renders a material preview in its job thread deadlocks
+    Blender 5.2 in a window: the main thread waits for the job while it holds Python's GIL, and
+    the job's Cycles render waits for the GIL (seen in the real-Blender GUI suite under load:
+    main thread in the engine update, the preview thread in Cycles' ``render``). ``time.sleep``
+    releases the GIL, so the preview can finish meanwhile. The operators that make a new scene
+    are greyed while a preview renders (:func:`preview_rendering`), so this rarely waits.
     """
     is_running = getattr(bpy.app, "is_job_running", None)
     if bpy.app.background or is_running is None:  # no previews are rendered without a window
@@ -65,6 +69,22 @@ def wait_for_preview_renders(timeout_s: float = 60.0) -> None:
         time.sleep(0.02)
 
 
+def use_cycles(scene: bpy.types.Scene) -> None:
+    """Make Cycles the scene's engine, touching the setting only when it is another engine:
+    setting it (even to its value) runs the engine-change update that can deadlock
+    (:func:`wait_for_preview_renders`)."""
+    if scene.render.engine != 'CYCLES':
+        wait_for_preview_renders()
+        scene.render.engine = 'CYCLES'
+
+
+def preview_rendering() -> str | None:
+    """Why a new Cycles scene should not be made now (a material preview renders), or None."""
+    if not bpy.app.background and bpy.app.is_job_running('RENDER_PREVIEW'):
+        return "A material preview is rendering; this is available again when it has finished"
+    return None
+
+
 def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) -> None:
     """Cycles on the CPU with direct light only and nothing that alters a pixel's value.
 
@@ -72,8 +92,7 @@ def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) 
     is the mean over its own footprint), no denoiser, no adaptive sampling, no glossy
     filter (``blur_glossy`` would widen narrow lobes), no clamping, Standard view transform.
     """
-    wait_for_preview_renders()
-    scene.render.engine = 'CYCLES'
+    use_cycles(scene)
     cycles = scene.cycles
     cycles.device = 'CPU'
     cycles.samples = int(samples)
@@ -122,7 +141,7 @@ def _link(scene: bpy.types.Scene, obj: bpy.types.Object) -> bpy.types.Object:
 
 
 def build_flat_capture(scene: bpy.types.Scene, *, distance_m: float = 1.16,
-                       deg_per_px: float = 0.0246, width: int = 128, height: int = 128,
+                       deg_per_px: float = PAPER_DEG_PER_PX, width: int = 128, height: int = 128,
                        light_radius_m: float = 0.0,
                        material: bpy.types.Material | None = None,
                        samples: int = 16) -> CaptureObjects:

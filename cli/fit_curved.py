@@ -45,7 +45,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     that fails its fit fails the command, naming it, and no plot is written.
     """
     from ..core import hdr
-    from ..core.capture import mesh_io
+    from ..core.capture.photo import read_photo_inputs
     from ..core.util.errors import UrushiInputError
     from .scene import capture_from_args, require_bpy
 
@@ -57,14 +57,15 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                                "(the interval the fit searches)")
     if not 1.0 < args.ior <= 3.0:
         raise UrushiInputError(f"--ior {args.ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ 1.5)")
-    images = [hdr.read(path) for path in args.hdr]
+    first = read_photo_inputs(args.hdr[0], lambda size: capture_from_args(args, image_size=size), args.mesh,
+                              args.mesh_units)
+    capture, mesh = first.capture, first.mesh
+    images = [first.photo, *(hdr.read(path) for path in args.hdr[1:])]
     h, w = images[0].rgb.shape[:2]
     for path, image in zip(args.hdr, images):
         if image.rgb.shape[:2] != (h, w):
             raise UrushiInputError(f"--hdr {path}: {image.rgb.shape[1]} x {image.rgb.shape[0]} px, but "
                                    f"{args.hdr[0]} is {w} x {h}; photos fitted together share one capture")
-    capture = capture_from_args(args, image_size=(w, h))
-    mesh = mesh_io.read_mesh(args.mesh, args.mesh_units)
     for note in mesh.notes:  # the reader rewound faces (file normals, or a consistent winding): say so
         ctx.warn(note)
     from ..core.calibration.load import load_calibration

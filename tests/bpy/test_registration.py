@@ -28,11 +28,46 @@ def test_register_unregister_register_leaves_no_leftovers(empty_scene) -> None:
     assert set(dir(bpy.types)) == before
 
 
-def test_doctor_operator_reports_all_dependencies(registered) -> None:
+def test_doctor_operator_reports_all_dependencies(registered, capfd) -> None:
+    import numpy
+    import scipy
+
+    from urushi.core.util.environment import DEPENDENCIES
+
+    capfd.readouterr()
     assert bpy.ops.urushi.doctor() == {'FINISHED'}
+    # Background Blender prints operator reports as "Info: …": one line per dependency with
+    # the version that is actually imported, then the verdict.
+    lines = [line for line in capfd.readouterr().out.splitlines() if line.startswith("Info: ")]
+    names = [line.split()[1] for line in lines[:-1]]
+    assert names == [name for name, _ in DEPENDENCIES]
+    assert f"Info: numpy {numpy.__version__}" in lines and f"Info: scipy {scipy.__version__}" in lines
+    assert not any(line.endswith(" missing") for line in lines)
+    assert lines[-1] == "Info: All dependencies importable"
 
 
 def test_cli_command_is_registered_with_blender(registered) -> None:
     from urushi import registration
 
     assert registration._cli_handle is not None
+
+
+def test_no_setting_or_result_is_animatable(registered) -> None:
+    from urushi.addon import properties
+
+    for cls in properties.classes:
+        for prop in cls.bl_rna.properties:
+            if prop.identifier != "rna_type":
+                assert not prop.is_animatable, f"{cls.__name__}.{prop.identifier} is animatable"
+
+
+def test_flat_fit_choices_are_the_cores(registered) -> None:
+    """The panel offers exactly the fit's models, amplitude modes, methods and channels."""
+    from urushi.core.fit import flat, model
+
+    rna = bpy.context.scene.urushi.fit_flat.bl_rna.properties
+    items = {name: [item.identifier for item in rna[name].enum_items] for name in ("model", "amplitude", "method",
+                                                                                   "channel")}
+    assert items["model"] == list(model.MODELS) and "GGX" in [i.name for i in rna["model"].enum_items]
+    assert items["amplitude"] == list(flat.AMPLITUDE_MODES) and items["method"] == list(flat.METHODS)
+    assert items["channel"] == list(flat.CHANNELS)
