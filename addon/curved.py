@@ -28,6 +28,7 @@ samples and filter (:func:`urushi.addon.render.apply_plan`).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from typing import Any, Callable, Optional
@@ -307,6 +308,9 @@ def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, ne
         if abs(math.log(fit.m / m_render)) <= curved.INDIRECT_RERENDER:
             break
         m_render = curved.next_render_m(history)
+    # σ(m) also counts the correction's Monte-Carlo noise (the plan's target, relative to the peak).
+    noise = renders.plan.noise_target * float(np.max(total))
+    fit = dataclasses.replace(fit, m_stderr=curved.stderr_with_render_noise(fit.m_stderr, fit.rmse, noise))
     return fit, curved.indirect_share(indirect, total - indirect), s
 
 

@@ -226,6 +226,9 @@ def test_interreflection_pieces() -> None:
     m1 = float(fmap(m0))
     assert curved.next_render_m([(m0, m1)]) == m1
     assert curved.next_render_m([(m0, m1), (m1, float(fmap(m1)))]) == pytest.approx(star, rel=1e-9)
+    # σ(m) grows with the rendered correction's noise, not at all without it.
+    assert curved.stderr_with_render_noise(1e-4, 0.01, 0.0) == 1e-4
+    assert curved.stderr_with_render_noise(1e-4, 0.01, 0.02) == pytest.approx(1e-4 * 5 ** 0.5)
 
 
 def test_bracket_from_a_close_start_takes_four_evaluations_else_falls_back() -> None:

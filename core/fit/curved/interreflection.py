@@ -82,6 +82,24 @@ def next_render_m(history: list[tuple[float, float]]) -> float:
     return math.exp(ub - hb * (ub - ua) / (hb - ha))
 
 
+def stderr_with_render_noise(m_stderr: float, rmse: float, render_noise: float) -> float:
+    """σ(m) that also counts the Monte-Carlo noise of the rendered correction.
+
+    The correction's pixel noise (standard deviation ``render_noise``, the plan's noise target times
+    the peak) enters the model the way photo noise enters the data, but it is one fixed draw for
+    every m, so the search cannot average it out: the curvature σ (whose scale is the residual
+    ``rmse``) is scaled by ``√(1 + (render_noise/rmse)²)``.
+
+    Examples
+    --------
+    >>> round(stderr_with_render_noise(1e-4, 0.01, 0.01), 8)
+    0.00014142
+    """
+    if not rmse > 0:
+        return m_stderr
+    return float(m_stderr * math.sqrt(1.0 + (render_noise / rmse) ** 2))
+
+
 def indirect_share(indirect: np.ndarray, direct: np.ndarray, mask: Optional[np.ndarray] = None) -> float:
     """Share of the model's light in the fitted region that arrived after more than one reflection."""
     ind, dirc = np.asarray(indirect, dtype=np.float64), np.asarray(direct, dtype=np.float64)
