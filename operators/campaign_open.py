@@ -13,7 +13,6 @@ class URUSHI_OT_campaign_open(UrushiOperator, bpy.types.Operator, ImportHelper):
 
     bl_idname = "urushi.campaign_open"
     bl_label = "Open Campaign"
-    bl_options = {'REGISTER'}  # reads a file into the panel's table only
 
     filename_ext = ".toml"
     filter_glob: bpy.props.StringProperty(default="*.toml", options={'HIDDEN'})

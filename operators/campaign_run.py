@@ -17,7 +17,6 @@ class URUSHI_OT_campaign_run(JobOperator, bpy.types.Operator):
 
     bl_idname = "urushi.campaign_run"
     bl_label = "Run Campaign"
-    bl_options = {'REGISTER'}  # files on disk; the library merge below is reported, not undone
 
     @classmethod
     def unavailable(cls, context: bpy.types.Context) -> str | None:
