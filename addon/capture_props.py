@@ -10,7 +10,11 @@ _PRESETS = (("flat", "Flat (Fig. 9)", "Co-located camera and light at 1160 mm"),
             ("sake-cup", "Sake Cup (§6.1)", "Camera 500 mm tilted 15°, light 1300 mm tilted 15° the other way"),
             ("towel-holder", "Towel Holder (§6.2)", "Camera 300 mm, light 1160 mm"),
             ("CUSTOM", "Custom", "The distances and angles below"))
-_METHODS = (("analytic", "Analytic", "One geometry render, numpy model, one verification render"),
+_METHODS = (("auto", "Auto", "Interreflection where the simulation plan finds glossy interreflection in the "
+                              "fit region, else Analytic"),
+            ("analytic", "Analytic", "One geometry render, numpy model, one verification render"),
+            ("interreflection", "Interreflection", "Analytic plus an all-paths render correction (concave "
+                                                   "objects, 3-5 renders)"),
             ("render", "Render", "One Cycles render per search step (the paper's method)"))
 
 
@@ -42,7 +46,7 @@ class UrushiCaptureProperties(bpy.types.PropertyGroup):
                                       description="An existing object instead of a mesh file (linked into the "
                                                   "capture scene, not moved or copied)")
     hdr_path: bpy.props.StringProperty(name="HDR Photo", description="Linear HDR EXR")
-    method: bpy.props.EnumProperty(name="Method", items=_METHODS, default="analytic")
+    method: bpy.props.EnumProperty(name="Method", items=_METHODS, default="auto")
     amplitude: bpy.props.EnumProperty(name="Amplitude", items=(("free", "Free", ""), ("absolute", "Absolute",
                                       "Photo normalized by a white reference")), default="free")
     profile: bpy.props.EnumProperty(name="Profile", items=(("line", "Across Line", "Fig. 19"),
