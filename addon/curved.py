@@ -240,9 +240,9 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     elif method == "analytic":
         if plan.glossy_bounces > 0:
             extra["warnings"].append("the plan found glossy interreflection, which the analytic model (direct light "
-                                     "only) leaves out; compare with --method render")
+                                     "only) leaves out; use --method auto or interreflection (or render)")
         fit, spec, s, _ = _analytic(renders, meas, ior, need_lambert, bounds, supersample, opts,
-                                 _scaled(progress, 0.1, 0.85))
+                                    _scaled(progress, 0.1, 0.85))
         extra["supersample"] = s
         if verify:
             report(progress, 0.9, f"verification render at m = {fit.m:.5g}")

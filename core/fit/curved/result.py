@@ -20,7 +20,8 @@ class RenderRecord(ResultMixin):
     """One Cycles render of a fit: what it was for, at which m, with how many samples, how long.
 
     ``kind``: ``geometry`` (normals, positions, visibility at ``supersample``² samples per pixel),
-    ``lambert`` (white diffuse image), ``specular`` (a render-method evaluation at ``m``) or
+    ``lambert`` (white diffuse image), ``specular`` (a render-method evaluation at ``m``),
+    ``all paths`` (the interreflection method's render with the plan's bounces at ``m``) or
     ``verification`` (the analytic method's check at the final m).
     """
 
