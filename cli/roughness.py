@@ -5,19 +5,23 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
+from ..core.heightmap import formats
+
 NAME = "roughness"
-HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc/.xyz/.npy/.tif/.exr/.x3p)"
+HELP = f"roughness R (std-dev of surface normals) of a height map ({formats.extension_list()})"
+_GIVEN = ", ".join(f.name for f in formats.FORMATS.values() if f.units != formats.UNITS_FROM_FILE)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="height map; x3p carries its units, other formats need "
-                                                     "--height-unit and --pitch-um (XYZ lists: --xy-unit)")
+    parser.add_argument("file", metavar="FILE", help=f"height map; instrument files and x3p carry their units, "
+                                                     f"{_GIVEN} need --height-unit and --pitch-um (XYZ lists: "
+                                                     "--xy-unit instead of --pitch-um)")
     parser.add_argument("--pitch-um", nargs="+", type=float, metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
     parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
-    parser.add_argument("--format", choices=("grid", "xyz", "npy", "image", "x3p"),
-                        help="file format, instead of the one the extension implies")
+    parser.add_argument("--format", choices=formats.names(),
+                        help="file format, instead of the one the extension implies (docs/roughness.md lists them)")
     parser.add_argument("--detrend", default="plane",
                         help="none | plane | poly:N | moving-average:W (W points, odd) | gaussian:LC_UM "
                              "(ISO 16610-61 cutoff in um); default plane")

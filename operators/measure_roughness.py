@@ -10,6 +10,7 @@ from pathlib import Path
 
 import bpy
 
+from ..core.heightmap import formats
 from ..core.util.errors import UrushiError
 
 _PREVIEWS = ("deviation", "normals", "shaded")
@@ -47,8 +48,7 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     filepath: bpy.props.StringProperty(subtype='FILE_PATH', options={'SKIP_SAVE'})
-    filter_glob: bpy.props.StringProperty(default="*.csv;*.txt;*.asc;*.xyz;*.npy;*.tif;*.tiff;*.exr;*.x3p",
-                                          options={'HIDDEN'})
+    filter_glob: bpy.props.StringProperty(default=formats.FILTER_GLOB, options={'HIDDEN'})
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         self.filepath = context.scene.urushi.roughness.filepath
@@ -63,13 +63,12 @@ class URUSHI_OT_measure_roughness(bpy.types.Operator):
         props = context.scene.urushi.roughness
         path = Path(bpy.path.abspath(self.filepath or props.filepath))
         props.filepath = str(path)
-        is_x3p = path.suffix.lower() == ".x3p"
-        is_xyz = path.suffix.lower() == ".xyz"
         folder = Path(tempfile.mkdtemp(prefix="urushi_roughness_"))
         try:
-            hm = heightmap.load(path, height_unit=None if is_x3p else props.height_unit,
-                                pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
-                                pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
+            units = formats.for_path(path).units  # the panel's unit fields apply only where the file has none
+            hm = heightmap.load(path, height_unit=None if units == formats.UNITS_FROM_FILE else props.height_unit,
+                                pitch=(props.pitch_x_um, props.pitch_y_um) if units == formats.UNITS_GIVEN else None,
+                                pitch_unit="um", xy_unit=props.xy_unit if units == formats.UNITS_XYZ else None)
             crop = (props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None
             res = heightmap.roughness(hm, crop=crop, detrend=props.detrend_spec(), border=props.border,
                                       normals=props.normals, k=props.k)
