@@ -1,0 +1,53 @@
+"""Real instrument files: Urushi's readers give exactly surfalize 0.19.2's heights and pitch.
+
+surfalize (GPL-3.0, pinned in requirements/pins.txt for the test environments only) is the
+independent reading; its readers return micrometres, Urushi's heights are the same numbers
+times 1e-6. Bit-identical means ``array_equal`` with NaN where surfalize has NaN.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from surfalize.file.common import FileHandler
+
+from urushi.core import heightmap
+from urushi.core.heightmap import formats
+
+DATA = Path(__file__).resolve().parent.parent / "data" / "realdata" / "heightmaps"
+VENDOR = sorted(p.name for p in DATA.iterdir() if formats.EXTENSIONS.get(p.suffix.lower()) not in (None, "x3p"))
+
+
+def test_every_vendor_format_with_a_public_file_is_here() -> None:
+    assert {formats.EXTENSIONS[Path(n).suffix] for n in VENDOR} == {"plu", "opd", "nms", "tmd", "sur", "sdf"}
+
+
+@pytest.mark.parametrize("name", VENDOR)
+def test_heights_and_pitch_equal_surfalize_bit_for_bit(name: str) -> None:
+    peer = FileHandler(DATA / name).read()
+    hm = heightmap.load(DATA / name)
+    want = np.asarray(peer.data, dtype=np.float64) * 1e-6
+    assert hm.shape == want.shape
+    assert np.array_equal(hm.z, want, equal_nan=True)
+    assert np.array_equal(hm.mask, np.isfinite(want))
+    assert hm.pitch == (peer.step_x * 1e-6, peer.step_y * 1e-6)
+    assert hm.source["format"] == formats.EXTENSIONS[Path(name).suffix] and hm.source["units_from"] == "file"
+
+
+def test_wyko_opd_keeps_its_anisotropic_pitch_and_invalid_points() -> None:
+    hm = heightmap.load(DATA / "surfalize_test_1.opd")
+    assert hm.pitch == pytest.approx((1.634e-6, 1.907e-6), rel=1e-3)
+    assert hm.shape == (480, 736) and hm.shape[0] * hm.shape[1] - hm.n_valid == 809
+
+
+@pytest.mark.parametrize("name", VENDOR)
+def test_a_truncated_real_file_is_one_clear_error(tmp_path: Path, name: str) -> None:
+    data = (DATA / name).read_bytes()
+    for keep in (0, 7, 100, len(data) // 2):  # the height data of each file spans its middle byte
+        p = tmp_path / name
+        p.write_bytes(data[:keep])
+        with pytest.raises(heightmap.readers.UrushiInputError) as err:
+            heightmap.load(p)
+        assert str(err.value).startswith(f"{name}: ") and "\n" not in str(err.value)
