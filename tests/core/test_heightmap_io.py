@@ -176,3 +176,107 @@ def test_x3p_inline_datalist(tmp_path: Path) -> None:
         return s[:start] + f"<DataList>{values}</DataList>" + s[end:]
     hm = heightmap.load(_x3p_with(tmp_path, edit=inline))
     assert hm.n_valid == 19 and hm.z[0, 0] == 1e-6
+
+
+def _npy_header(path: Path, shape: tuple[int, int], dtype: str, data: bytes = b"") -> Path:
+    with open(path, "wb") as f:
+        np.lib.format.write_array_header_1_0(f, {"descr": dtype, "fortran_order": False, "shape": shape})
+        f.write(data)
+    return path
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda p: p.write_bytes(b"\x93NUMPY\x01\x00\x10\x00{'descr': oops}\n"), r"not a plain numeric \.npy array"),
+    (lambda p: p.write_bytes(b"\x93NUMPY\x07\x00" + bytes(20)), r"not a plain numeric \.npy array .*version"),
+    (lambda p: _npy_header(p, (100_000, 100_000), "<f8", bytes(64)),
+     r"h\.npy: \.npy header declares 100000 x 100000 values \(80000000000 bytes\) but the file holds 64 data bytes"),
+    (lambda p: _npy_header(p, (4, 5, 6), "<f8", bytes(960)), r"shape \(4, 5, 6\), need a 2-D grid"),
+    (lambda p: _npy_header(p, (4, 5), "<U3", bytes(240)), r"not a plain numeric \.npy array \(it holds <U3\)"),
+])
+def test_corrupt_or_lying_npy_is_refused_before_allocating(tmp_path: Path, make, message: str) -> None:
+    p = tmp_path / "h.npy"
+    make(p)
+    with pytest.raises(UrushiInputError, match=message):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+
+
+def test_npy_larger_than_the_memory_limit_is_refused_before_reading(tmp_path: Path, monkeypatch) -> None:
+    p = _npy_header(tmp_path / "big.npy", (20_000, 20_000), "|u1")
+    with open(p, "r+b") as f:  # a sparse file of the declared length: nothing is really written
+        f.truncate(p.stat().st_size + 20_000 * 20_000)
+    monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.5")
+    with pytest.raises(UrushiInputError, match=r"reading the 20000 x 20000 height map big\.npy needs about 14\.90 GiB"):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+
+
+def _exr(path: Path, z: np.ndarray) -> Path:
+    from urushi.core.util.oiio import openimageio
+
+    oiio = openimageio()
+    out = oiio.ImageOutput.create(str(path))
+    out.open(str(path), oiio.ImageSpec(z.shape[1], z.shape[0], 1, oiio.FLOAT))
+    out.write_image(z.astype(np.float32)[..., None])
+    out.close()
+    return path
+
+
+@pytest.mark.parametrize("ext", ["exr", "tif"])
+@pytest.mark.parametrize("damage", ["truncate", "garble"])
+def test_truncated_or_corrupt_float_image_is_one_clear_error(tmp_path: Path, ext: str, damage: str) -> None:
+    good = _exr(tmp_path / f"good.{ext}", np.random.default_rng(0).normal(size=(64, 80)))
+    data = bytearray(good.read_bytes())
+    if damage == "truncate":
+        data = data[: len(data) // 2]
+    else:
+        data[len(data) // 3: len(data) // 3 + 600] = bytes([0xA5]) * 600
+    p = tmp_path / f"bad.{ext}"
+    p.write_bytes(bytes(data))
+    try:
+        hm = heightmap.load(p, height_unit="um", pitch=1e-6)
+    except UrushiInputError as exc:
+        assert str(exc).startswith("bad.") and "\n" not in str(exc)
+    else:  # a garbled stretch inside uncompressed pixels is still a readable image: never a crash
+        assert damage == "garble" and hm.shape == (64, 80)
+
+
+def test_text_with_non_utf8_bytes(tmp_path: Path) -> None:
+    p = tmp_path / "h.csv"
+    p.write_bytes(b"heights in \xb5m\n1,2,3\n4,5,6\n7,8,9\n")  # Latin-1 micro sign in the header
+    hm = heightmap.load(p, height_unit="um", pitch=1e-6)
+    assert hm.source["header"] == ["heights in \u00b5m"] and hm.n_valid == 9
+    p.write_bytes(b"1,2,3\n4,\xff5,6\n7,8,9\n")
+    with pytest.raises(UrushiInputError, match=r"h\.csv: line 2 is not numbers"):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+
+
+def test_text_field_over_128_kib_is_not_a_number(tmp_path: Path) -> None:
+    p = tmp_path / "h.csv"
+    p.write_text("1,2,3\n4,5,6\n7," + "8" * (128 * 1024 + 1) + ",9\n")
+    with pytest.raises(UrushiInputError, match=r"h\.csv: line 3 is not numbers \('7,888"):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+    p.write_text("1,2,3\n" + "4" * (5 << 20) + "\n")
+    with pytest.raises(UrushiInputError, match=r"line 2 is longer than 4194304 characters"):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+
+
+def test_text_table_is_refused_when_it_reaches_the_memory_limit(tmp_path: Path, monkeypatch) -> None:
+    # The 12 M-value case scaled down: at 0.002 GiB the budget is 53 687 values (40 bytes each).
+    monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.002")
+    p = tmp_path / "h.csv"
+    row = ",".join(["1.5"] * 300) + "\n"
+    p.write_text(row * 200)
+    with pytest.raises(UrushiInputError, match=r"h\.csv: more than 53687 values by line 179, beyond the memory limit"):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
+    p.write_text(row * 150)
+    assert heightmap.load(p, height_unit="um", pitch=1e-6).shape == (150, 300)
+
+
+@pytest.mark.parametrize("kind, message", [("dir", "a folder, not a file"),
+                                           ("fifo", r"not a regular file \(a FIFO, socket or device\)")])
+def test_a_folder_or_fifo_is_named_for_what_it_is(tmp_path: Path, kind: str, message: str) -> None:
+    import os
+
+    p = tmp_path / "scan.csv"
+    p.mkdir() if kind == "dir" else os.mkfifo(p)
+    with pytest.raises(UrushiInputError, match=message):
+        heightmap.load(p, height_unit="um", pitch=1e-6)
