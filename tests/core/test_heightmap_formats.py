@@ -156,3 +156,71 @@ def test_sur_header_lies(tmp_path: Path) -> None:
     for path, message in cases:
         with pytest.raises(UrushiInputError, match=message):
             heightmap.load(path)
+
+
+def _gwy_object(name: str, components: list[tuple[str, str, object]]) -> bytes:
+    """Serialize one Gwyddion object (type letters as in the format; arrays as numpy arrays)."""
+    body = b""
+    for key, letter, value in components:
+        body += key.encode() + b"\0" + letter.encode()
+        if letter == "o":
+            body += value
+        elif letter == "s":
+            body += value.encode() + b"\0"
+        elif letter == "D":
+            body += struct.pack("<I", value.size) + value.astype("<f8").tobytes()
+        else:
+            body += struct.pack({"i": "<i", "d": "<d", "b": "<b"}[letter], value)
+    return name.encode() + b"\0" + struct.pack("<I", len(body)) + body
+
+
+def _gwy_field(z: np.ndarray, xreal: float, yreal: float, unit_xy: str = "m", unit_z: str | None = "m") -> bytes:
+    units = [("si_unit_xy", "o", _gwy_object("GwySIUnit", [("unitstr", "s", unit_xy)]))]
+    if unit_z is not None:
+        units.append(("si_unit_z", "o", _gwy_object("GwySIUnit", [("unitstr", "s", unit_z)])))
+    return _gwy_object("GwyDataField", [("xres", "i", z.shape[1]), ("yres", "i", z.shape[0]),
+                                        ("xreal", "d", xreal), ("yreal", "d", yreal), *units, ("data", "D", z.ravel())])
+
+
+def _gwy(channels: list[tuple[str, bytes]], mask: tuple[int, np.ndarray] | None = None) -> bytes:
+    comps: list[tuple[str, str, object]] = []
+    for i, (title, field) in enumerate(channels):
+        comps += [(f"/{i}/data/title", "s", title), (f"/{i}/data", "o", field)]
+    if mask is not None:
+        comps.append((f"/{mask[0]}/mask", "o", _gwy_field(mask[1], 1.0, 1.0)))
+    return b"GWYP" + _gwy_object("GwyContainer", comps)
+
+
+def test_gwyddion_height_channel_units_and_mask_equal_surfalize(tmp_path: Path) -> None:
+    rng = np.random.default_rng(3)
+    z = rng.normal(0, 2e-8, (6, 9))
+    mask = np.zeros((6, 9))
+    mask[2, 3] = 1.0
+    channels = [("Intensity", _gwy_field(rng.normal(size=(6, 9)), 1e-4, 1e-4, unit_z=None)),
+                ("Amplitude", _gwy_field(rng.normal(size=(6, 9)), 1e-4, 1e-4, unit_z="V")),
+                ("Height (topo)", _gwy_field(z, 9e-5, 6e-5, unit_xy="m", unit_z="m")),
+                ("Other", _gwy_field(z * 2, 9e-5, 6e-5, unit_z="nm"))]
+    p = tmp_path / "scan.gwy"
+    p.write_bytes(_gwy(channels, mask=(2, mask)))
+    _same_as_surfalize(p)
+    hm = heightmap.load(p)
+    assert hm.source["gwy_channel"] == 2 and hm.n_valid == z.size - 1
+    assert hm.pitch == pytest.approx((1e-5, 1e-5), rel=1e-12)
+    p.write_bytes(_gwy(channels[:2]))
+    with pytest.raises(UrushiInputError, match="no channel with heights in a length unit"):
+        heightmap.load(p)
+
+
+@pytest.mark.parametrize("cut, message", [(10, r"a GWY name at byte 4 is not terminated"),
+                                          (19, r"the size of GWY object 'GwyContainer' needs bytes 17\.\.21"),
+                                          (30, r"GWY object 'GwyContainer' needs bytes 21\.\."),
+                                          (None, "GWY object .GwyContainer. ends at byte 298, its size says 290")])
+def test_gwyddion_damage_is_one_clear_error(tmp_path: Path, cut, message: str) -> None:
+    raw = _gwy([("Height", _gwy_field(np.ones((3, 4)), 1e-6, 1e-6))])
+    if cut is None:  # the container claims 8 bytes fewer than its components hold
+        raw = raw[:17] + struct.pack("<I", struct.unpack_from("<I", raw, 17)[0] - 8) + raw[21:]
+    else:
+        raw = raw[:cut]
+    (tmp_path / "bad.gwy").write_bytes(raw)
+    with pytest.raises(UrushiInputError, match=message):
+        heightmap.load(tmp_path / "bad.gwy")

@@ -27,7 +27,7 @@ from typing import Any, Callable, Optional
 
 from ...util.errors import UrushiInputError
 from .. import x3p
-from . import arrays, digitalsurf, keyence, text, vendor
+from . import arrays, digitalsurf, gwyddion, keyence, text, vendor
 
 UNITS_FROM_FILE, UNITS_GIVEN, UNITS_XYZ = "file", "given", "xyz"
 
@@ -114,6 +114,9 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("vk6", "Keyence VK6/VK7 (ZIP around a VK4)", (".vk6", ".vk7"), UNITS_FROM_FILE, "Urushi (hardened ZIP)",
            "bit-identical to surfalize 0.19.2 on synthesized files (no public real file; "
            "tests/core/test_heightmap_formats.py)", _file_units(keyence.read_vk6)),
+    Format("gwy", "Gwyddion GWY", (".gwy",), UNITS_FROM_FILE, "Urushi",
+           "bit-identical to surfalize 0.19.2 on synthesized files, channel choice, mask (no public real file; "
+           "tests/core/test_heightmap_formats.py)", _file_units(gwyddion.read_gwy)),
 )}
 
 #: Suffix → format name, from :data:`FORMATS`.

@@ -99,3 +99,16 @@ def dimensions(blob: Blob, nx: Any, ny: Any, what: str = "the header") -> tuple[
         raise blob.fail(f"{what} gives a {nx} x {ny} grid; the file is corrupt")
     check_points(blob.path, int(ny), int(nx))
     return int(nx), int(ny)
+
+
+#: Exponent of ten of each length unit (surfalize's table; ``µ``/``μ`` read as ``u``).
+LENGTH_EXPONENT = {"m": 0, "meter": 0, "dm": -1, "decimeter": -1, "cm": -2, "centimeter": -2, "mm": -3,
+             "millimeter": -3, "um": -6, "micrometer": -6, "nm": -9, "nanometer": -9, "pm": -12, "picometer": -12}
+
+
+def um_per(blob: Blob, unit: str, what: str) -> float:
+    """Micrometres per ``unit`` as surfalize computes it (``10 ** (exponent + 6)``, an int for ≥ µm)."""
+    key = unit.replace("\u00b5", "u").replace("\u03bc", "u").replace("\u339b", "um").lower()
+    if key not in LENGTH_EXPONENT:
+        raise blob.fail(f"the {what} unit {unit!r} is not a length unit; the file carries no usable units")
+    return 10 ** (LENGTH_EXPONENT[key] + 6)

@@ -16,21 +16,8 @@ from pathlib import Path
 import numpy as np
 
 from ..model import HeightMap
-from .binary import Blob, dimensions
+from .binary import Blob, dimensions, um_per
 from .vendor import surface_um
-
-#: Exponent of ten of each length unit (surfalize's table; ``µ``/``μ`` read as ``u``).
-_EXPONENT = {"m": 0, "meter": 0, "dm": -1, "decimeter": -1, "cm": -2, "centimeter": -2, "mm": -3,
-             "millimeter": -3, "um": -6, "micrometer": -6, "nm": -9, "nanometer": -9, "pm": -12, "picometer": -12}
-
-
-def um_per(blob: Blob, unit: str, what: str) -> float:
-    """Micrometres per ``unit`` as surfalize computes it (``10 ** (exponent + 6)``, an int for ≥ µm)."""
-    key = unit.replace("\u00b5", "u").replace("\u03bc", "u").replace("\u339b", "um").lower()
-    if key not in _EXPONENT:
-        raise blob.fail(f"the {what} unit {unit!r} is not a length unit; the file carries no usable units")
-    return 10 ** (_EXPONENT[key] + 6)
-
 
 #: The 512-byte SUR object header (little-endian, no padding); the names are the fields used.
 _SUR_HEADER = struct.Struct("<12shhhh30s30shhhhhf4xhiiiiifff16s16s16s16s16s16s16s16s16sfffhhh12xhhhhhhhfI6xhh"
