@@ -111,12 +111,12 @@ def _lie(path: Path, data: bytes, offset: int, fmt: str, *values) -> Path:
 
 
 @pytest.mark.parametrize("name, offset, fmt, values, message", [
-    ("s.vk4", 400, "<5I", (20_000, 20_000, 16, 0, 800_000_000), r"reading the 20000 x 20000 height map s\.vk4 "
-                                                                 r"needs about 14\.90 GiB"),
+    ("s.vk4", 400, "<5I", (20_000, 20_000, 16, 0, 800_000_000),
+     r"s\.vk4: the VK4 height layer declares 20000 x 20000 points \(800000000 bytes\) but the file has 1456 bytes"),
     ("s.vk4", 408, "<I", (24,), r"height layer declares 9 x 7 points of 24 bits"),
     ("s.vk4", 168 + 100, "<I", (0,), r"carries no usable scale"),
     ("s.vk4", 36, "<I", (1 << 30,), r"the VK4 height layer needs bytes"),
-    ("s.tmd", 56, "<2I", (65536, 65536), r"needs about .* GiB of memory"),
+    ("s.tmd", 56, "<2I", (65536, 65536), r"s\.tmd: the TMD header declares 65536 x 65536 points \(17179869184 "),
     ("s.tmd", 56, "<I", (4,), r"holds 80 data bytes, its header declares 4 x 4"),
 ])
 def test_lying_headers_are_refused_before_allocating(tmp_path: Path, name, offset, fmt, values, message) -> None:
@@ -127,6 +127,15 @@ def test_lying_headers_are_refused_before_allocating(tmp_path: Path, name, offse
         data = (tmp_path / "good.tmd").read_bytes()
     with pytest.raises(UrushiInputError, match=message):
         heightmap.load(_lie(tmp_path / name, data, offset, fmt, *values))
+
+
+def test_a_file_larger_than_the_memory_limit_is_not_read(tmp_path: Path, monkeypatch) -> None:
+    p = tmp_path / "huge.plu"
+    with open(p, "wb") as f:  # sparse: 600 MiB declared, nothing written
+        f.truncate(600 << 20)
+    monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.5")
+    with pytest.raises(UrushiInputError, match=r"huge\.plu: reading the file needs about 0\.59 GiB of memory"):
+        heightmap.load(p)
 
 
 def test_vk6_zip_damage_is_one_clear_error(tmp_path: Path) -> None:
@@ -150,7 +159,7 @@ def test_sur_header_lies(tmp_path: Path) -> None:
     cases = [(_lie(tmp_path / "n.sur", data, 334, "<h", -5), "comment -5"),
              (_lie(tmp_path / "t.sur", data, 18, "<h", 1), "studiable type 1 is not a surface"),
              (_lie(tmp_path / "p.sur", data, 116, "<i", 7), "declares 7 points for a 8 x 6 grid"),
-             (_lie(tmp_path / "w.sur", data, 108, "<i", 1 << 20), "declares 48 points for a 1048576 x 6 grid"),
+             (_lie(tmp_path / "w.sur", data, 108, "<i", 1 << 20), "declares 1048576 x 6 points \\(25165824 bytes\\) but the file has 704"),
              (_lie(tmp_path / "u.sur", data, 212, "<4s", b"inch"), "the height unit 'inch' is not a length unit"),
              (_lie(tmp_path / "c.sur", data, 0, "<12s", b"DSCOMPRESSED"), "compressed data directory of .* streams needs")]
     for path, message in cases:

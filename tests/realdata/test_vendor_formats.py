@@ -51,3 +51,42 @@ def test_a_truncated_real_file_is_one_clear_error(tmp_path: Path, name: str) -> 
         with pytest.raises(heightmap.readers.UrushiInputError) as err:
             heightmap.load(p)
         assert str(err.value).startswith(f"{name}: ") and "\n" not in str(err.value)
+
+
+def _mutations(data: bytes, rng: np.random.Generator, n: int):
+    """Seeded damage: flipped header bytes, 0xFF runs over header fields, cuts, a deleted stretch."""
+    head = min(len(data), 4096)
+    for i in range(n):
+        raw = bytearray(data)
+        kind = i % 4
+        if kind == 0:
+            for at in rng.integers(0, head, 4):
+                raw[at] ^= int(rng.integers(1, 256))
+        elif kind == 1:
+            at = int(rng.integers(0, head - 4))
+            raw[at:at + 4] = b"\xff\xff\xff\x7f"
+        elif kind == 2:
+            raw = raw[: int(rng.integers(0, len(raw)))]
+        else:
+            at = int(rng.integers(0, head))
+            del raw[at:at + int(rng.integers(1, 64))]
+        yield bytes(raw)
+
+
+@pytest.mark.parametrize("name", VENDOR)
+def test_seeded_header_mutations_give_a_height_map_or_one_clear_error(tmp_path: Path, name: str, monkeypatch) -> None:
+    monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.25")  # a lying size fails fast, never allocates GiB
+    data = (DATA / name).read_bytes()
+    outcomes = {"read": 0, "refused": 0}
+    for i, raw in enumerate(_mutations(data, np.random.default_rng(sum(map(ord, name))), 40)):
+        p = tmp_path / f"m{i}{Path(name).suffix}"
+        p.write_bytes(raw)
+        try:
+            hm = heightmap.load(p)
+        except heightmap.readers.UrushiInputError as exc:
+            assert str(exc).startswith(f"{p.name}: ") and "\n" not in str(exc), str(exc)
+            outcomes["refused"] += 1
+        else:
+            assert hm.n_valid > 0 and all(np.isfinite(hm.pitch)) and min(hm.pitch) > 0
+            outcomes["read"] += 1
+    assert outcomes["refused"] >= 10, outcomes  # cuts and lying sizes must be noticed

@@ -88,7 +88,7 @@ def _image_pixels(path: Path) -> tuple[np.ndarray, Any]:
             raise _fail(path, f"image is {spec.width} x {spec.height} with {spec.nchannels} channels; it is corrupt")
         # float32 pixels as read, their float64 copy, then the height map of channel 0
         check_memory(spec.width * spec.height * (12.0 * spec.nchannels + READ_BYTES_PER_POINT),
-                     f"reading the {spec.width} x {spec.height} image {path.name}")
+                     f"{path.name}: reading its {spec.width} x {spec.height} image")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
         if pixels is None or inp.has_error:
             raise _fail(path, f"pixel data cannot be read ({_oiio_error(oiio, inp)}); the file is truncated or corrupt")

@@ -27,7 +27,7 @@ READ_BYTES_PER_POINT = 40
 
 def check_points(path: Path, ny: int, nx: int) -> None:
     """Refuse a grid whose height map would not fit under the memory limit (before reading it)."""
-    check_memory(READ_BYTES_PER_POINT * float(ny) * float(nx), f"reading the {nx} x {ny} height map {path.name}")
+    check_memory(READ_BYTES_PER_POINT * float(ny) * float(nx), f"{path.name}: reading its {nx} x {ny} height map")
 
 
 class Blob:
@@ -55,7 +55,7 @@ class Blob:
         """Read a whole file, refusing one larger than the memory limit."""
         size = path.stat().st_size
         if size > max_memory_bytes():
-            check_memory(size, f"reading {path.name}")
+            check_memory(size, f"{path.name}: reading the file")
         with open(path, "rb") as f:
             return cls(path, f.read())
 
@@ -93,10 +93,14 @@ class Blob:
         return np.frombuffer(self.data, dtype=dtype, count=count, offset=offset).copy()
 
 
-def dimensions(blob: Blob, nx: Any, ny: Any, what: str = "the header") -> tuple[int, int]:
-    """Check that a header's grid size is two positive integers within the memory limit."""
+def dimensions(blob: Blob, nx: Any, ny: Any, what: str = "the header", item_bytes: int = 1) -> tuple[int, int]:
+    """Check a header's grid size: two positive integers whose points (``item_bytes`` each in the
+    file; 0 for compressed data) fit in the file, and whose height map fits the memory limit."""
     if not all(isinstance(n, (int, np.integer)) for n in (nx, ny)) or nx < 1 or ny < 1:
         raise blob.fail(f"{what} gives a {nx} x {ny} grid; the file is corrupt")
+    if int(nx) * int(ny) * item_bytes > len(blob):
+        raise blob.fail(f"{what} declares {nx} x {ny} points ({int(nx) * int(ny) * item_bytes} bytes) but the file "
+                        f"has {len(blob)} bytes; the file is truncated or its header is corrupt")
     check_points(blob.path, int(ny), int(nx))
     return int(nx), int(ny)
 

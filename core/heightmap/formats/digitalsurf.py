@@ -87,11 +87,12 @@ def read_sur(path: Path) -> HeightMap:
     """
     blob = Blob.read(path)
     h = _sur_header(blob)
-    nx, ny = dimensions(blob, h["nx"], h["ny"], "the SUR header")
+    packed = h["code"] == "DIGITAL SURF"  # compressed data may be smaller than the grid
+    nx, ny = dimensions(blob, h["nx"], h["ny"], "the SUR header", h["bits"] // 8 if packed else 0)
     if h["n_total"] != nx * ny:
         raise blob.fail(f"header declares {h['n_total']} points for a {nx} x {ny} grid; the file is corrupt")
     dtype, offset = _SUR_DTYPES[h["bits"]], _SUR_HEADER.size + h["len_comment"] + h["len_private"]
-    if h["code"] == "DIGITAL SURF":
+    if packed:
         data = blob.array(offset, dtype, nx * ny)
     else:
         raw = _sur_compressed(blob, h, offset, nx * ny * np.dtype(dtype).itemsize)
@@ -156,7 +157,7 @@ def _sdf_binary(blob: Blob, layout: str) -> HeightMap:
     n_points, n_profiles, xscale, yscale, zscale, _, _, data_type, _ = values[3:]
     if data_type not in _SDF_DTYPES:
         raise blob.fail(f"binary SDF data type {data_type} is not one of {sorted(_SDF_DTYPES)}")
-    nx, ny = dimensions(blob, n_points, n_profiles, "the SDF header")
+    nx, ny = dimensions(blob, n_points, n_profiles, "the SDF header", np.dtype(_SDF_DTYPES[data_type]).itemsize)
     data = blob.array(8 + struct.calcsize(layout), _SDF_DTYPES[data_type], nx * ny)
     invalid = data == (np.finfo(data.dtype).min if data.dtype.kind == "f" else np.iinfo(data.dtype).min)
     z = data.astype("float64")

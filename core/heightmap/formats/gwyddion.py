@@ -55,7 +55,7 @@ def _array(blob: Blob, kind: str, at: int, end: int, depth: int) -> tuple[Any, i
     item = np.dtype(_ATOMS[kind]).itemsize
     if at + count * item > end:
         raise blob.fail(f"a GWY array of {count} values runs past its object; the file is corrupt")
-    check_memory(float(count) * READ_BYTES_PER_POINT, f"reading an array of {count} values in {blob.path.name}")
+    check_memory(float(count) * READ_BYTES_PER_POINT, f"{blob.path.name}: reading an array of {count} values")
     return blob.array(at, _ATOMS[kind], count), at + count * item
 
 

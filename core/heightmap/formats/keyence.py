@@ -40,7 +40,7 @@ def _vk4(blob: Blob, fmt: str) -> HeightMap:
     if bits not in _DTYPES or n_bytes != width * height * bits // 8:
         raise blob.fail(f"height layer declares {width} x {height} points of {bits} bits in {n_bytes} bytes; "
                         "the file is corrupt")
-    nx, ny = dimensions(blob, width, height, "the VK4 height layer")
+    nx, ny = dimensions(blob, width, height, "the VK4 height layer", bits // 8)
     codes = blob.array(layer + _LAYER_DATA, _DTYPES[bits], nx * ny).reshape(ny, nx)
     z = codes * (_PM_TO_UM * pz)
     return surface_um(blob, z, px * _PM_TO_UM, py * _PM_TO_UM, fmt)
@@ -64,7 +64,7 @@ def read_vk6(path: Path) -> HeightMap:
                 info = zf.getinfo("Vk4File")
             except KeyError:
                 raise blob.fail("ZIP has no 'Vk4File' member; it is not a VK6/VK7 file") from None
-            check_memory(info.file_size, f"inflating {path.name}")
+            check_memory(info.file_size, f"{path.name}: inflating its Vk4File member")
             with zf.open(info) as member:
                 data = member.read(info.file_size + 1)
     except UrushiInputError:

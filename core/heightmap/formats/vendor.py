@@ -50,7 +50,7 @@ def read_plu(path: Path) -> HeightMap:
     blob = Blob.read(path)
     yres, xres = blob.unpack("<2I", _PLU_CALIBRATION, "the PLU calibration block")
     mppx, mppy = blob.unpack("<2f", _PLU_CALIBRATION + 16, "the PLU calibration block")
-    nx, ny = dimensions(blob, xres, yres, "the PLU calibration block")
+    nx, ny = dimensions(blob, xres, yres, "the PLU calibration block", 4)
     data = blob.array(_PLU_DATA, "<f4", nx * ny)
     data[data == _PLU_NOT_MEASURED] = np.nan
     return surface_um(blob, data.reshape(ny, nx).astype(np.float64), mppx, mppy, "plu")
@@ -68,7 +68,7 @@ def read_nms(path: Path) -> HeightMap:
     """
     blob = Blob.read(path)
     zmin, zmax = blob.unpack("<2d", 16, "the NMS height range")
-    nx, ny = dimensions(blob, *blob.unpack("<2I", 1368, "the NMS grid size"), "the NMS grid size")
+    nx, ny = dimensions(blob, *blob.unpack("<2I", 1368, "the NMS grid size"), "the NMS grid size", 2)
     dx, dy = blob.unpack("<2d", 1376, "the NMS pitch")
     raw = blob.array(_NMS_HEADER, "<u2", nx * ny)
     data = raw / (2 ** 16 - 2) * (zmax - zmin) + zmax
@@ -89,7 +89,7 @@ def read_tmd(path: Path) -> HeightMap:
         raise blob.fail(f"not a TrueMap v2 file (it does not start with {_TMD_MAGIC.decode()!r})")
     width, height = blob.unpack("<2I", 56, "the TMD header")
     length_x, length_y = blob.unpack("<2f", 64, "the TMD header")
-    nx, ny = dimensions(blob, width, height, "the TMD header")
+    nx, ny = dimensions(blob, width, height, "the TMD header", 4)
     if len(blob) - _TMD_DATA != 4 * nx * ny:
         raise blob.fail(f"holds {len(blob) - _TMD_DATA} data bytes, its header declares {nx} x {ny} float32 "
                         f"({4 * nx * ny} bytes); the file is truncated or corrupt")
@@ -150,7 +150,7 @@ def read_opd(path: Path) -> HeightMap:
     if item not in _OPD_ARRAYS or rows * cols * item != size - 6:
         raise blob.fail(f"RAW_DATA declares {rows} x {cols} values of {item} bytes in a block of {size} bytes; "
                         "the file is corrupt")
-    dimensions(blob, cols, rows, "the RAW_DATA block")
+    dimensions(blob, cols, rows, "the RAW_DATA block", item)
     data = np.rot90(blob.array(offset + 6, _OPD_ARRAYS[item], rows * cols).reshape(rows, cols))
     invalid = data == _OPD_INVALID[item] if item in _OPD_INVALID else None
     wavelength = _opd_number(blob, blocks, "Wavelength", None) * 10 ** -3
