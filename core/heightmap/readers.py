@@ -112,7 +112,10 @@ def load(path: str | os.PathLike, *, height_unit: Optional[str] = None, pitch: A
     fmt = for_path(path, format)
     req = _request(path, fmt.units, fmt.name, height_unit, pitch, pitch_unit, xy_unit, max_bytes)
     try:
-        return fmt.read(path, req)
+        # Hostile bytes may hold signalling NaNs or huge values: the casts and scalings that meet them
+        # must not print RuntimeWarnings (stderr is one line); make_heightmap refuses what is implausible.
+        with np.errstate(invalid="ignore", over="ignore"):
+            return fmt.read(path, req)
     except MemoryError:
         raise UrushiInputError(f"{path.name}: out of memory while reading it; lower the input size or raise "
                                "URUSHI_MAX_MEMORY_GIB only if the machine has the memory") from None

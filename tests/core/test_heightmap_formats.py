@@ -233,3 +233,29 @@ def test_gwyddion_damage_is_one_clear_error(tmp_path: Path, cut, message: str) -
     (tmp_path / "bad.gwy").write_bytes(raw)
     with pytest.raises(UrushiInputError, match=message):
         heightmap.load(tmp_path / "bad.gwy")
+
+
+def test_zygo_datx_is_refused_with_the_export_to_use(tmp_path: Path) -> None:
+    p = tmp_path / "scan.datx"
+    p.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
+    with pytest.raises(UrushiInputError, match=r"scan\.datx: Zygo \.datx \(HDF5\) is not read yet; in Mx export"):
+        heightmap.load(p)
+
+
+def test_metropro_header_lies(tmp_path: Path) -> None:
+    raw = bytearray(b"\x88\x1b\x03\x6f" + struct.pack(">HI", 1, 834) + bytes(834 - 10 + 4 * 12))
+    struct.pack_into(">2H", raw, 68, 4, 3)                      # 4 x 3 phase counts, no intensity block
+    struct.pack_into(">2f", raw, 164, 0.5, 633e-9)
+    struct.pack_into(">f", raw, 176, 1.0)
+    struct.pack_into(">f", raw, 184, 2e-6)
+    (tmp_path / "ok.dat").write_bytes(bytes(raw))
+    hm = heightmap.load(tmp_path / "ok.dat")
+    assert hm.shape == (3, 4) and hm.pitch == pytest.approx((2e-6, 2e-6)) and hm.source["phase_res"] == 0
+    for offset, fmt, value, message in [(218, ">h", 7, "phase resolution 7"), (184, ">f", 0.0, "lateral resolution 0"),
+                                        (68, ">2H", (400, 300), "declares 400 x 300 points"),
+                                        (60, ">I", 10, "intensity block declares 10 bytes")]:
+        bad = bytearray(raw)
+        struct.pack_into(fmt, bad, offset, *(value if isinstance(value, tuple) else (value,)))
+        (tmp_path / "bad.dat").write_bytes(bytes(bad))
+        with pytest.raises(UrushiInputError, match=message):
+            heightmap.load(tmp_path / "bad.dat")

@@ -28,6 +28,10 @@ ROWS = [
     *_peer("surfalize_test_1.nms", [], 0.02063277485, 0.033514915e-6, n_valid=262144),
     *_peer("surfalize_test_1.tmd", [], 0.1349530711, 0.07434088e-6, n_valid=90000),
     *_peer("surfalize_test_uncompressed.sur", [], 0.2392085148, 0.055742564e-6, n_valid=262144),
+    # Zygo MetroPro: heights by the Reference Guide, 1/8 of surfalize's (test_vendor_formats.py shows that 8x
+    # these heights give the peer R 0.008105338238 and Sq 0.10667985 um of ../shared/realdata/SOURCES.md).
+    dict(file="surfalize_test_1.dat", args=["--normals", "gradient"], ref="urushi",
+         expect={"R": 0.001778668874157358, "Sq_m": 1.3334981370330638e-08, "n_valid": 307200}),
     dict(file="surfalize_test_ascii.sdf", args=["--normals", "gradient"], ref="urushi",
          expect={"R": 0.014358597252559795, "Sq_m": 1.0289929442289467e-08, "n_valid": 28}),
 ]

@@ -18,13 +18,14 @@ from urushi.core.heightmap import formats
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "realdata" / "heightmaps"
 VENDOR = sorted(p.name for p in DATA.iterdir() if formats.EXTENSIONS.get(p.suffix.lower()) not in (None, "x3p"))
+ZYGO = "surfalize_test_1.dat"
 
 
 def test_every_vendor_format_with_a_public_file_is_here() -> None:
-    assert {formats.EXTENSIONS[Path(n).suffix] for n in VENDOR} == {"plu", "opd", "nms", "tmd", "sur", "sdf"}
+    assert {formats.EXTENSIONS[Path(n).suffix] for n in VENDOR} == {"plu", "opd", "nms", "tmd", "sur", "sdf", "dat"}
 
 
-@pytest.mark.parametrize("name", VENDOR)
+@pytest.mark.parametrize("name", [n for n in VENDOR if n != ZYGO])
 def test_heights_and_pitch_equal_surfalize_bit_for_bit(name: str) -> None:
     peer = FileHandler(DATA / name).read()
     hm = heightmap.load(DATA / name)
@@ -34,6 +35,18 @@ def test_heights_and_pitch_equal_surfalize_bit_for_bit(name: str) -> None:
     assert np.array_equal(hm.mask, np.isfinite(want))
     assert hm.pitch == (peer.step_x * 1e-6, peer.step_y * 1e-6)
     assert hm.source["format"] == formats.EXTENSIONS[Path(name).suffix] and hm.source["units_from"] == "file"
+
+
+def test_zygo_metropro_follows_the_reference_guide_where_surfalize_reads_8x() -> None:
+    """phase_res = 1 is 32768 counts per wave (Reference Guide, Gwyddion, SurfaceTopography); surfalize uses 4096."""
+    peer = FileHandler(DATA / ZYGO).read()
+    hm = heightmap.load(DATA / ZYGO)
+    assert hm.source["phase_res"] == 1 and hm.shape == (480, 640) and hm.n_valid == 307200
+    np.testing.assert_allclose(hm.z, np.asarray(peer.data, dtype=np.float64) * 1e-6 / 8, rtol=1e-15, atol=0)
+    assert hm.pitch == pytest.approx((peer.step_x * 1e-6, peer.step_y * 1e-6), rel=1e-15)
+    # 8x the heights give exactly the peer values of ../shared/realdata/SOURCES.md (R 0.008105338238, Sq 0.10667985 um)
+    eight = heightmap.roughness(hm.z * 8, hm.pitch, normals="gradient")
+    assert eight.R == pytest.approx(0.008105338238, rel=1e-10) and eight.Sq_m == pytest.approx(0.10667985e-6, rel=1e-7)
 
 
 def test_wyko_opd_keeps_its_anisotropic_pitch_and_invalid_points() -> None:
@@ -73,6 +86,7 @@ def _mutations(data: bytes, rng: np.random.Generator, n: int):
         yield bytes(raw)
 
 
+@pytest.mark.filterwarnings("error::RuntimeWarning")  # stderr stays one line: no numpy warnings
 @pytest.mark.parametrize("name", VENDOR)
 def test_seeded_header_mutations_give_a_height_map_or_one_clear_error(tmp_path: Path, name: str, monkeypatch) -> None:
     monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.25")  # a lying size fails fast, never allocates GiB

@@ -27,7 +27,7 @@ from typing import Any, Callable, Optional
 
 from ...util.errors import UrushiInputError
 from .. import x3p
-from . import arrays, digitalsurf, gwyddion, keyence, text, vendor
+from . import arrays, digitalsurf, gwyddion, keyence, text, vendor, zygo
 
 UNITS_FROM_FILE, UNITS_GIVEN, UNITS_XYZ = "file", "given", "xyz"
 
@@ -117,6 +117,11 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("gwy", "Gwyddion GWY", (".gwy",), UNITS_FROM_FILE, "Urushi",
            "bit-identical to surfalize 0.19.2 on synthesized files, channel choice, mask (no public real file; "
            "tests/core/test_heightmap_formats.py)", _file_units(gwyddion.read_gwy)),
+    Format("dat", "Zygo MetroPro DAT", (".dat",), UNITS_FROM_FILE, "Urushi",
+           "scale of the MetroPro Reference Guide (= surfalize 0.19.2 / 8 for phase_res 1: surfalize misreads it), "
+           f"pitch equal to surfalize, on a real file ({_REAL})", _file_units(zygo.read_dat)),
+    Format("datx", "Zygo DATX (HDF5)", (".datx",), UNITS_FROM_FILE, "not read: refused with the export to use",
+           "the refusal (tests/core/test_heightmap_formats.py)", _file_units(zygo.refuse_datx)),
 )}
 
 #: Suffix → format name, from :data:`FORMATS`.
