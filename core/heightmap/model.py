@@ -92,12 +92,13 @@ def make_heightmap(z: Any, pitch: Any, mask: Any = None, source: dict[str, Any] 
         valid &= mask
     if not valid.any():
         raise UrushiInputError(f"{what}: no valid height (all NaN or masked); check the file and its invalid-value marker")
-    largest = float(np.max(np.abs(arr[valid])))
+    arr[~valid] = np.nan
+    # fmax/fmin reductions skip NaN without the two full-size temporaries of abs(arr[valid])
+    largest = float(max(np.fmax.reduce(arr, axis=None), -np.fmin.reduce(arr, axis=None)))
     if largest > MAX_ABS_HEIGHT_M:
         raise UrushiInputError(f"{what}: heights up to {largest:.3g} m are implausible for a surface scan (limit "
                                f"{MAX_ABS_HEIGHT_M:g} m); check the height unit, and mark invalid points as NaN "
                                f"rather than with an invalid-value marker such as {largest:.3g}")
-    arr[~valid] = np.nan
     p = np.asarray(pitch, dtype=np.float64).ravel()
     if p.size == 1:
         p = np.repeat(p, 2)

@@ -153,8 +153,9 @@ def read_table(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
 def read_grid(path: Path, req: Any) -> Any:
     """A text grid in ``req.height_unit`` with pitch ``req.pitch_m`` (see the module docstring)."""
     z, info = read_table(path)
+    z *= unit_factor(req.height_unit, "height_unit")  # in place: the table is ours, and may be 12 M values
     source = {"file": str(path), "format": "grid", "height_unit": req.height_unit, **info}
-    return make_heightmap(z * unit_factor(req.height_unit, "height_unit"), req.pitch_m, None, source, path.name)
+    return make_heightmap(z, req.pitch_m, None, source, path.name)
 
 
 def _axis(path: Path, c: np.ndarray, name: str) -> tuple[np.ndarray, float, float]:
