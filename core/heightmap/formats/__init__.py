@@ -23,23 +23,18 @@ from __future__ import annotations
 
 import dataclasses
 from pathlib import Path
-from typing import Any, Callable, Optional
+from typing import Callable, Optional
 
 from ...util.errors import UrushiInputError
 from .. import x3p
+from ..model import HeightMap
 from . import arrays, digitalsurf, gwyddion, keyence, text, vendor, zygo
+from .request import Request
+
+__all__ = ["EXTENSIONS", "FILTER_GLOB", "FORMATS", "Format", "Request", "UNITS_FROM_FILE", "UNITS_GIVEN",
+           "UNITS_XYZ", "docs_table", "extension_list", "for_path", "names"]
 
 UNITS_FROM_FILE, UNITS_GIVEN, UNITS_XYZ = "file", "given", "xyz"
-
-
-@dataclasses.dataclass(frozen=True)
-class Request:
-    """What the caller said about units (already validated against the format's unit rule)."""
-
-    height_unit: Optional[str] = None
-    pitch_m: Optional[tuple[float, float]] = None
-    xy_unit: Optional[str] = None
-    max_bytes: int = x3p.MAX_BYTES
 
 
 @dataclasses.dataclass(frozen=True)
@@ -70,10 +65,10 @@ class Format:
     units: str
     reader: str
     checked: str
-    read: Callable[[Path, Request], Any] = dataclasses.field(repr=False)
+    read: Callable[[Path, Request], HeightMap] = dataclasses.field(repr=False)
 
 
-def _file_units(read: Callable[[Path], Any]) -> Callable[[Path, Request], Any]:
+def _file_units(read: Callable[[Path], HeightMap]) -> Callable[[Path, Request], HeightMap]:
     return lambda path, req: read(path)
 
 

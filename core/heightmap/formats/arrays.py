@@ -17,9 +17,10 @@ from typing import Any
 import numpy as np
 
 from ...util.errors import UrushiInputError
-from ..model import make_heightmap, unit_factor
 from ...util.limits import check_memory
+from ..model import HeightMap, make_heightmap, unit_factor
 from .binary import READ_BYTES_PER_POINT, check_points
+from .request import Request
 
 _NPY_HEADERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
 
@@ -55,7 +56,7 @@ def _npy_array(path: Path) -> np.ndarray:
     return data.reshape(shape, order="F" if fortran else "C")
 
 
-def read_npy(path: Path, req: Any) -> Any:
+def read_npy(path: Path, req: Request) -> HeightMap:
     """A ``.npy`` grid in ``req.height_unit`` with pitch ``req.pitch_m``."""
     z = _npy_array(path)
     source = {"file": str(path), "format": "npy", "height_unit": req.height_unit, "dtype": str(z.dtype)}
@@ -97,7 +98,7 @@ def _image_pixels(path: Path) -> tuple[np.ndarray, Any]:
     return np.asarray(pixels, dtype=np.float64).reshape(spec.height, spec.width, spec.nchannels), spec
 
 
-def read_image(path: Path, req: Any) -> Any:
+def read_image(path: Path, req: Request) -> HeightMap:
     """A float TIFF/EXR: channel 0 heights in ``req.height_unit``, alpha 0 = invalid; pitch ``req.pitch_m``."""
     pixels, spec = _image_pixels(path)
     alpha = spec.alpha_channel

@@ -34,8 +34,9 @@ import numpy as np
 
 from ...util.errors import UrushiInputError
 from ...util.limits import max_memory_bytes
-from ..model import make_heightmap, unit_factor
+from ..model import HeightMap, make_heightmap, unit_factor
 from .binary import READ_BYTES_PER_POINT
+from .request import Request
 
 _MISSING = {"", "nan", "-nan", "+nan", "na", "n/a", "-", "*", "--"}
 _COMMENT = ("#", "%", "!")
@@ -150,7 +151,7 @@ def read_table(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
     return table, {"header": header, "delimiter": names[delim]}
 
 
-def read_grid(path: Path, req: Any) -> Any:
+def read_grid(path: Path, req: Request) -> HeightMap:
     """A text grid in ``req.height_unit`` with pitch ``req.pitch_m`` (see the module docstring)."""
     z, info = read_table(path)
     z *= unit_factor(req.height_unit, "height_unit")  # in place: the table is ours, and may be 12 M values
@@ -173,7 +174,7 @@ def _axis(path: Path, c: np.ndarray, name: str) -> tuple[np.ndarray, float, floa
     return index, step, float(u[0])
 
 
-def read_xyz(path: Path, req: Any) -> Any:
+def read_xyz(path: Path, req: Request) -> HeightMap:
     """An XYZ list: x, y in ``req.xy_unit``, z in ``req.height_unit``; the pitch from the coordinates."""
     xyz, info = read_table(path)
     if xyz.shape[1] != 3:
