@@ -165,6 +165,23 @@ def test_sur_header_lies(tmp_path: Path) -> None:
     for path, message in cases:
         with pytest.raises(UrushiInputError, match=message):
             heightmap.load(path)
+    # Gwyddion writes surfaces as studiable type 1 (profile) named SCRATCH by csm: read, as surfalize does
+    gwy = _lie(tmp_path / "gwy.sur", _lie(tmp_path / "x.sur", data, 18, "<h", 1).read_bytes(), 20, "<30s30s",
+               b"SCRATCH".ljust(30), b"csm".ljust(30))
+    _same_as_surfalize(gwy)
+
+
+def test_nms_without_a_height_range_is_refused(tmp_path: Path) -> None:
+    raw = bytearray(3468 + 2 * 16)
+    struct.pack_into("<2d", raw, 16, 5.0, 1.0)
+    struct.pack_into("<2I2d", raw, 1368, 4, 4, 100.0, 100.0)
+    raw[1076:1092] = b"2024-05-17 10:30"  # surfalize parses the date
+    (tmp_path / "r.nms").write_bytes(bytes(raw))
+    with pytest.raises(UrushiInputError, match=r"r\.nms: height range 5 \.\. 1 um is not a range"):
+        heightmap.load(tmp_path / "r.nms")
+    struct.pack_into("<2d", raw, 16, 1.0, 5.0)
+    (tmp_path / "r.nms").write_bytes(bytes(raw))
+    _same_as_surfalize(tmp_path / "r.nms")
 
 
 def _gwy_object(name: str, components: list[tuple[str, str, object]]) -> bytes:

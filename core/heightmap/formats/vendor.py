@@ -68,6 +68,8 @@ def read_nms(path: Path) -> HeightMap:
     """
     blob = Blob.read(path)
     zmin, zmax = blob.unpack("<2d", 16, "the NMS height range")
+    if not (np.isfinite(zmin) and np.isfinite(zmax) and zmin <= zmax):
+        raise blob.fail(f"height range {zmin:g} .. {zmax:g} um is not a range; the file is corrupt or not an NMS file")
     nx, ny = dimensions(blob, *blob.unpack("<2I", 1368, "the NMS grid size"), "the NMS grid size", 2)
     dx, dy = blob.unpack("<2d", 1376, "the NMS pitch")
     raw = blob.array(_NMS_HEADER, "<u2", nx * ny)
