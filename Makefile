@@ -24,7 +24,7 @@ $(VENV42)/.urushi-ready: $(ENV_DEPS)
 test: test-core test-bpy test-42
 
 test-core: $(VENV)/.urushi-ready
-	@$(PYTEST) $(PY) -m pytest tests/core -q
+	@$(PYTEST) $(PY) -m pytest tests/core tests/realdata -q
 
 test-bpy: $(VENV)/.urushi-ready
 	@$(PYTEST) $(PY) -m pytest tests/bpy -q
