@@ -87,10 +87,14 @@ class Blob:
             return raw.decode("latin-1").strip()
 
     def array(self, offset: int, dtype: str, count: int, what: str = "the height data") -> np.ndarray:
-        """``count`` values of ``dtype`` at ``offset`` (a copy), after checking length and memory."""
+        """``count`` values of ``dtype`` at ``offset``, after checking the length.
+
+        A read-only view of the file's bytes: every reader converts it (to float64) before it
+        changes anything, so no copy is made here.
+        """
         item = np.dtype(dtype).itemsize
         self.need(offset, count * item, f"{what} ({count} values of {item} bytes)")
-        return np.frombuffer(self.data, dtype=dtype, count=count, offset=offset).copy()
+        return np.frombuffer(self.data, dtype=dtype, count=count, offset=offset)
 
 
 def dimensions(blob: Blob, nx: Any, ny: Any, what: str = "the header", item_bytes: int = 1) -> tuple[int, int]:

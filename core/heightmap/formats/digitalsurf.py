@@ -96,7 +96,7 @@ def read_sur(path: Path) -> HeightMap:
         data = blob.array(offset, dtype, nx * ny)
     else:
         raw = _sur_compressed(blob, h, offset, nx * ny * np.dtype(dtype).itemsize)
-        data = np.frombuffer(raw, dtype=dtype).copy()
+        data = np.frombuffer(raw, dtype=dtype)
     data = data.reshape(ny, nx)
     invalid = data == h["min_point"] - 2 if h["non_measured"] == 1 else None
     z = data * h["spacing_z"]

@@ -32,7 +32,9 @@ def surface_um(blob: Blob, z_um: np.ndarray, step_x_um: float, step_y_um: float,
     """
     source = {"file": str(blob.path), "format": fmt, "height_unit": "m", "units_from": "file",
               "heights_um_as": "surfalize 0.19.2", **(extra or {})}
-    return make_heightmap(z_um * _UM, (step_x_um * _UM, step_y_um * _UM), None, source, blob.path.name)
+    z = z_um if z_um.flags.writeable else z_um.copy()
+    z *= _UM  # in place: the readers hand over arrays of their own
+    return make_heightmap(z, (step_x_um * _UM, step_y_um * _UM), None, source, blob.path.name)
 
 
 #: Sensofar PLU: 128-byte date, 256-byte comment + 4, calibration block (yres, xres, N_tall,
@@ -51,9 +53,9 @@ def read_plu(path: Path) -> HeightMap:
     yres, xres = blob.unpack("<2I", _PLU_CALIBRATION, "the PLU calibration block")
     mppx, mppy = blob.unpack("<2f", _PLU_CALIBRATION + 16, "the PLU calibration block")
     nx, ny = dimensions(blob, xres, yres, "the PLU calibration block", 4)
-    data = blob.array(_PLU_DATA, "<f4", nx * ny)
-    data[data == _PLU_NOT_MEASURED] = np.nan
-    return surface_um(blob, data.reshape(ny, nx).astype(np.float64), mppx, mppy, "plu")
+    z = blob.array(_PLU_DATA, "<f4", nx * ny).reshape(ny, nx).astype(np.float64)
+    z[z == _PLU_NOT_MEASURED] = np.nan  # 1000001 is exact in float32 and float64
+    return surface_um(blob, z, mppx, mppy, "plu")
 
 
 _NMS_HEADER = 3468
