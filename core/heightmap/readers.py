@@ -70,6 +70,8 @@ def _kind(path: Path) -> Optional[str]:
         return "a folder, not a file"
     if path.exists():
         return "not a regular file (a FIFO, socket or device)"
+    if path.is_symlink():
+        return "a symbolic link that leads nowhere (dangling or a loop)"
     return "no such file"
 
 

@@ -272,11 +272,18 @@ def test_text_table_is_refused_when_it_reaches_the_memory_limit(tmp_path: Path, 
 
 
 @pytest.mark.parametrize("kind, message", [("dir", "a folder, not a file"),
-                                           ("fifo", r"not a regular file \(a FIFO, socket or device\)")])
-def test_a_folder_or_fifo_is_named_for_what_it_is(tmp_path: Path, kind: str, message: str) -> None:
+                                           ("fifo", r"not a regular file \(a FIFO, socket or device\)"),
+                                           ("loop", r"a symbolic link that leads nowhere \(dangling or a loop\)")])
+def test_a_folder_fifo_or_link_loop_is_named_for_what_it_is(tmp_path: Path, kind: str, message: str) -> None:
     import os
 
     p = tmp_path / "scan.csv"
-    p.mkdir() if kind == "dir" else os.mkfifo(p)
+    if kind == "dir":
+        p.mkdir()
+    elif kind == "fifo":
+        os.mkfifo(p)
+    else:
+        p.symlink_to(tmp_path / "other.csv")
+        (tmp_path / "other.csv").symlink_to(p)
     with pytest.raises(UrushiInputError, match=message):
         heightmap.load(p, height_unit="um", pitch=1e-6)
