@@ -188,6 +188,10 @@ def _npy_header(path: Path, shape: tuple[int, int], dtype: str, data: bytes = b"
 @pytest.mark.parametrize("make, message", [
     (lambda p: p.write_bytes(b"\x93NUMPY\x01\x00\x10\x00{'descr': oops}\n"), r"not a plain numeric \.npy array"),
     (lambda p: p.write_bytes(b"\x93NUMPY\x07\x00" + bytes(20)), r"not a plain numeric \.npy array .*version"),
+    # found by tools/fuzz.py (npy case 154 of 200): a NUL byte inside the header dict
+    (lambda p: p.write_bytes(b"\x93NUMPY\x01\x00\x10\x00{'descr': '\x00'}\n"), r"not a plain numeric \.npy array"),
+    (lambda p: p.write_bytes(b"\x93NUMPY\x01\x00\x00\x04" + b"(" * 1000 + b"\n" + bytes(23)),
+     r"not a plain numeric \.npy array"),
     (lambda p: _npy_header(p, (100_000, 100_000), "<f8", bytes(64)),
      r"h\.npy: \.npy header declares 100000 x 100000 values \(80000000000 bytes\) but the file holds 64 data bytes"),
     (lambda p: _npy_header(p, (4, 5, 6), "<f8", bytes(960)), r"shape \(4, 5, 6\), need a 2-D grid"),

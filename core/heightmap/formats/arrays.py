@@ -11,6 +11,7 @@ scale is unknown).
 from __future__ import annotations
 
 import math
+import tokenize
 from pathlib import Path
 from typing import Any
 
@@ -37,7 +38,8 @@ def _npy_array(path: Path) -> np.ndarray:
             if version not in _NPY_HEADERS:
                 raise ValueError(f"format version {version[0]}.{version[1]} (save with numpy.save)")
             shape, fortran, dtype = _NPY_HEADERS[version](f)
-        except (ValueError, EOFError, OSError, SyntaxError) as exc:  # EOFError: empty or truncated file
+        # numpy tokenizes and literal-evaluates the header dict: a damaged one raises any of these
+        except (ValueError, EOFError, OSError, SyntaxError, tokenize.TokenError, RecursionError) as exc:
             raise _fail(path, f"not a plain numeric .npy array ({str(exc)[:120]}); save a 2-D float array with "
                               "numpy.save") from None
         if dtype.hasobject or dtype.kind not in "fiub":
