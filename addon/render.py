@@ -59,16 +59,10 @@ def render_to_array(scene: bpy.types.Scene) -> np.ndarray:
         Shape (height, width, 4), float32, scene-linear Rec.709 RGB and alpha;
         row 0 is the top of the image (docs/design.md).
     """
+    from .images import read_image_file
+
     with _still_exr(scene, multilayer=False) as path:
-        image = bpy.data.images.load(str(path), check_existing=False)
-        try:
-            width, height = image.size
-            pixels = np.empty(width * height * 4, dtype=np.float32)
-            image.pixels.foreach_get(pixels)
-        finally:
-            bpy.data.images.remove(image)
-    # Blender's pixel rows run bottom to top.
-    return np.ascontiguousarray(pixels.reshape(height, width, 4)[::-1])
+        return read_image_file(path)
 
 
 # --------------------------------------------------------------------------- simulation plans
@@ -79,6 +73,8 @@ _PASSES: dict[str, tuple[str | None, tuple[str, ...], int]] = {
     "normal": ("use_pass_normal", ("Normal",), 3),
     "position": ("use_pass_position", ("Position",), 3),
     "diffuse_direct": ("use_pass_diffuse_direct", ("DiffDir", "Diffuse Direct"), 3),
+    "glossy_indirect": ("use_pass_glossy_indirect", ("GlossInd", "Glossy Indirect"), 3),
+    "glossy_color": ("use_pass_glossy_color", ("GlossCol", "Glossy Color"), 3),
 }
 
 
@@ -91,7 +87,9 @@ def apply_plan(scene: bpy.types.Scene, plan, *, filter_width_px: float | None = 
     width (the analytic method's geometry render point-samples pixel centres with 0.01).
     Works on Blender 4.2 and 5.x (the properties used exist in both; checked on 4.2.23/5.2.3).
     """
-    scene.render.engine = 'CYCLES'
+    from .scenes import use_cycles
+
+    use_cycles(scene)
     cycles = scene.cycles
     cycles.device = 'CPU'
     cycles.samples = int(plan.samples)
