@@ -33,5 +33,6 @@ def test_vendor_file_uses_its_own_units_whatever_the_panel_says(registered, name
 def test_damaged_vendor_file_is_reported_not_raised(registered, tmp_path: Path) -> None:
     bad = tmp_path / "cut.plu"
     bad.write_bytes((REAL / "surfalize_test_1.plu").read_bytes()[:1000])
-    with pytest.raises(RuntimeError, match=r"cut\.plu: the PLU calibration block declares 768 x 576 points .* the file is truncated"):
+    with pytest.raises(RuntimeError, match=r"cut\.plu: the PLU calibration block declares 768 x 576 points .* "
+                                           r"the file is truncated"):
         bpy.ops.urushi.measure_roughness(filepath=str(bad))

@@ -159,9 +159,11 @@ def test_sur_header_lies(tmp_path: Path) -> None:
     cases = [(_lie(tmp_path / "n.sur", data, 334, "<h", -5), "comment -5"),
              (_lie(tmp_path / "t.sur", data, 18, "<h", 1), "studiable type 1 is not a surface"),
              (_lie(tmp_path / "p.sur", data, 116, "<i", 7), "declares 7 points for a 8 x 6 grid"),
-             (_lie(tmp_path / "w.sur", data, 108, "<i", 1 << 20), "declares 1048576 x 6 points \\(25165824 bytes\\) but the file has 704"),
+             (_lie(tmp_path / "w.sur", data, 108, "<i", 1 << 20),
+              "declares 1048576 x 6 points \\(25165824 bytes\\) but the file has 704"),
              (_lie(tmp_path / "u.sur", data, 212, "<4s", b"inch"), "the height unit 'inch' is not a length unit"),
-             (_lie(tmp_path / "c.sur", data, 0, "<12s", b"DSCOMPRESSED"), "compressed data directory of .* streams needs")]
+             (_lie(tmp_path / "c.sur", data, 0, "<12s", b"DSCOMPRESSED"),
+              "compressed data directory of .* streams needs")]
     for path, message in cases:
         with pytest.raises(UrushiInputError, match=message):
             heightmap.load(path)

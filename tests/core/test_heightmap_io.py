@@ -209,7 +209,8 @@ def test_npy_larger_than_the_memory_limit_is_refused_before_reading(tmp_path: Pa
     with open(p, "r+b") as f:  # a sparse file of the declared length: nothing is really written
         f.truncate(p.stat().st_size + 20_000 * 20_000)
     monkeypatch.setenv("URUSHI_MAX_MEMORY_GIB", "0.5")
-    with pytest.raises(UrushiInputError, match=r"big\.npy: reading its 20000 x 20000 height map needs about 14\.90 GiB"):
+    with pytest.raises(UrushiInputError,
+                       match=r"big\.npy: reading its 20000 x 20000 height map needs about 14\.90 GiB"):
         heightmap.load(p, height_unit="um", pitch=1e-6)
 
 

@@ -51,8 +51,8 @@ def _npy_array(path: Path) -> np.ndarray:
         need = count * dtype.itemsize
         if need > size - f.tell():
             raise _fail(path, f".npy header declares {shape[0]} x {shape[1]} values ({need} bytes) but the file "
-                              f"holds {size - f.tell()} data bytes; the file is truncated or its header is corrupt (save it "
-                              "again with numpy.save)")
+                              f"holds {size - f.tell()} data bytes; the file is truncated or its header is corrupt "
+                              "(save it again with numpy.save)")
         check_points(path, shape[0], shape[1])
         data = np.fromfile(f, dtype=dtype, count=count)
     return data.reshape(shape, order="F" if fortran else "C")

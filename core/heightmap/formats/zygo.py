@@ -53,7 +53,8 @@ def read_dat(path: Path) -> HeightMap:
     z[counts >= _INVALID] = np.nan
     z *= (-1.0 if sign else 1.0) * scale * wavelength * obliquity / _RESOLUTION[phase_res]
     source = {"file": str(path), "format": "dat", "height_unit": "m", "units_from": "file",
-              "phase_res": int(phase_res), "heights_as": "MetroPro Reference Guide (surfalize reads 8x for phase_res 1)"}
+              "phase_res": int(phase_res),
+              "heights_as": "MetroPro Reference Guide (surfalize reads 8x for phase_res 1)"}
     return make_heightmap(z, (lateral, lateral), None, source, path.name)
 
 
