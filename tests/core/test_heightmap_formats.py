@@ -92,6 +92,7 @@ def test_keyence_vk4_and_vk6_equal_surfalize(tmp_path: Path, bits: int) -> None:
     assert heightmap.load(tmp_path / "a.vk6").pitch == pytest.approx((0.138e-6, 0.1395e-6), rel=1e-12)  # pm in the file
 
 
+@pytest.mark.filterwarnings("ignore:The surface has different pixel size:UserWarning")  # surfalize, on purpose
 def test_compressed_sur_and_binary_sdf_written_by_surfalize(tmp_path: Path) -> None:
     z = np.random.default_rng(1).normal(0, 0.05, (30, 40))
     z[3, 4] = np.nan
