@@ -31,6 +31,7 @@ from . import detrend as _detrend
 from . import normals as _normals
 from . import statistics as _stats
 from . import ties as _ties
+from .formats import FORMATS, UNITS_FROM_FILE
 from .model import UNITS, HeightMap, RoughnessResult, make_heightmap, unit_factor
 
 #: RMS slopes outside this range are implausible for a laser scan of a glossy surface. The low end is
@@ -141,6 +142,10 @@ def _unit_warnings(sdq: float, hm: HeightMap) -> list[str]:
     else:
         what = (f"RMS slope Sdq = {sdq:.3g} is implausibly small: the heights are probably in a larger unit than "
                 "declared or the pitch in a smaller one")
+    fmt = FORMATS.get(str(hm.source.get("format")))
+    if fmt is not None and fmt.units == UNITS_FROM_FILE:  # the unit options are refused for this file
+        return [what.replace("than declared", "than the file says") +
+                f"; the {fmt.name} file sets its own scale: check the instrument's export settings"]
     hint = (f" (heights declared in {declared}; in {fits[0]} Sdq would be "
             f"{sdq * UNITS[fits[0]] / scale:.3g})" if fits else "")
     return [what + hint + "; check --height-unit and --pitch-um"]

@@ -17,7 +17,7 @@ same shape; ``test_heightmaps.py`` collects every table.
 """
 
 #: The OpenGPS samples are 4 x 4 demonstration matrices with metre-sized relief: Urushi says so.
-SDQ_45 = r"RMS slope Sdq = 45\.7 \(88\.7°\) is implausible .* check --height-unit and --pitch-um$"
+SDQ_45 = r"RMS slope Sdq = 45\.7 \(88\.7°\) is implausible .* the x3p file sets its own scale: check the instrument's export"
 NOISE = r"the noise floor R_noise = .* reaches R = "
 
 ROWS = [
