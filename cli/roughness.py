@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
 from ..core.heightmap import formats
@@ -46,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--noise-nm", type=float, metavar="SIGMA",
                         help="known height noise in nm (default: estimated from local quadratic fits)")
     parser.add_argument("--noise-reference", metavar="FILE",
-                        help="scan of a flat reference (same units and pitch): its R is the noise floor")
+                        help="scan of a flat reference (same units and pitch; a file with its own units uses "
+                             "them): its R is the noise floor")
     parser.add_argument("--plot", metavar="DIR", help="write deviation.png, normals.png, shaded.png into DIR")
 
 
@@ -61,7 +63,10 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                 format=args.format)
     ctx.progress(0.0, f"reading {args.file}")
     hm = heightmap.load(args.file, **opts)
-    reference = heightmap.load(args.noise_reference, **opts) if args.noise_reference else None
+    reference = None
+    if args.noise_reference:  # a reference file with its own units takes none of the unit options
+        own = formats.for_path(Path(args.noise_reference), args.format).units == formats.UNITS_FROM_FILE
+        reference = heightmap.load(args.noise_reference, **(dict(format=args.format) if own else opts))
     res = heightmap.roughness(hm, crop=args.crop, region=args.region, recipe=args.recipe, detrend=args.detrend,
                               border=args.border, normals=args.normals, k=args.k,
                               sdq_differences=args.sdq_differences,

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import json
 import struct
 import zipfile
 from pathlib import Path
@@ -18,9 +19,10 @@ import pytest
 from surfalize import Surface
 from surfalize.file.common import FileHandler
 
+from urushi.cli import main
 from urushi.cli import roughness as cli_roughness
 from urushi.core import heightmap
-from urushi.core.heightmap import formats
+from urushi.core.heightmap import formats, readers
 from urushi.core.util.errors import UrushiInputError
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -279,3 +281,15 @@ def test_metropro_header_lies(tmp_path: Path) -> None:
         (tmp_path / "bad.dat").write_bytes(bytes(bad))
         with pytest.raises(UrushiInputError, match=message):
             heightmap.load(tmp_path / "bad.dat")
+
+
+def test_a_noise_reference_with_its_own_units_beside_a_bare_grid(tmp_path: Path, capfd) -> None:
+    real = ROOT / "tests" / "data" / "realdata" / "heightmaps" / "surfalize_test_1.tmd"
+    ref = heightmap.load(real)
+    grid = readers.save_grid(tmp_path / "scan.csv", ref.z, "um")
+    code = main(["roughness", str(grid), "--height-unit", "um", "--pitch-um", repr(ref.pitch[0] * 1e6),
+                 "--noise-reference", str(real), "--normals", "gradient", "--json"])
+    out, err = capfd.readouterr()
+    assert code == 0, err
+    result = json.loads(out)
+    assert result["noise_source"] == "reference-scan" and result["R_noise_floor"] == pytest.approx(result["R"], rel=1e-6)
