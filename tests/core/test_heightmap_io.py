@@ -270,7 +270,8 @@ def test_text_table_is_refused_when_it_reaches_the_memory_limit(tmp_path: Path, 
     p = tmp_path / "h.csv"
     row = ",".join(["1.5"] * 300) + "\n"
     p.write_text(row * 200)
-    with pytest.raises(UrushiInputError, match=r"h\.csv: more than 53687 values by line 179, beyond the memory limit"):
+    with pytest.raises(UrushiInputError, match=r"h\.csv: reading its table of about 6e\+04 values \(more than 53687 by "
+                                               r"line 179\) needs about 0\.00 GiB of memory, more than the limit"):
         heightmap.load(p, height_unit="um", pitch=1e-6)
     p.write_text(row * 150)
     assert heightmap.load(p, height_unit="um", pitch=1e-6).shape == (150, 300)

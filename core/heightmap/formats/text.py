@@ -33,7 +33,7 @@ from typing import Any, Iterator, Optional
 import numpy as np
 
 from ...util.errors import UrushiInputError
-from ...util.limits import max_memory_bytes
+from ...util.limits import check_memory, max_memory_bytes
 from ..model import HeightMap, make_heightmap, unit_factor
 from .binary import READ_BYTES_PER_POINT
 from .request import Request
@@ -112,9 +112,10 @@ def read_table(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
     header: list[str] = []
     delim: Optional[str] = None
     values = array("d")
-    width, n_rows = None, 0
+    width, n_rows, chars, size = None, 0, 0, path.stat().st_size
     try:
         for number, line in _lines(path):
+            chars += len(line)
             text = line.strip()
             if not text or text.startswith(_COMMENT):
                 continue
@@ -137,10 +138,10 @@ def read_table(path: Path) -> tuple[np.ndarray, dict[str, Any]]:
                                        f"{width}; every row of the grid needs the same number of values")
             values.extend(row)
             n_rows += 1
-            if len(values) > budget:
-                raise UrushiInputError(f"{path.name}: more than {budget} values by line {number}, beyond the memory "
-                                       f"limit ({READ_BYTES_PER_POINT} bytes per point); crop or subsample the "
-                                       "table, or raise URUSHI_MAX_MEMORY_GIB")
+            if len(values) > budget:  # extrapolate the whole table from the share of the file read so far
+                total = len(values) * max(size / max(chars, 1), 1.0)
+                check_memory(READ_BYTES_PER_POINT * total, f"{path.name}: reading its table of about {total:.3g} "
+                                                           f"values (more than {budget} by line {number})")
     except OSError as exc:
         raise UrushiInputError(f"{path.name}: cannot be read ({exc.strerror or exc})") from None
     if not n_rows:
