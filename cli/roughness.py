@@ -3,21 +3,26 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
+from ..core.heightmap import formats
+
 NAME = "roughness"
-HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc/.xyz/.npy/.tif/.exr/.x3p)"
+HELP = f"roughness R (std-dev of surface normals) of a height map ({formats.extension_list()})"
+_GIVEN = ", ".join(f.name for f in formats.FORMATS.values() if f.units != formats.UNITS_FROM_FILE)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="height map; x3p carries its units, other formats need "
-                                                     "--height-unit and --pitch-um (XYZ lists: --xy-unit)")
+    parser.add_argument("file", metavar="FILE", help=f"height map; instrument files and x3p carry their units, "
+                                                     f"{_GIVEN} need --height-unit and --pitch-um (XYZ lists: "
+                                                     "--xy-unit instead of --pitch-um)")
     parser.add_argument("--pitch-um", nargs="+", type=float, metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
     parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
-    parser.add_argument("--format", choices=("grid", "xyz", "npy", "image", "x3p"),
-                        help="file format, instead of the one the extension implies")
+    parser.add_argument("--format", choices=formats.names(),
+                        help="file format, instead of the one the extension implies (docs/roughness.md lists them)")
     parser.add_argument("--detrend",
                         help="none | plane | poly:N | moving-average:W (W points, odd) | gaussian:LC_UM "
                              "(ISO 16610-61 cutoff in um); default plane")
@@ -42,7 +47,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--noise-nm", type=float, metavar="SIGMA",
                         help="known height noise in nm (default: estimated from local quadratic fits)")
     parser.add_argument("--noise-reference", metavar="FILE",
-                        help="scan of a flat reference (same units and pitch): its R is the noise floor")
+                        help="scan of a flat reference (same units and pitch; a file with its own units uses "
+                             "them): its R is the noise floor")
     parser.add_argument("--plot", metavar="DIR", help="write deviation.png, normals.png, shaded.png into DIR")
 
 
@@ -57,7 +63,10 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                 format=args.format)
     ctx.progress(0.0, f"reading {args.file}")
     hm = heightmap.load(args.file, **opts)
-    reference = heightmap.load(args.noise_reference, **opts) if args.noise_reference else None
+    reference = None
+    if args.noise_reference:  # a reference file with its own units takes none of the unit options
+        own = formats.for_path(Path(args.noise_reference), args.format).units == formats.UNITS_FROM_FILE
+        reference = heightmap.load(args.noise_reference, **(dict(format=args.format) if own else opts))
     res = heightmap.roughness(hm, crop=args.crop, region=args.region, recipe=args.recipe, detrend=args.detrend,
                               border=args.border, normals=args.normals, k=args.k,
                               sdq_differences=args.sdq_differences,

@@ -41,16 +41,17 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
 
     def prepare(self, context: bpy.types.Context) -> jobs.Work:
         from ..core import heightmap
-        from ..core.heightmap import plots
+        from ..core.heightmap import formats, plots
 
         props = context.scene.urushi.roughness
         path = Path(bpy.path.abspath(self.filepath or props.filepath))
         props.filepath = str(path)
-        is_x3p = path.suffix.lower() == ".x3p"
-        is_xyz = path.suffix.lower() == ".xyz"
-        load = dict(height_unit=None if is_x3p else props.height_unit,
-                    pitch=None if is_x3p or is_xyz else (props.pitch_x_um, props.pitch_y_um),
-                    pitch_unit="um", xy_unit=props.xy_unit if is_xyz else None)
+        # The panel's unit fields apply only where the format has none (an unknown suffix: load() names it).
+        fmt = formats.FORMATS.get(formats.EXTENSIONS.get(path.suffix.lower(), ""))
+        units = fmt.units if fmt is not None else formats.UNITS_GIVEN
+        load = dict(height_unit=None if units == formats.UNITS_FROM_FILE else props.height_unit,
+                    pitch=(props.pitch_x_um, props.pitch_y_um) if units == formats.UNITS_GIVEN else None,
+                    pitch_unit="um", xy_unit=props.xy_unit if units == formats.UNITS_XYZ else None)
         options = dict(crop=(props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None,
                        region=(props.region_x, props.region_y, props.region_w, props.region_h)
                        if props.use_region else None,
