@@ -27,6 +27,7 @@ from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
 from ..util.jsonfile import read_json
 from ..util.results import ResultMixin
+from . import finishes
 
 FORMAT = "urushi-sample-library"
 #: Version of the JSON format written; files of this or an older version are read.
@@ -473,15 +474,17 @@ def calibrate(library: Library, *, method: str = "ols", ratio: float | None = No
 _PAPER_REF = "Tominaga, Doi & Sakai 2025, J. Imaging (docs/design.md reference table)"
 
 _PRESETS: tuple[dict[str, Any], ...] = (
-    {"name": "lacquer C", "kind": "lacquer", "R": 0.0554, "m": 0.00287,
+    {"name": "lacquer C", "kind": "lacquer", "R": 0.0554, "m": 0.00287, "finish": "black lacquer",
      "notes": "glossy painted lacquer finish (test plate C); m grid minimum i = 349 → 0.002865, E = 0.001997"},
-    {"name": "lacquer D", "kind": "lacquer", "R": 0.1062, "m": 0.011236,
+    {"name": "lacquer D", "kind": "lacquer", "R": 0.1062, "m": 0.011236, "finish": "black lacquer",
      "notes": "30 % glossy black lacquer painted finish (test plate D)"},
-    {"name": "acrylic", "kind": "plastic", "R": 0.0310, "m": 0.002288, "notes": "black acrylic board"},
-    {"name": "PVC", "kind": "plastic", "R": 0.0740, "m": 0.002222, "notes": "black PVC board"},
+    {"name": "acrylic", "kind": "plastic", "R": 0.0310, "m": 0.002288, "finish": "black acrylic",
+     "notes": "black acrylic board"},
+    {"name": "PVC", "kind": "plastic", "R": 0.0740, "m": 0.002222, "finish": "black PVC",
+     "notes": "black PVC board"},
     {"name": "towel holder (flat)", "kind": "lacquer", "m": 0.01859,
-     "notes": "lacquer towel holder, flat part; R not published (§6.1, Fig. 15)"},
-    {"name": "sake cup", "kind": "lacquer", "R": 0.2560,
+     "notes": "lacquer towel holder, flat part; R not published (§6.1, Fig. 15); colour not stated"},
+    {"name": "sake cup", "kind": "lacquer", "R": 0.2560, "finish": "red lacquer",
      "notes": "red lacquer sake cup, flat bottom (§6.1); the paper derives m = 0.0193 from eq. 13 "
               "(its rounded coefficients give 0.0190); m is left empty because it was not measured"},
     {"name": "towel holder curved front", "kind": "lacquer", "m": 0.030,
@@ -491,13 +494,24 @@ _PRESETS: tuple[dict[str, Any], ...] = (
 )
 
 
+def _preset(p: dict[str, Any]) -> Sample:
+    fields = {key: value for key, value in p.items() if key != "finish"}
+    notes = [p["notes"], _PAPER_REF]
+    if "finish" in p:
+        finish = finishes.FINISHES[p["finish"]]
+        fields.update(finish.fields())
+        notes.append(finish.note())
+    return make_sample(source="from the paper", **{**fields, "notes": "; ".join(notes)})
+
+
 def presets() -> Library:
     """The paper's samples (docs/design.md table), each with ``source = "from the paper"``.
 
     Only measured quantities are filled in: values the paper derived through eq. 13 are in
-    the notes, not in R or m, so that calibrating from the presets is not circular.
+    the notes, not in R or m, so that calibrating from the presets is not circular. Colour
+    and IOR are documented stand-ins (:mod:`urushi.core.calibration.finishes`), said so in
+    the notes; the towel holder's colour is not stated in the paper and stays empty.
     """
-    samples = tuple(make_sample(source="from the paper", **{**p, "notes": p["notes"] + "; " + _PAPER_REF})
-                    for p in _PRESETS)
+    samples = tuple(_preset(p) for p in _PRESETS)
     return Library(samples=samples, created=now_iso(), modified=now_iso())
 

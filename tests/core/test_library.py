@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from urushi.core.calibration import library, regression
+from urushi.core.calibration import finishes, library, regression
 from urushi.core.util.errors import UrushiInputError
 
 
@@ -25,6 +25,27 @@ def test_presets_are_the_papers_samples_marked_from_the_paper() -> None:
     assert lib.get("sake cup").R == 0.2560 and lib.get("sake cup").m is None  # 0.0193 was derived, not measured
     assert (lib.get("towel holder curved front").m, lib.get("towel holder curved back").m) == (0.030, 0.025)
     assert [s.name for s in library.calibration_samples(lib)] == ["lacquer C", "lacquer D", "acrylic", "PVC"]
+
+
+@pytest.mark.parametrize("name, finish", [("lacquer C", "black lacquer"), ("lacquer D", "black lacquer"),
+                                          ("acrylic", "black acrylic"), ("PVC", "black PVC"),
+                                          ("sake cup", "red lacquer")])
+def test_presets_carry_the_documented_colour_and_ior(name, finish) -> None:
+    sample = library.presets().get(name)
+    stored = finishes.FINISHES[finish]
+    assert sample.ior == stored.ior and sample.color == {"rgb": list(stored.rgb)}
+    assert "stand-in spectrum" in sample.notes and stored.ior_source in sample.notes
+    # The stored RGB is the documented spectrum through core.optics.spectra (paper grid, D65).
+    assert stored.rgb == pytest.approx(finishes.colorchecker_rgb(stored.patch), abs=1e-6)
+
+
+def test_preset_colours_are_black_or_red_as_the_paper_says_and_iors_differ() -> None:
+    lib = library.presets()
+    black, red = lib.get("lacquer C").color["rgb"], lib.get("sake cup").color["rgb"]
+    assert max(black) < 0.04 and max(black) / min(black) < 1.1          # dark neutral
+    assert red[0] > 0.4 and red[0] > 10 * red[1]                        # saturated red
+    assert (lib.get("acrylic").ior, lib.get("PVC").ior, lib.get("lacquer C").ior) == (1.4905, 1.54, 1.5)
+    assert lib.get("towel holder (flat)").color is None                  # the paper does not say
 
 
 def test_json_round_trip_keeps_every_field(tmp_path) -> None:
