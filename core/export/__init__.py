@@ -1,0 +1,1 @@
+"""Measured materials outside Blender: MaterialX documents (docs/materials.md, "Export")."""
