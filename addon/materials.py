@@ -16,6 +16,11 @@ Two builders (``docs/materials.md`` has the node graphs and the measurements beh
     :func:`urushi.core.optics.ggx_match.ggx_alpha_for_beckmann` (shape match, k ≈ 1.20),
     IOR as given, Specular IOR Level 0.5 (exact Fresnel of that IOR).
 
+A Cook–Torrance material also carries a **Principled export twin** (GGX-matched, as the
+Principled builder) on a second, active output of target All, while the eq. 14 tree's output
+targets Cycles: Cycles renders eq. 14, and EEVEE and Blender's glTF/USD/FBX exporters read the
+twin (tests/bpy/test_export.py; what survives each format is tabled in docs/materials.md).
+
 Materials carry their provenance as a custom-property group ``material["urushi"]``
 (:func:`material_provenance`): m, R, calibration, sample, source files, date, builder,
 Blender version and the warnings that applied. :func:`build_material` never overwrites a
@@ -42,6 +47,10 @@ from . import node_compat
 
 BUILDERS: tuple[str, ...] = ("cook-torrance", "principled")
 
+#: Keys of build_material's ``provenance`` argument → where the provenance stores them.
+_EXTRA = {"R": "R", "calibration": "calibration", "sample": "sample", "source_files": "source_files",
+          "warnings": "input_warnings"}
+
 #: Key of the custom-property group that marks a material as made by Urushi.
 PROVENANCE_KEY = "urushi"
 
@@ -63,6 +72,8 @@ NODE_TINT = "Urushi Specular Tint"
 NODE_PRINCIPLED = "Urushi Principled"
 NODE_ADD = "Urushi Add"
 NODE_OUTPUT = "Urushi Output"
+NODE_TWIN = "Urushi Export Twin"
+NODE_TWIN_OUTPUT = "Urushi Export Output"
 
 
 @dataclass(frozen=True)
@@ -135,8 +146,10 @@ def material_provenance(material: bpy.types.Material) -> dict[str, Any]:
 
     Keys: ``made_by``, ``builder``, ``m``, ``R`` (or None), ``calibration``, ``sample``,
     ``source_files`` (list), ``date`` (UTC ISO 8601), ``ior``, ``F0``, ``alpha``,
-    ``roughness_input``, ``ggx_k``, ``ggx_residual``, ``base_color``, ``specular_color``,
-    ``blender``, ``warnings`` (list).
+    ``roughness_input``, ``export_roughness`` (the Principled roughness exporters read),
+    ``ggx_k``, ``ggx_residual``, ``base_color``, ``specular_color``, ``blender``,
+    ``input_warnings`` (list: how m was obtained, e.g. eq. 13 clamped or extrapolated) and
+    ``warnings`` (list: those plus the rendering limits of this Blender).
     """
     if not is_urushi_material(material):
         return {}
@@ -149,7 +162,7 @@ def material_provenance(material: bpy.types.Material) -> dict[str, Any]:
         elif isinstance(value, (list, tuple)):
             value = list(value)
         out[key] = value
-    for key in ("source_files", "warnings"):
+    for key in ("source_files", "input_warnings", "warnings"):
         out[key] = [s for s in str(out.get(key, "")).split("\n") if s]
     for key in ("R", "ggx_k", "ggx_residual"):
         if key in out and isinstance(out[key], float) and math.isnan(out[key]):
@@ -186,8 +199,9 @@ def _build_cook_torrance(nt: bpy.types.ShaderNodeTree, rough: RoughnessMapping, 
 
 
 def _build_principled(nt: bpy.types.ShaderNodeTree, rough: RoughnessMapping, ior: float,
-                      base: tuple[float, float, float], spec: tuple[float, float, float]):
-    bsdf = _new_node(nt, "ShaderNodeBsdfPrincipled", NODE_PRINCIPLED, (-300, 0))
+                      base: tuple[float, float, float], spec: tuple[float, float, float],
+                      name: str = NODE_PRINCIPLED, location: tuple[float, float] = (-300, 0)):
+    bsdf = _new_node(nt, "ShaderNodeBsdfPrincipled", name, location)
     bsdf.distribution = 'GGX'  # single scattering: equals multiscatter GGX at small α
     bsdf.inputs["Base Color"].default_value = (*base, 1.0)
     bsdf.inputs["Metallic"].default_value = 0.0
@@ -196,6 +210,24 @@ def _build_principled(nt: bpy.types.ShaderNodeTree, rough: RoughnessMapping, ior
     bsdf.inputs["Specular IOR Level"].default_value = 0.5  # exactly Fresnel(IOR)
     bsdf.inputs["Specular Tint"].default_value = (*spec, 1.0)
     return bsdf.outputs["BSDF"]
+
+
+def _add_export_twin(nt: bpy.types.ShaderNodeTree, m: float, ior: float,
+                     base: tuple[float, float, float], spec: tuple[float, float, float]) -> RoughnessMapping:
+    """The Principled (GGX-matched) twin of a Cook–Torrance tree, on its own active output (target All).
+
+    Why: glTF, USD and FBX exporters only understand a Principled BSDF. The Cook–Torrance
+    output is set to target Cycles, so Cycles still renders eq. 14; EEVEE and every exporter
+    read the twin. It must be the tree's first BSDF node: Blender's USD exporter takes the
+    first Principled or Diffuse BSDF it finds, whatever is linked (measured: the Diffuse BSDF
+    first gives USD roughness 0).
+    """
+    twin = roughness_mapping(m, "principled")
+    bsdf = _build_principled(nt, twin, ior, base, spec, NODE_TWIN, (-300, 450))
+    out = _new_node(nt, "ShaderNodeOutputMaterial", NODE_TWIN_OUTPUT, (250, 450))
+    out.target = 'ALL'
+    nt.links.new(bsdf, out.inputs["Surface"])
+    return twin
 
 
 def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: float = URUSHI_IOR,
@@ -222,7 +254,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     specular_color
         Specular colour S_p (the paper uses 1).
     provenance
-        Extra provenance: ``R``, ``calibration``, ``sample``, ``source_files`` (list of paths).
+        Extra provenance: ``R``, ``calibration``, ``sample``, ``source_files`` (list of paths),
+        ``warnings`` (list: problems in obtaining m, kept with the material and on rebuilds).
     update_existing
         A material made by Urushi to rebuild in place (its name is kept). A material that
         Urushi did not make is refused: Urushi never overwrites a user's material.
@@ -240,9 +273,9 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     base = _check_color("base colour", base_color)
     spec = _check_color("specular colour", specular_color)
     extra = dict(provenance or {})
-    unknown = set(extra) - {"R", "calibration", "sample", "source_files"}
+    unknown = set(extra) - set(_EXTRA)
     if unknown:
-        raise ValueError(f"unknown provenance keys {sorted(unknown)}; use R, calibration, sample, source_files")
+        raise ValueError(f"unknown provenance keys {sorted(unknown)}; use {', '.join(_EXTRA)}")
 
     if update_existing is not None:
         if not is_urushi_material(update_existing):
@@ -250,20 +283,25 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
                                    "Urushi only updates its own materials: create a new one instead")
         material = update_existing
         previous = material_provenance(material)
-        for key in ("R", "calibration", "sample", "source_files"):
-            extra.setdefault(key, previous.get(key))
+        for key, stored in _EXTRA.items():
+            extra.setdefault(key, previous.get(stored))
     else:
         material = bpy.data.materials.new(name)
     nt = node_compat.ensure_node_tree(material)
     nt.nodes.clear()
+    export = _add_export_twin(nt, m, ior, base, spec) if builder == "cook-torrance" else rough
     output = _new_node(nt, "ShaderNodeOutputMaterial", NODE_OUTPUT, (250, 0))
     build = _build_cook_torrance if builder == "cook-torrance" else _build_principled
     nt.links.new(build(nt, rough, ior, base, spec), output.inputs["Surface"])
+    if builder == "cook-torrance":
+        output.target = 'CYCLES'
+        nt.nodes[NODE_TWIN_OUTPUT].is_active_output = True
     material.diffuse_color = (*base, 1.0)     # viewport solid mode
     material.roughness = rough.roughness
     material.metallic = 0.0
 
     R = extra.get("R")
+    input_warnings = [str(w) for w in (extra.get("warnings") or [])]
     material[PROVENANCE_KEY] = {
         "made_by": f"Urushi {__version__}",
         "builder": builder,
@@ -277,12 +315,14 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         "F0": float(f0_from_ior(ior)),
         "alpha": rough.alpha,
         "roughness_input": rough.roughness,
+        "export_roughness": export.roughness,
         "ggx_k": float("nan") if rough.ggx_k is None else rough.ggx_k,
         "ggx_residual": float("nan") if rough.ggx_residual is None else rough.ggx_residual,
         "base_color": list(base),
         "specular_color": list(spec),
         "blender": bpy.app.version_string,
-        "warnings": "\n".join(rough.warnings),
+        "input_warnings": "\n".join(input_warnings),
+        "warnings": "\n".join([*input_warnings, *rough.warnings]),
     }
     return material
 
@@ -329,7 +369,7 @@ class MaterialInputs:
     def provenance(self) -> dict[str, Any]:
         """The ``provenance`` argument of :func:`build_material`."""
         return {"R": self.R, "calibration": self.calibration, "sample": self.sample,
-                "source_files": list(self.source_files)}
+                "source_files": list(self.source_files), "warnings": list(self.warnings)}
 
 
 def resolve_inputs(*, m: float | None = None, R: float | None = None, sample: str | None = None,

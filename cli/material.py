@@ -29,15 +29,24 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="linear RGB diffuse colour (when there is no spectrum)")
     parser.add_argument("--name", help="material name (default from the sample or m)")
     parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")
+    parser.add_argument("--mtlx", metavar="OUT.mtlx",
+                        help="also write a MaterialX document (GGX-matched roughness, IOR, base colour)")
+    parser.add_argument("--mtlx-shader", choices=("standard_surface", "open_pbr_surface"),
+                        default="standard_surface", help="MaterialX shading model for --mtlx (default standard_surface)")
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
-    from ..core.util.atomic import atomic_path
+    from ..core.util.atomic import atomic_path, write_text_atomic
     from ..core.util.errors import UrushiDependencyError, UrushiInputError
 
     out = Path(args.out)
     if out.suffix.lower() != ".blend":
         raise UrushiInputError(f"{out}: the output must be a .blend file; use -o NAME.blend")
+    mtlx = Path(args.mtlx) if args.mtlx else None
+    if mtlx is not None and mtlx.suffix.lower() != ".mtlx":
+        raise UrushiInputError(f"{mtlx}: --mtlx must name a .mtlx file")
+    if mtlx is not None and mtlx.resolve() == out.resolve():
+        raise UrushiInputError("--mtlx and -o name the same file; give two paths")
     try:
         import bpy
     except ImportError as exc:
@@ -52,19 +61,25 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                                       base_color=args.base_color)
     for note in inputs.notes:
         ctx.progress(0.2, note)
-    for warning in inputs.warnings:
-        ctx.warn(warning)
     ctx.progress(0.4, f"building the {args.builder} material")
     mat = materials.build_material(args.name or inputs.name, inputs.m, builder=args.builder, ior=inputs.ior,
                                    base_color=inputs.base_color, provenance=inputs.provenance())
     prov = materials.material_provenance(mat)
-    for warning in prov["warnings"]:
+    for warning in prov["warnings"]:  # the input warnings (eq. 13 clamped, extrapolated) included
         ctx.warn(warning)
-    warnings = list(inputs.warnings) + prov["warnings"]
+    document = None
+    if mtlx is not None:  # made before anything is written, so a bad document writes nothing
+        from ..core.export import materialx, provenance
+
+        document = materialx.document(mat.name, m=inputs.m, ior=inputs.ior, base_color=inputs.base_color,
+                                      shader=args.mtlx_shader, doc=provenance.summary(prov))
     ctx.progress(0.8, f"writing {out}")
     with atomic_path(out) as tmp:
         bpy.data.libraries.write(str(tmp), {mat}, fake_user=True)
+    if mtlx is not None:
+        write_text_atomic(mtlx, document)
     ctx.progress(1.0, "done")
     return {"materials": [mat.name], "out": str(out), "builder": args.builder, "m": inputs.m, "R": inputs.R,
             "ior": inputs.ior, "base_color": list(inputs.base_color), "roughness_input": prov["roughness_input"],
-            "alpha": prov["alpha"], "warnings": warnings, "notes": list(inputs.notes)}
+            "export_roughness": prov["export_roughness"], "alpha": prov["alpha"], "warnings": prov["warnings"],
+            "notes": list(inputs.notes), "mtlx": str(mtlx) if mtlx else None}

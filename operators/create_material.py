@@ -40,8 +40,7 @@ class URUSHI_OT_create_material(bpy.types.Operator):
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
         assigned = materials.assign(mat, context.selected_objects)
-        _report_all(self, inputs.warnings)
-        _report_all(self, materials.material_provenance(mat)["warnings"])
+        _report_all(self, materials.material_provenance(mat)["warnings"])  # input warnings included
         where = f" on {', '.join(assigned)}" if assigned else " (no mesh selected: kept with a fake user)"
         if not assigned:
             mat.use_fake_user = True

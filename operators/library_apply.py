@@ -34,18 +34,19 @@ class URUSHI_OT_library_apply(bpy.types.Operator):
             return {'CANCELLED'}
         try:
             R = item.R if item.has_R else None
+            warnings: tuple[str, ...] = ()
             if item.has_m:
                 m, calibration = item.m, ""
             elif R is not None:
                 cal = library.calibration_from_scene(scene)
                 pred = cal.predict_m(R)
-                for line in pred.warnings:
-                    self.report({'WARNING'}, line)
+                warnings = pred.warnings
                 m, calibration = pred.m, f"{cal.source}: m = {cal.c0:.6g} + {cal.c1:.6g}·R"
             else:
                 raise UrushiInputError(f"sample {item.name!r} has neither m nor R; measure one of them first")
             kwargs = {"builder": self.builder,
-                      "provenance": {"R": R, "calibration": calibration, "sample": item.name}}
+                      "provenance": {"R": R, "calibration": calibration, "sample": item.name,
+                                     "warnings": list(warnings)}}
             if item.has_ior:
                 kwargs["ior"] = item.ior
             if item.has_color:
@@ -54,6 +55,8 @@ class URUSHI_OT_library_apply(bpy.types.Operator):
         except UrushiInputError as exc:
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
+        for line in materials.material_provenance(material)["warnings"]:
+            self.report({'WARNING'}, line)
         names = materials.assign(material, context.selected_objects)
         if not names:
             self.report({'WARNING'}, f"Material {material.name!r} built, but no selected object can hold a material")

@@ -58,7 +58,8 @@ def test_cook_torrance_tree(empty_scene):
     links = {(l.from_node.name, l.to_node.name) for l in mat.node_tree.links}
     assert links == {(materials.NODE_FRESNEL, materials.NODE_TINT), (materials.NODE_TINT, materials.NODE_SPECULAR),
                      (materials.NODE_DIFFUSE, materials.NODE_ADD), (materials.NODE_SPECULAR, materials.NODE_ADD),
-                     (materials.NODE_ADD, materials.NODE_OUTPUT)}
+                     (materials.NODE_ADD, materials.NODE_OUTPUT),
+                     (materials.NODE_TWIN, materials.NODE_TWIN_OUTPUT)}   # the export twin (test_export.py)
 
 
 def test_principled_tree(empty_scene):
@@ -94,6 +95,18 @@ def test_provenance_and_no_silent_overwrite(empty_scene):
     prov = materials.material_provenance(rebuilt)
     assert prov["builder"] == "principled" and prov["R"] == pytest.approx(0.256)  # kept on rebuild
     assert prov["source_files"] == ["a.exr", "b.csv"]
+
+
+def test_input_warnings_are_stored_and_survive_a_rebuild(empty_scene):
+    inputs = materials.resolve_inputs(R=0.01)   # the paper's eq. 13 gives m < 0: clamped to 1e-5
+    assert any("clamped" in w for w in inputs.warnings)
+    mat = materials.build_material(inputs.name, inputs.m, provenance=inputs.provenance())
+    prov = materials.material_provenance(mat)
+    assert prov["input_warnings"] == list(inputs.warnings)
+    assert prov["warnings"][:len(inputs.warnings)] == list(inputs.warnings)
+    assert any("float32" in w for w in prov["warnings"])     # α = 1e-5 is below Cycles' float32 limit
+    materials.rebuild(mat, builder="principled")
+    assert materials.material_provenance(mat)["input_warnings"] == list(inputs.warnings)
 
 
 @pytest.mark.parametrize("m", [0.0, -1e-3, 2.0, float("nan")])
