@@ -36,7 +36,6 @@ from dataclasses import dataclass, field
 from typing import Any, Mapping, Sequence
 
 import bpy
-import numpy as np
 
 from ..core.version import __version__
 from ..core.optics import ggx_match
@@ -89,7 +88,8 @@ class RoughnessMapping:
     warnings: tuple[str, ...] = field(default=())
 
 
-def _check_m(m: float) -> float:
+def check_m(m: float) -> float:
+    """``m`` as a float when it is a valid Beckmann m (:data:`M_RANGE`), else UrushiInputError."""
     m = float(m)
     if not (math.isfinite(m) and M_RANGE[0] <= m <= M_RANGE[1]):
         raise UrushiInputError(f"Beckmann m = {m:g} is outside {M_RANGE[0]:g}…{M_RANGE[1]:g}; "
@@ -107,7 +107,7 @@ def roughness_mapping(m: float, builder: str = "cook-torrance",
     """
     if builder not in BUILDERS:
         raise UrushiInputError(f"builder {builder!r} is unknown; use one of {', '.join(BUILDERS)}")
-    m = _check_m(m)
+    m = check_m(m)
     version = tuple(blender_version or node_compat.version())
     k = residual = None
     if builder == "principled":
@@ -129,7 +129,8 @@ def roughness_mapping(m: float, builder: str = "cook-torrance",
     return RoughnessMapping(builder, m, alpha, math.sqrt(alpha), k, residual, tuple(warnings))
 
 
-def _check_color(name: str, value: Sequence[float]) -> tuple[float, float, float]:
+def check_color(name: str, value: Sequence[float]) -> tuple[float, float, float]:
+    """Three finite linear-RGB values >= 0, else UrushiInputError naming ``name``."""
     values = tuple(float(v) for v in value)
     if len(values) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in values):
         raise UrushiInputError(f"{name} = {value!r}: need three linear RGB values >= 0")
@@ -270,8 +271,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     ior = float(ior)
     if not (math.isfinite(ior) and 1.0 < ior <= 3.0):
         raise UrushiInputError(f"IOR = {ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ {URUSHI_IOR})")
-    base = _check_color("base colour", base_color)
-    spec = _check_color("specular colour", specular_color)
+    base = check_color("base colour", base_color)
+    spec = check_color("specular colour", specular_color)
     extra = dict(provenance or {})
     unknown = set(extra) - set(_EXTRA)
     if unknown:
@@ -349,116 +350,3 @@ def assign(material: bpy.types.Material, objects: Sequence[bpy.types.Object]) ->
             obj.material_slots[obj.active_material_index].material = material
         done.append(obj.name)
     return done
-
-
-@dataclass(frozen=True)
-class MaterialInputs:
-    """Everything :func:`build_material` needs, resolved from m, R or a library sample."""
-
-    name: str
-    m: float
-    R: float | None
-    calibration: str
-    sample: str
-    ior: float
-    base_color: tuple[float, float, float]
-    source_files: tuple[str, ...]
-    notes: tuple[str, ...]     #: how m and the colour were obtained
-    warnings: tuple[str, ...]  #: problems on the way (e.g. eq. 13 extrapolated or clamped)
-
-    def provenance(self) -> dict[str, Any]:
-        """The ``provenance`` argument of :func:`build_material`."""
-        return {"R": self.R, "calibration": self.calibration, "sample": self.sample,
-                "source_files": list(self.source_files), "warnings": list(self.warnings)}
-
-
-def resolve_inputs(*, m: float | None = None, R: float | None = None, sample: str | None = None,
-                   library_path: str | None = None, calibration_path: str | None = None,
-                   ior: float | None = None, spectrum_path: str | None = None,
-                   illuminant: str = "D65", base_color: Sequence[float] | None = None) -> MaterialInputs:
-    """Resolve exactly one of ``m``, ``R`` (through a calibration, eq. 13) or a library ``sample``.
-
-    Parameters
-    ----------
-    m, R, sample
-        Beckmann m; laser roughness R; or a sample name of the library (``library_path``,
-        default the paper's presets, :func:`urushi.core.calibration.library.presets`). A sample uses its
-        m, else its R through the calibration, and its IOR/F0 and colour when present.
-    calibration_path
-        Calibration JSON, or a sample library to calibrate from, for R → m (as
-        ``urushi predict --calibration``); default :data:`urushi.core.calibration.regression.PAPER`.
-    ior
-        Overrides the sample's IOR; default :data:`urushi.core.optics.spectra.URUSHI_IOR`.
-    spectrum_path, illuminant
-        Base colour from a reflectance CSV under an illuminant (name or CSV), via
-        :func:`urushi.core.optics.spectra.reflectance_to_rgb` (Bradford-adapted to D65).
-    base_color
-        Linear RGB base colour (used when there is no spectrum).
-    """
-    from ..core.calibration import library
-    from ..core.optics import spectra
-    from ..core.optics.microfacet import ior_from_f0
-
-    if sum(v is not None for v in (m, R, sample)) != 1:
-        raise UrushiInputError("give exactly one of m, R or a library sample")
-    notes: list[str] = []
-    warnings: list[str] = []
-    files: list[str] = []
-    calibration_label = ""
-    sample_name = ""
-    color_rgb: tuple[float, float, float] | None = None
-    color_spectrum: spectra.Spectrum | None = None
-    sample_ior = None
-    if sample is not None:
-        lib = library.read_any(library_path) if library_path else library.presets()
-        if library_path:
-            files.append(str(library_path))
-        entry = lib.get(sample)
-        sample_name = entry.name
-        if entry.m is not None:
-            m = entry.m
-        elif entry.R is not None:
-            R = entry.R
-        else:
-            raise UrushiInputError(f"sample {entry.name!r} has neither m nor R; measure one of them first")
-        sample_ior = entry.ior if entry.ior is not None else (
-            float(ior_from_f0(entry.F0)) if entry.F0 is not None else None)
-        if entry.color and "rgb" in entry.color:
-            color_rgb = tuple(entry.color["rgb"])  # type: ignore[assignment]
-        elif entry.color and "spectrum" in entry.color:
-            s = entry.color["spectrum"]
-            color_spectrum = spectra.Spectrum(np.asarray(s["wavelength_nm"], float),
-                                              np.asarray(s["reflectance"], float), entry.name)
-    if m is None:
-        from ..core.calibration.load import load_calibration
-
-        calib = load_calibration(calibration_path)
-        if calibration_path:
-            files.append(str(calibration_path))
-        if float(R) > 1.0:
-            raise UrushiInputError(f"R = {float(R):g} exceeds 1, but R is the standard deviation of unit normals "
-                                   "(eq. 7) and at most 1; give R as a fraction (0.0554, not 5.54 % or degrees)")
-        prediction = calib.predict_m(float(R))
-        m = prediction.m
-        calibration_label = (str(calibration_path) if calibration_path else "paper") + \
-            f": m = {calib.c0:g} + {calib.c1:g}·R (eq. 13)"
-        notes.append(f"m = {m:.6g} from R = {float(R):g} through {calibration_label}")
-        warnings.extend(prediction.warnings)
-    if spectrum_path:
-        color_spectrum = spectra.read_spectrum_csv(spectrum_path)
-        files.append(str(spectrum_path))
-    if color_spectrum is not None:
-        result = spectra.reflectance_to_rgb(color_spectrum, illuminant)
-        color_rgb = tuple(max(0.0, c) for c in result.rgb)  # type: ignore[assignment]
-        notes.append(f"base colour from the spectrum {color_spectrum.name} under {result.illuminant}, "
-                     f"{result.adaptation or 'no'} adaptation to D65, 400–700 nm at 5 nm")
-        if str(illuminant).lower().endswith(".csv"):
-            files.append(str(illuminant))
-    if base_color is not None and color_rgb is None:
-        color_rgb = _check_color("base colour", base_color)
-    name = f"Urushi {sample_name}" if sample_name else f"Urushi m={float(m):.4g}"
-    return MaterialInputs(name=name, m=_check_m(m), R=None if R is None else float(R),
-                          calibration=calibration_label, sample=sample_name,
-                          ior=float(ior if ior is not None else (sample_ior or URUSHI_IOR)),
-                          base_color=color_rgb or DEFAULT_BASE_COLOR, source_files=tuple(files),
-                          notes=tuple(notes), warnings=tuple(warnings))

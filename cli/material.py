@@ -52,10 +52,10 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     except ImportError as exc:
         raise UrushiDependencyError("`material` needs Blender: run it as `blender -b -c urushi material ...` "
                                     "or in a Python with the bpy module") from exc
-    from ..addon import materials
+    from ..addon import material_inputs, materials
 
     ctx.progress(0.1, "resolving roughness and colour")
-    inputs = materials.resolve_inputs(m=args.m, R=args.R, sample=args.sample, library_path=args.library,
+    inputs = material_inputs.resolve_inputs(m=args.m, R=args.R, sample=args.sample, library_path=args.library,
                                       calibration_path=args.calibration, ior=args.ior,
                                       spectrum_path=args.spectrum, illuminant=args.illuminant,
                                       base_color=args.base_color)

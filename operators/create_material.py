@@ -20,12 +20,12 @@ class URUSHI_OT_create_material(bpy.types.Operator):
     bl_options = {'REGISTER', 'UNDO'}
 
     def execute(self, context: bpy.types.Context) -> set[str]:
-        from ..addon import materials
+        from ..addon import material_inputs, materials
         from ..core.util.errors import UrushiError
 
         props = context.scene.urushi.material
         try:
-            inputs = materials.resolve_inputs(
+            inputs = material_inputs.resolve_inputs(
                 m=props.m if props.source == 'M' else None,
                 R=props.R if props.source == 'R' else None,
                 sample=props.sample if props.source == 'SAMPLE' else None,

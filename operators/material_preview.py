@@ -1,69 +1,8 @@
-"""Operator "Preview measured material": a rendered swatch of the material on a sake cup."""
+"""Operator "Preview measured material": a rendered swatch of the material on a sake cup (addon/swatch.py)."""
 
 from __future__ import annotations
 
-import math
-
 import bpy
-
-SIZE = 96          # pixels: a swatch, rendered in about a second
-SAMPLES = 16
-
-
-def render_swatch(material: bpy.types.Material, size: int = SIZE) -> bpy.types.Image:
-    """Render ``material`` on a synthetic sake cup in a temporary scene; return a float image.
-
-    Camera 0.2 m away tilted 35°, a 5 mm sphere light 0.3 m away tilted 35° the other way
-    (so the flat inner bottom shows the specular highlight), a dim grey world as fill.
-    The temporary scene and its objects are removed afterwards.
-    """
-    import numpy as np
-
-    from ..addon import render, scenes
-    from ..core.synthetic.shapes import sake_cup
-
-    scene = bpy.data.scenes.new("Urushi Preview")
-    made: list = []   # (ID block, the bpy.data collection it lives in), removed in reverse
-    try:
-        scenes.configure_direct_light_cycles(scene, samples=SAMPLES)
-        scene.render.resolution_x = scene.render.resolution_y = size
-        world = bpy.data.worlds.new("Urushi Preview World")
-        world.color = (0.05, 0.05, 0.05)
-        scene.world = world
-        cup = scenes.mesh_object("Urushi Preview Cup", sake_cup(n_profile=32, n_around=64))
-        mesh = cup.data
-        mesh.materials.append(material)
-        cam_data = bpy.data.cameras.new("Urushi Preview Camera")
-        cam_data.lens_unit = 'FOV'
-        cam_data.angle = math.radians(28.0)
-        light_data = bpy.data.lights.new("Urushi Preview Light", 'POINT')
-        light_data.energy = 4.0 * math.pi * 2.0
-        light_data.shadow_soft_size = 0.005
-        made += [(world, bpy.data.worlds), (mesh, bpy.data.meshes), (cam_data, bpy.data.cameras),
-                 (light_data, bpy.data.lights)]
-        tilt = math.radians(35.0)
-        objects = [cup, bpy.data.objects.new("Urushi Preview Camera", cam_data),
-                   bpy.data.objects.new("Urushi Preview Light", light_data)]
-        objects[1].matrix_world = scenes.look_at_matrix((0.2 * math.sin(tilt), 0.0, 0.2 * math.cos(tilt)))
-        objects[2].location = (-0.3 * math.sin(tilt), 0.0, 0.3 * math.cos(tilt))
-        for obj in objects:
-            scene.collection.objects.link(obj)
-        scene.camera = objects[1]
-        made += [(obj, bpy.data.objects) for obj in objects]
-        pixels = render.render_to_array(scene)
-    finally:
-        for block, data in reversed(made):
-            data.remove(block)
-        bpy.data.scenes.remove(scene)
-    name = f"Urushi Preview {material.name}"
-    image = bpy.data.images.get(name)
-    if image is None or tuple(image.size) != (size, size):
-        if image is not None:
-            bpy.data.images.remove(image)
-        image = bpy.data.images.new(name, size, size, alpha=True, float_buffer=True)
-    image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())  # Blender rows run bottom-up
-    image.update()
-    return image
 
 
 class URUSHI_OT_material_preview(bpy.types.Operator):
@@ -80,6 +19,8 @@ class URUSHI_OT_material_preview(bpy.types.Operator):
 
     def execute(self, context: bpy.types.Context) -> set[str]:
         material = context.active_object.active_material
+        from ..addon.swatch import render_swatch
+
         try:
             image = render_swatch(material)
         except (RuntimeError, ValueError) as exc:

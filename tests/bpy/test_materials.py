@@ -10,7 +10,7 @@ import pytest
 
 bpy = pytest.importorskip("bpy")
 
-from urushi.addon import materials, node_compat, render, scenes  # noqa: E402
+from urushi.addon import material_inputs, materials, node_compat, render, scenes  # noqa: E402
 from urushi.core.optics import ggx_match  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
 from urushi.core.optics.microfacet import f0_from_ior  # noqa: E402
@@ -98,7 +98,7 @@ def test_provenance_and_no_silent_overwrite(empty_scene):
 
 
 def test_input_warnings_are_stored_and_survive_a_rebuild(empty_scene):
-    inputs = materials.resolve_inputs(R=0.01)   # the paper's eq. 13 gives m < 0: clamped to 1e-5
+    inputs = material_inputs.resolve_inputs(R=0.01)   # the paper's eq. 13 gives m < 0: clamped to 1e-5
     assert any("clamped" in w for w in inputs.warnings)
     mat = materials.build_material(inputs.name, inputs.m, provenance=inputs.provenance())
     prov = materials.material_provenance(mat)
