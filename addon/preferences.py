@@ -16,8 +16,18 @@ class UrushiPreferences(bpy.types.AddonPreferences):
         name="Memory limit", description="Refuse inputs that would need more memory than this",
         default=2.0, min=0.25, max=512.0, unit='NONE', subtype='NONE')
 
+    asset_folder: bpy.props.StringProperty(
+        name="Asset Library Folder", subtype='DIR_PATH',
+        description="Folder of the published 'Urushi Measured' .blend (Publish as Assets writes there)")
+
     def draw(self, context: bpy.types.Context) -> None:
-        self.layout.prop(self, "memory_limit_gib", text="Memory limit (GiB)")
+        layout = self.layout
+        layout.prop(self, "memory_limit_gib", text="Memory limit (GiB)")
+        row = layout.row(align=True)
+        row.prop(self, "asset_folder")
+        sub = row.row(align=True)
+        sub.enabled = bool(self.asset_folder)
+        sub.operator("urushi.register_asset_library", icon='ASSET_MANAGER').directory = self.asset_folder
 
 
 classes = (UrushiPreferences,)

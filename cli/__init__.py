@@ -25,6 +25,7 @@ COMMANDS: tuple[str, ...] = (
     "calibrate",
     "predict",
     "material",
+    "library",
     "scene",
     "fit-curved",
     "demo",

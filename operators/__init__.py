@@ -12,6 +12,7 @@ from . import merge_hdr
 from . import fit_flat
 from . import build_capture_scene, fit_curved
 from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
+from . import library_publish
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,
@@ -27,6 +28,8 @@ classes: tuple[type, ...] = (
     library_export.URUSHI_OT_library_export,
     library_load_presets.URUSHI_OT_library_load_presets,
     library_apply.URUSHI_OT_library_apply,
+    library_publish.URUSHI_OT_library_publish,
+    library_publish.URUSHI_OT_register_asset_library,
     calibrate.URUSHI_OT_calibrate,
     create_material.URUSHI_OT_create_material,
     create_material.URUSHI_OT_rebuild_material,

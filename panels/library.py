@@ -74,6 +74,7 @@ class URUSHI_PT_library(SidebarSection, bpy.types.Panel):
         layout.operator("urushi.calibrate", icon='GRAPH')
         self._draw_calibration(layout, props.calibration)
         layout.operator("urushi.library_apply", icon='MATERIAL')
+        layout.operator("urushi.library_publish", icon='ASSET_MANAGER')
 
     @staticmethod
     def _draw_sample(col: bpy.types.UILayout, item) -> None:

@@ -61,6 +61,7 @@ CASES: tuple[Case, ...] = (
     Case("calibrate", ("{pairs}", "-o", "{out}/calibration.json", "--plot", "{out}"), ("c0", "c1", "r", "r2", "n")),
     Case("predict", ("--R", "0.1"), ("m", "interval")),
     Case("material", ("--m", "0.01", "-o", "{out}/material.blend"), ("materials",)),
+    Case("library", ("publish", "--presets", "--no-previews", "-o", "{out}/Measured.blend"), ("assets", "skipped")),
     Case("scene", ("--preset", "flat", "--deg-per-px", "0.1", "--width", "64", "--height", "64",
                    "-o", "{out}/scene.blend"), ()),
     Case("fit-curved", ("--hdr", "{curved_hdr}", "--mesh", "{mesh}", "--preset", CURVED_PRESET, "--plot", "{out}"),

@@ -392,6 +392,10 @@ ERRORS: tuple[Row, ...] = (
     # ---- demo
     Row("demo:out-is-a-file", lambda d, k: ["demo", "--quick", "--no-blender", "--out", str(text(d / "out", "x"))],
         r"out is a file; give --out a folder"),
+    Row("library:nothing-to-publish", lambda d, k: ["library", "publish", "-o", str(d / "lib.blend")],
+        r"nothing to publish: give LIB\.json, --presets or both"),
+    Row("library:output-is-input", lambda d, k: ["library", "publish", str(text(d / "l.json", "{}")), "-o",
+                                                 str(d / "l.json")], r"-o names an input file"),
     # ---- Blender commands (rows run in tests/bpy/test_operator_errors.py)
     Row("material:m-above-range", lambda d, k: ["material", "--m", "5", "-o", str(d / "m.blend")],
         r"Beckmann m = 5 is outside 1e-05…1"),
