@@ -13,6 +13,7 @@ from . import fit_flat
 from . import build_capture_scene, fit_curved
 from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
 from . import library_publish
+from . import open_image
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,
@@ -36,6 +37,7 @@ classes: tuple[type, ...] = (
     material_preview.URUSHI_OT_material_preview,
     build_capture_scene.URUSHI_OT_build_capture_scene,
     fit_curved.URUSHI_OT_fit_curved,
+    open_image.URUSHI_OT_open_image,
 )
 
 #: (menu type name, draw function) pairs appended on register.

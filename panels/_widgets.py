@@ -79,25 +79,50 @@ def warning_lines(layout: bpy.types.UILayout, warnings: str, width: int = WRAP_C
             col.label(text=line, icon='ERROR' if i == 0 else 'BLANK1')
 
 
+def fill_scale(minimum: float = PLOT_SCALE, margin_px: int = 40) -> float:
+    """Icon scale that fills the width of the region being drawn (never below ``minimum``).
+
+    Why: a fixed scale draws plots at about 160 px whatever the sidebar's width; their axes are
+    unreadable. One icon unit is 20 px at UI scale 1.
+    """
+    region = bpy.context.region
+    if region is None:
+        return minimum
+    unit = 20.0 * bpy.context.preferences.system.ui_scale
+    return max(minimum, (region.width - margin_px) / unit)
+
+
+def open_button(layout: bpy.types.UILayout, image: bpy.types.Image, text: str = "") -> None:
+    """The "Open in Image Editor" button of one image."""
+    layout.operator("urushi.open_image", text=text, icon='WINDOW').image_name = image.name
+
+
 def plot_preview(layout: bpy.types.UILayout, image: Optional[bpy.types.Image], title: str = "",
-                 scale: float = PLOT_SCALE) -> None:
-    """An image (plot or preview) as a large icon under an optional title; nothing without an image."""
+                 scale: Optional[float] = None) -> None:
+    """An image (plot or preview) under its title with an "Open in Image Editor" button; nothing
+    without an image. ``scale=None``: as wide as the region (:func:`fill_scale`)."""
     if image is None:
         return
-    if title:
-        layout.label(text=title, icon='IMAGE_DATA')
-    layout.template_icon(icon_value=layout.icon(image), scale=scale)
+    row = layout.row(align=True)
+    row.label(text=title or image.name, icon='IMAGE_DATA')
+    open_button(row, image)
+    layout.template_icon(icon_value=layout.icon(image), scale=fill_scale() if scale is None else scale)
 
 
 def preview_strip(layout: bpy.types.UILayout, items: Sequence[tuple[Optional[bpy.types.Image], str]],
-                  scale: float = PLOT_SCALE / 1.8) -> None:
-    """Small previews side by side, each under its (short) title; the absent ones are left out."""
+                  scale: Optional[float] = None) -> None:
+    """Previews side by side, each under its (short) title with an open button; the absent ones are
+    left out. ``scale=None``: the region's width shared among them."""
     present = [(image, title) for image, title in items if image is not None]
     if not present:
         return
+    if scale is None:
+        scale = max(PLOT_SCALE / 1.8, fill_scale(0.0) / len(present))
     grid = layout.grid_flow(row_major=True, columns=len(present), even_columns=True, align=True)
     for image, title in present:
         col = grid.column(align=True)
         col.alignment = 'CENTER'
-        col.label(text=title)
+        row = col.row(align=True)
+        row.label(text=title)
+        open_button(row, image)
         col.template_icon(icon_value=layout.icon(image), scale=scale)

@@ -15,6 +15,7 @@ _NUMBERS = (
     ("R", "R", "σ of normals"),
     ("alpha", "Cycles α", ""),
     ("roughness_input", "Roughness", "√α"),
+    ("export_roughness", "Export Roughness", "GGX, glTF/USD"),
     ("ggx_k", "GGX k", "α_GGX / m"),
     ("ior", "IOR", ""),
     ("F0", "F0", "at 0°"),
@@ -51,7 +52,9 @@ def draw_provenance(layout: bpy.types.UILayout, material: bpy.types.Material) ->
     rows.append(("Built", _built(str(prov.get("date", "")))))
     rows += [("Source", os.path.basename(path)) for path in prov.get("source_files", [])]
     value_rows(layout, rows)
-    warning_lines(layout, " | ".join(prov.get("warnings", [])))
+    if prov.get("warnings"):   # stored with the material: clamping, extrapolation, float32, 4.2 mirror
+        layout.label(text="Warnings")
+        warning_lines(layout, " | ".join(prov["warnings"]))
 
 
 class URUSHI_PT_material_properties(bpy.types.Panel):
@@ -123,4 +126,4 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
             layout.operator("urushi.material_preview", icon='RENDER_STILL')
         image = props.preview_image
         if image is not None:
-            plot_preview(layout, image, f"Preview ({image.size[0]} × {image.size[1]} px)", scale=8.0)
+            plot_preview(layout, image, f"Preview ({image.size[0]} × {image.size[1]} px)")

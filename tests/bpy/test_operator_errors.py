@@ -31,7 +31,8 @@ _spec.loader.exec_module(corpus)
 DATA = ("materials", "objects", "meshes", "images", "cameras", "lights", "worlds", "node_groups", "collections",
         "textures", "texts", "scenes")
 #: Operators that change nothing in the .blend (no undo step needed).
-NO_DATA_CHANGE = {"urushi.doctor", "urushi.library_export"}
+NO_DATA_CHANGE = {"urushi.doctor", "urushi.library_export",
+                  "urushi.library_publish", "urushi.register_asset_library", "urushi.open_image"}  # files, prefs, UI
 OUR_TRACEBACK = re.compile(r"Traceback|File \".*urushi|line \d+, in ")
 
 
