@@ -10,7 +10,7 @@ convention as Blender's Principled BSDF. A Beckmann m (eq. 10) therefore becomes
 
 Two shading models, one dispatcher (:data:`SHADERS`): ``standard_surface`` (MaterialX 1.38+,
 read by most renderers) and ``open_pbr_surface`` (MaterialX 1.39+). The document is plain
-XML written with the standard library; tests validate it with MaterialX's own
+XML (written as text: no XML parser is imported, see tests/core/test_security.py); tests validate it with MaterialX's own
 ``Document.validate`` against the standard data libraries (tests/core/test_materialx.py).
 
 Example
@@ -22,9 +22,9 @@ True
 
 from __future__ import annotations
 
+import html
 import math
 import re
-import xml.etree.ElementTree as ET
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -107,16 +107,14 @@ def document(name: str, *, m: float, ior: float, base_color: Sequence[float],
         raise UrushiInputError(f"IOR = {ior:g} must be above 1")
     node, inputs = SHADERS[shader](base_color, specular_color, ggx_roughness(m), ior)
     ident = valid_name(name)
-    root = ET.Element("materialx", {"version": MTLX_VERSION, "colorspace": "lin_rec709"})
-    surface = ET.SubElement(root, node, {"name": f"SR_{ident}", "type": "surfaceshader"})
-    for input_name, kind, value in inputs:
-        ET.SubElement(surface, "input", {"name": input_name, "type": kind, "value": value})
-    material = ET.SubElement(root, "surfacematerial", {"name": f"M_{ident}", "type": "material"})
-    if doc:
-        material.set("doc", doc)
-    ET.SubElement(material, "input", {"name": "surfaceshader", "type": "surfaceshader", "nodename": f"SR_{ident}"})
-    ET.indent(root)
-    return '<?xml version="1.0"?>\n' + ET.tostring(root, encoding="unicode") + "\n"
+    doc_attr = f' doc="{html.escape(doc, quote=True)}"' if doc else ""
+    lines = ['<?xml version="1.0"?>', f'<materialx version="{MTLX_VERSION}" colorspace="lin_rec709">',
+             f'  <{node} name="SR_{ident}" type="surfaceshader">']
+    lines += [f'    <input name="{n}" type="{kind}" value="{value}" />' for n, kind, value in inputs]
+    lines += [f'  </{node}>', f'  <surfacematerial name="M_{ident}" type="material"{doc_attr}>',
+              f'    <input name="surfaceshader" type="surfaceshader" nodename="SR_{ident}" />',
+              '  </surfacematerial>', '</materialx>']
+    return "\n".join(lines) + "\n"
 
 
 def write(path: str | Path, name: str, **kwargs) -> Path:

@@ -12,6 +12,7 @@ from urushi.core.optics import ggx_match
 from urushi.core.util.errors import UrushiInputError
 
 
+DOC = 'm = 0.0193 from R = 0.256 (eq. 13); WARNING: R < 0.3 & "extrapolated"'
 INPUTS = {"standard_surface": ("specular_roughness", "specular_IOR", "base_color"),
           "open_pbr_surface": ("specular_roughness", "specular_ior", "base_color")}
 
@@ -29,11 +30,11 @@ def _load(text: str):
 def test_document_validates_and_carries_the_measured_numbers(shader) -> None:
     m, ior, base = 0.0193, 1.54, (0.444895, 0.0286088, 0.0420703)
     doc = _load(materialx.document("sake cup (red)", m=m, ior=ior, base_color=base, shader=shader,
-                                   doc="m = 0.0193 from R = 0.256 (eq. 13); warning: extrapolated"))
+                                   doc=DOC))
     valid, message = doc.validate()
     assert valid, message
     (material,) = doc.getMaterialNodes()
-    assert material.getName() == "M_sake_cup_red" and "extrapolated" in material.getDocString()
+    assert material.getName() == "M_sake_cup_red" and material.getDocString() == DOC   # escaped, intact
     (surface,) = mx.getShaderNodes(material)
     assert surface.getCategory() == shader and surface.getNodeDef() is not None  # a real stdlib node
     rough, ior_name, color = INPUTS[shader]
