@@ -179,6 +179,42 @@ def material() -> bool:
     return True
 
 
+def material_warnings() -> bool:
+    """A material from R = 0.01: eq. 13 clamps m; the Material tab shows the warning it keeps."""
+    if not has_op("create_material"):
+        return False
+    props = bpy.context.scene.urushi.material
+    props.source, props.R, props.builder = "R", 0.01, "cook-torrance"
+    call("create_material")
+    return True
+
+
+def open_plot():
+    """The calibration plot at full size: no Image Editor is open, so a new window shows it."""
+    if not has_op("open_image"):
+        return False
+    call("open_image", image_name=user_scene().urushi.calibration.plot.name)
+    yield SETTLE_S
+    return True
+
+
+def asset_browser():
+    """Publish the library (the presets of the calibration step) as assets, register the folder,
+    and show it in an Asset Browser (the plot window's largest area)."""
+    if not has_op("library_publish"):
+        return False
+    with bpy.context.temp_override(**context_for(), scene=user_scene()):
+        result = bpy.ops.urushi.library_publish(filepath=str(OUT / "assets" / "Urushi Measured.blend"))
+    say(f"bpy.ops.urushi.library_publish -> {sorted(result)}")
+    LOG["steps"].append({"op": "library_publish", "result": sorted(result)})
+    window = bpy.context.window_manager.windows[-1]
+    area = max(window.screen.areas, key=lambda a: a.width * a.height)
+    area.ui_type = "ASSETS"
+    area.spaces.active.params.asset_library_reference = "Urushi Measured"
+    yield 3 * SETTLE_S   # the previews are read from the .blend
+    return True
+
+
 def library_material() -> bool:
     if not has_op("library_apply"):
         return False
@@ -234,9 +270,12 @@ WORKFLOW = (
     ("flat_fit", fit_flat),
     ("calibration", calibrate),
     ("material", material),
+    ("material_warnings", material_warnings),
     ("library_material", library_material),
     ("capture_scene", capture_scene),
     ("fit_curved", fit_curved),
+    ("open_plot", open_plot),
+    ("asset_browser", asset_browser),
 )
 
 
