@@ -15,7 +15,7 @@ _NUMBERS = (
     ("R", "R", "σ of normals"),
     ("alpha", "Cycles α", ""),
     ("roughness_input", "Roughness", "√α"),
-    ("export_roughness", "Export Roughness", "GGX, glTF/USD"),
+    ("export_roughness", "Export", "GGX roughness, glTF/USD"),
     ("ggx_k", "GGX k", "α_GGX / m"),
     ("ior", "IOR", ""),
     ("F0", "F0", "at 0°"),

@@ -179,13 +179,16 @@ def material() -> bool:
     return True
 
 
-def material_warnings() -> bool:
+def material_warnings():
     """A material from R = 0.01: eq. 13 clamps m; the Material tab shows the warning it keeps."""
     if not has_op("create_material"):
         return False
     props = bpy.context.scene.urushi.material
     props.source, props.R, props.builder = "R", 0.01, "cook-torrance"
     call("create_material")
+    redraw()   # the provenance panel grows by several lines: let the panel layout settle twice
+    yield SETTLE_S
+    redraw()
     return True
 
 
@@ -203,6 +206,7 @@ def asset_browser():
     and show it in an Asset Browser (the plot window's largest area)."""
     if not has_op("library_publish"):
         return False
+    (OUT / "assets").mkdir(exist_ok=True)
     with bpy.context.temp_override(**context_for(), scene=user_scene()):
         result = bpy.ops.urushi.library_publish(filepath=str(OUT / "assets" / "Urushi Measured.blend"))
     say(f"bpy.ops.urushi.library_publish -> {sorted(result)}")
