@@ -214,7 +214,10 @@ def asset_browser():
     window = bpy.context.window_manager.windows[-1]
     area = max(window.screen.areas, key=lambda a: a.width * a.height)
     area.ui_type = "ASSETS"
+    redraw()
+    yield SETTLE_S       # the browser's parameters exist once it has been drawn
     area.spaces.active.params.asset_library_reference = "Urushi Measured"
+    redraw()
     yield 3 * SETTLE_S   # the previews are read from the .blend
     return True
 
