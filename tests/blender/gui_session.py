@@ -203,7 +203,7 @@ def open_plot():
 
 def asset_browser():
     """Publish the library (the presets of the calibration step) as assets, register the folder,
-    and show it in an Asset Browser (the plot window's largest area)."""
+    close the plot window and show the library in an Asset Browser (the Properties editor's area)."""
     if not has_op("library_publish"):
         return False
     (OUT / "assets").mkdir(exist_ok=True)
@@ -211,11 +211,18 @@ def asset_browser():
         result = bpy.ops.urushi.library_publish(filepath=str(OUT / "assets" / "Urushi Measured.blend"))
     say(f"bpy.ops.urushi.library_publish -> {sorted(result)}")
     LOG["steps"].append({"op": "library_publish", "result": sorted(result)})
-    window = bpy.context.window_manager.windows[-1]
-    area = max(window.screen.areas, key=lambda a: a.width * a.height)
+    windows = bpy.context.window_manager.windows
+    for window in list(windows)[1:]:      # the plot's window from open_plot
+        with bpy.context.temp_override(window=window):
+            bpy.ops.wm.window_close()
+    area = areas("PROPERTIES")[0]         # the last step: the Material tab is not needed any more
     area.ui_type = "ASSETS"
-    redraw()
-    yield SETTLE_S       # the browser's parameters exist once it has been drawn
+    t0 = time.monotonic()
+    while area.spaces.active.params is None:   # the browser's parameters exist once it is drawn
+        if time.monotonic() - t0 > 20.0:
+            raise RuntimeError("the Asset Browser did not initialise within 20 s")
+        redraw()
+        yield 0.5
     area.spaces.active.params.asset_library_reference = "Urushi Measured"
     redraw()
     yield 3 * SETTLE_S   # the previews are read from the .blend
