@@ -203,7 +203,7 @@ def open_plot():
 
 def asset_browser():
     """Publish the library (the presets of the calibration step) as assets, register the folder,
-    close the plot window and show the library in an Asset Browser (the Properties editor's area)."""
+    and show it in an Asset Browser (the plot window's largest area)."""
     if not has_op("library_publish"):
         return False
     (OUT / "assets").mkdir(exist_ok=True)
@@ -211,11 +211,10 @@ def asset_browser():
         result = bpy.ops.urushi.library_publish(filepath=str(OUT / "assets" / "Urushi Measured.blend"))
     say(f"bpy.ops.urushi.library_publish -> {sorted(result)}")
     LOG["steps"].append({"op": "library_publish", "result": sorted(result)})
-    windows = bpy.context.window_manager.windows
-    for window in list(windows)[1:]:      # the plot's window from open_plot
-        with bpy.context.temp_override(window=window):
-            bpy.ops.wm.window_close()
-    area = areas("PROPERTIES")[0]         # the last step: the Material tab is not needed any more
+    # The plot window of open_plot becomes the Asset Browser (closing a window from a timer
+    # crashed Blender 5.2.2 here).
+    window = bpy.context.window_manager.windows[-1]
+    area = max(window.screen.areas, key=lambda a: a.width * a.height)
     area.ui_type = "ASSETS"
     t0 = time.monotonic()
     while area.spaces.active.params is None:   # the browser's parameters exist once it is drawn
