@@ -216,6 +216,7 @@ def asset_browser():
     window = bpy.context.window_manager.windows[-1]
     area = max(window.screen.areas, key=lambda a: a.width * a.height)
     area.ui_type = "ASSETS"
+    say(f"asset browser in a {area.width} x {area.height} px area")
     t0 = time.monotonic()
     while area.spaces.active.params is None:   # the browser's parameters exist once it is drawn
         if time.monotonic() - t0 > 20.0:
