@@ -33,6 +33,8 @@ from . import material_inputs, materials
 
 #: Preview size in pixels (Blender's large previews are 256², the Asset Browser shows them scaled).
 PREVIEW_SIZE = 128
+#: Blender's icon size of ID previews, pixels.
+ICON_SIZE = 32
 
 
 @dataclass(frozen=True)
@@ -58,9 +60,14 @@ def _set_preview(material: bpy.types.Material, size: int) -> None:
     pixels = swatch_pixels(material, size).astype(np.float64)
     pixels[..., :3] = _srgb(pixels[..., :3] / WHITE_RADIANCE)   # exposed so a white diffuser is 1
     pixels[..., 3] = 1.0
+    rows = np.ascontiguousarray(pixels[::-1], dtype=np.float32)   # Blender's rows run bottom-up
+    pick = np.linspace(0, size - 1, ICON_SIZE).round().astype(int)
     preview = material.preview_ensure()
     preview.image_size = (size, size)
-    preview.image_pixels_float.foreach_set(np.ascontiguousarray(pixels[::-1], dtype=np.float32).ravel())
+    preview.image_pixels_float.foreach_set(rows.ravel())
+    # The small icon too: lists and the material slot show it, and left empty it is drawn from nothing.
+    preview.icon_size = (ICON_SIZE, ICON_SIZE)
+    preview.icon_pixels_float.foreach_set(np.ascontiguousarray(rows[pick][:, pick]).ravel())
 
 
 def _mark(material: bpy.types.Material, sample: Sample, catalog_id: str) -> None:

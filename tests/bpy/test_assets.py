@@ -68,6 +68,7 @@ def test_published_blend_has_assets_with_catalog_tags_description_preview(empty_
     assert "clamped" in materials.material_provenance(tray)["input_warnings"][0]
     assert "WARNING:" in tray.asset_data.description and "clamped" in tray.asset_data["urushi"]["warnings"]
     # Previews: rendered swatches, the red cup is red, the black PVC dark.
+    assert tuple(cup.preview.icon_size) == (assets.ICON_SIZE, assets.ICON_SIZE)
     red, black = _preview(cup), _preview(pvc)
     assert red.shape == (48, 48, 4) and black.shape == (48, 48, 4)
     centre = (slice(16, 32), slice(16, 32))
