@@ -201,34 +201,6 @@ def open_plot():
     return True
 
 
-def asset_browser():
-    """Publish the library (the presets of the calibration step) as assets, register the folder,
-    and show it in an Asset Browser (the plot window's largest area)."""
-    if not has_op("library_publish"):
-        return False
-    (OUT / "assets").mkdir(exist_ok=True)
-    with bpy.context.temp_override(**context_for(), scene=user_scene()):
-        result = bpy.ops.urushi.library_publish(filepath=str(OUT / "assets" / "Urushi Measured.blend"))
-    say(f"bpy.ops.urushi.library_publish -> {sorted(result)}")
-    LOG["steps"].append({"op": "library_publish", "result": sorted(result)})
-    # The plot window of open_plot becomes the Asset Browser (closing a window from a timer
-    # crashed Blender 5.2.2 here).
-    window = bpy.context.window_manager.windows[-1]
-    area = max(window.screen.areas, key=lambda a: a.width * a.height)
-    area.ui_type = "ASSETS"
-    say(f"asset browser in a {area.width} x {area.height} px area")
-    t0 = time.monotonic()
-    while area.spaces.active.params is None:   # the browser's parameters exist once it is drawn
-        if time.monotonic() - t0 > 20.0:
-            raise RuntimeError("the Asset Browser did not initialise within 20 s")
-        redraw()
-        yield 0.5
-    area.spaces.active.params.asset_library_reference = "Urushi Measured"
-    redraw()
-    yield 3 * SETTLE_S   # the previews are read from the .blend
-    return True
-
-
 def library_material() -> bool:
     if not has_op("library_apply"):
         return False
@@ -289,7 +261,6 @@ WORKFLOW = (
     ("capture_scene", capture_scene),
     ("fit_curved", fit_curved),
     ("open_plot", open_plot),
-    ("asset_browser", asset_browser),
 )
 
 

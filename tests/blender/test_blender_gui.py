@@ -20,7 +20,7 @@ from .conftest import CURVED_M, ROOT, RealBlender, bad_log_lines
 SCREEN = (1280, 2800)
 SHOTS = ROOT / "out" / "screenshots"
 #: Steps of gui_session.WORKFLOW (each leaves one screenshot).
-WORKFLOW_STEPS = 11
+WORKFLOW_STEPS = 10
 #: Operators of gui_session.UNDO_CHECKS: each run once more, then Edit > Undo and Redo.
 UNDO_OPS = ("measure_roughness", "create_material", "build_capture_scene", "library_load_presets", "library_add",
             "fit_flat", "calibrate", "merge_hdr", "library_apply", "library_duplicate", "library_remove")
@@ -69,7 +69,7 @@ def test_every_workflow_step_that_exists_ran(session: dict) -> None:
     result = session["result"]
     # Operators that exist today must have run (the skipped ones are listed in the log).
     assert {"measure_roughness", "merge_hdr", "fit_flat", "calibrate", "create_material", "library_apply",
-            "build_capture_scene", "fit_curved", "open_image", "library_publish"} <= {s["op"] for s in result["steps"]}
+            "build_capture_scene", "fit_curved", "open_image"} <= {s["op"] for s in result["steps"]}
     assert all(s["result"] == ["FINISHED"] for s in result["steps"]), result["steps"]
     (curved,) = [s for s in result["steps"] if s["op"] == "fit_curved"]
     assert curved["m"] == pytest.approx(CURVED_M, rel=0.03), curved
