@@ -26,10 +26,11 @@ import numpy as np
 
 from ..core.calibration import regression
 from ..core.calibration.library import Library, Sample
+from ..core.calibration.resolve import resolve_m
 from ..core.export import asset_catalog, provenance
 from ..core.util.atomic import atomic_path, write_text_atomic
 from ..core.util.errors import UrushiInputError
-from . import material_inputs, materials
+from . import materials
 
 #: Preview size in pixels (Blender's large previews are 256², the Asset Browser shows them scaled).
 PREVIEW_SIZE = 128
@@ -83,7 +84,8 @@ def _mark(material: bpy.types.Material, sample: Sample, catalog_id: str) -> None
 
 
 def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance",
-            calibration: regression.Calibration | None = None, previews: bool = True,
+            calibration: regression.Calibration | None = None, calibration_label: str = "paper",
+            previews: bool = True,
             preview_size: int = PREVIEW_SIZE, progress=None) -> PublishResult:
     """Publish every sample of ``library`` as a material asset into the .blend ``out``.
 
@@ -95,8 +97,9 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
         The .blend to write (atomically); ``blender_assets.cats.txt`` is merged beside it.
     builder
         Material builder (:data:`urushi.addon.materials.BUILDERS`).
-    calibration
-        For samples with R only (default: the paper's, :data:`regression.PAPER`).
+    calibration, calibration_label
+        For samples with R only (default: the paper's, :data:`regression.PAPER`), and how the
+        provenance names it.
     previews
         Render a ``preview_size``² swatch per sample (about a second each).
     progress
@@ -114,8 +117,8 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
         planned = []
         for sample in library.samples:
             try:
-                planned.append((sample, material_inputs.resolve_inputs(sample=sample.name, library=library,
-                                                                       calibration=calibration)))
+                planned.append((sample, resolve_m(sample=sample.name, library=library, calibration=calibration,
+                                                  calibration_label=calibration_label)))
             except UrushiInputError as exc:
                 skipped.append((sample.name, str(exc)))
         if not planned:

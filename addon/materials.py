@@ -37,6 +37,7 @@ from typing import Any, Mapping, Sequence
 
 import bpy
 
+from ..core.calibration.resolve import DEFAULT_BASE_COLOR, MaterialInputs, check_color, check_m, resolve_m
 from ..core.version import __version__
 from ..core.optics import ggx_match
 from ..core.util.errors import UrushiInputError
@@ -44,7 +45,14 @@ from ..core.optics.microfacet import f0_from_ior
 from ..core.optics.spectra import URUSHI_IOR
 from . import node_compat
 
-BUILDERS: tuple[str, ...] = ("cook-torrance", "principled")
+#: Builder → (label, description): the one list behind every builder choice (panel, operators, CLI).
+BUILDER_INFO: dict[str, tuple[str, str]] = {
+    "cook-torrance": ("Cook–Torrance (Beckmann)",
+                      "Eq. 14 in Cycles nodes: diffuse + Beckmann glossy with Fresnel, m as measured"),
+    "principled": ("Principled (GGX-matched)",
+                   "Principled BSDF with GGX roughness √(k·m), k ≈ 1.20; works in EEVEE and exporters"),
+}
+BUILDERS: tuple[str, ...] = tuple(BUILDER_INFO)
 
 #: Keys of build_material's ``provenance`` argument → where the provenance stores them.
 _EXTRA = {"R": "R", "calibration": "calibration", "sample": "sample", "source_files": "source_files",
@@ -53,15 +61,9 @@ _EXTRA = {"R": "R", "calibration": "calibration", "sample": "sample", "source_fi
 #: Key of the custom-property group that marks a material as made by Urushi.
 PROVENANCE_KEY = "urushi"
 
-#: Valid Beckmann m (docs/design.md: at least 1e-5 … 1).
-M_RANGE = (1e-5, 1.0)
-
 #: Below this α, Cycles' float32 evaluation of the lobe is visibly wrong (5 % of the peak at
 #: 1e-3, 43 % at 3e-4; docs/materials.md).
 FLOAT32_ALPHA_LIMIT = 5e-4
-
-#: Default diffuse colour: photographic mid-grey, scene-linear.
-DEFAULT_BASE_COLOR = (0.18, 0.18, 0.18)
 
 # Names of the nodes the builders create (tests and rebuilds find them by name).
 NODE_DIFFUSE = "Urushi Diffuse"
@@ -86,15 +88,6 @@ class RoughnessMapping:
     ggx_k: float | None     #: k of α_GGX = k·m (principled only)
     ggx_residual: float | None  #: shape residual of the GGX match, fraction of the peak
     warnings: tuple[str, ...] = field(default=())
-
-
-def check_m(m: float) -> float:
-    """``m`` as a float when it is a valid Beckmann m (:data:`M_RANGE`), else UrushiInputError."""
-    m = float(m)
-    if not (math.isfinite(m) and M_RANGE[0] <= m <= M_RANGE[1]):
-        raise UrushiInputError(f"Beckmann m = {m:g} is outside {M_RANGE[0]:g}…{M_RANGE[1]:g}; "
-                               "check the value (m is the RMS slope, e.g. 0.0193 for the sake cup)")
-    return m
 
 
 def roughness_mapping(m: float, builder: str = "cook-torrance",
@@ -127,14 +120,6 @@ def roughness_mapping(m: float, builder: str = "cook-torrance",
         warnings.append(f"GGX α = {alpha:.3g} > 1 is clamped to 1 by Cycles")
         alpha = 1.0
     return RoughnessMapping(builder, m, alpha, math.sqrt(alpha), k, residual, tuple(warnings))
-
-
-def check_color(name: str, value: Sequence[float]) -> tuple[float, float, float]:
-    """Three finite linear-RGB values >= 0, else UrushiInputError naming ``name``."""
-    values = tuple(float(v) for v in value)
-    if len(values) != 3 or not all(math.isfinite(v) and v >= 0.0 for v in values):
-        raise UrushiInputError(f"{name} = {value!r}: need three linear RGB values >= 0")
-    return values  # type: ignore[return-value]
 
 
 def is_urushi_material(material: bpy.types.Material | None) -> bool:
@@ -350,3 +335,40 @@ def assign(material: bpy.types.Material, objects: Sequence[bpy.types.Object]) ->
             obj.material_slots[obj.active_material_index].material = material
         done.append(obj.name)
     return done
+
+
+def resolve_inputs(*, m: float | None = None, R: float | None = None, sample: str | None = None,
+                   library_path: str | None = None, calibration_path: str | None = None,
+                   scene: bpy.types.Scene | None = None, **colour: Any) -> MaterialInputs:
+    """:func:`urushi.core.calibration.resolve.resolve_m` with the library and calibration from files,
+    or, where a path is empty and ``scene`` is given, the scene's own.
+
+    Parameters
+    ----------
+    library_path, calibration_path
+        Sample library (JSON/CSV) and calibration (JSON, or a library to calibrate from, as
+        ``urushi predict --calibration``). Empty: the scene's library (when it has samples) and
+        the scene's calibration (:func:`urushi.addon.library.calibration_from_scene`); without a
+        scene, the paper's presets and eq. 13.
+    scene
+        The Blender scene whose library and calibration are the defaults (None in the CLI).
+    colour
+        ``ior``, ``spectrum_path``, ``illuminant``, ``base_color`` of :func:`resolve_m`.
+    """
+    from ..core.calibration import library as core_library
+    from ..core.calibration.load import load_calibration
+    from . import library
+
+    lib = cal = None
+    label = str(calibration_path) if calibration_path else "paper"
+    if library_path:
+        lib = core_library.read_any(library_path) if sample is not None else None
+    elif scene is not None and len(scene.urushi.library):
+        lib = library.library_from_scene(scene)
+    if m is None and calibration_path:
+        cal = load_calibration(calibration_path)
+    elif m is None and scene is not None:
+        cal = library.calibration_from_scene(scene)
+        label = "scene calibration" if cal.source == "fit" else "paper"
+    return resolve_m(m=m, R=R, sample=sample, library=lib, library_file=library_path or None, calibration=cal,
+                     calibration_label=label, calibration_file=calibration_path or None, **colour)

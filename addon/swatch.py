@@ -64,13 +64,6 @@ def swatch_pixels(material: bpy.types.Material, size: int = SIZE) -> np.ndarray:
 
 def render_swatch(material: bpy.types.Material, size: int = SIZE) -> bpy.types.Image:
     """:func:`swatch_pixels` as a float image ``"Urushi Preview <material>"`` (replaced if it exists)."""
-    pixels = swatch_pixels(material, size)
-    name = f"Urushi Preview {material.name}"
-    image = bpy.data.images.get(name)
-    if image is None or tuple(image.size) != (size, size):
-        if image is not None:
-            bpy.data.images.remove(image)
-        image = bpy.data.images.new(name, size, size, alpha=True, float_buffer=True)
-    image.pixels.foreach_set(np.ascontiguousarray(pixels[::-1]).ravel())  # Blender rows run bottom-up
-    image.update()
-    return image
+    from . import images
+
+    return images.array_to_image(swatch_pixels(material, size), f"Urushi Preview {material.name}")

@@ -28,6 +28,7 @@ COMMANDS: tuple[str, ...] = (
     "library",
     "scene",
     "fit-curved",
+    "batch",
     "demo",
 )
 

@@ -48,6 +48,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..addon import assets
 
     result = assets.publish(lib, out, builder=args.builder, calibration=calibration,
+                            calibration_label=args.calibration or "paper",
                             previews=not args.no_previews, progress=ctx.progress)
     for name, reason in result.skipped:
         ctx.warn(f"sample {name!r} skipped: {reason}")

@@ -7,6 +7,9 @@ import os
 import bpy
 from bpy_extras.io_utils import ExportHelper
 
+from ..addon.material_props import BUILDER_ITEMS
+from ._base import UrushiOperator
+
 
 def _asset_folder(context: bpy.types.Context) -> str:
     """The asset folder set in Urushi's preferences ("" when unset or not installed as an add-on)."""
@@ -16,7 +19,7 @@ def _asset_folder(context: bpy.types.Context) -> str:
     return bpy.path.abspath(addon.preferences.asset_folder) if addon and addon.preferences else ""
 
 
-class URUSHI_OT_library_publish(bpy.types.Operator, ExportHelper):
+class URUSHI_OT_library_publish(UrushiOperator, bpy.types.Operator, ExportHelper):
     """Write every sample of the scene's library (and optionally the paper's presets) as material assets with previews into a .blend asset library"""
 
     bl_idname = "urushi.library_publish"
@@ -29,17 +32,13 @@ class URUSHI_OT_library_publish(bpy.types.Operator, ExportHelper):
                                             description="Also publish the paper's samples")
     register_library: bpy.props.BoolProperty(name="Register Asset Library", default=True,
                                              description="Add the folder to Preferences ▸ File Paths ▸ Asset Libraries")
-    builder: bpy.props.EnumProperty(name="Builder", default="cook-torrance", items=[
-        ("cook-torrance", "Cook–Torrance (Beckmann)", "Cycles: eq. 14; EEVEE and exporters read its Principled twin"),
-        ("principled", "Principled (GGX-matched)", "Cycles and EEVEE: Principled BSDF, GGX matched to m"),
-    ])
+    builder: bpy.props.EnumProperty(name="Builder", default="cook-torrance", items=BUILDER_ITEMS)
 
     @classmethod
-    def poll(cls, context: bpy.types.Context) -> bool:
+    def unavailable(cls, context: bpy.types.Context) -> str | None:
         if len(context.scene.urushi.library) == 0:
-            cls.poll_message_set("The library is empty: add samples or Load Paper Presets")
-            return False
-        return True
+            return "The library is empty: add samples or Load Paper Presets"
+        return None
 
     def invoke(self, context: bpy.types.Context, event) -> set[str]:
         folder = _asset_folder(context)
@@ -49,36 +48,31 @@ class URUSHI_OT_library_publish(bpy.types.Operator, ExportHelper):
             return {'RUNNING_MODAL'}
         return super().invoke(context, event)
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import assets, library
         from ..core.calibration import library as core_library
-        from ..core.util.errors import UrushiInputError
 
         scene = context.scene
-        try:
-            lib = library.library_from_scene(scene)
-            if self.include_presets:
-                lib = core_library.merge(core_library.presets(), lib).library
-            result = assets.publish(lib, bpy.path.abspath(self.filepath), builder=self.builder,
-                                    calibration=library.calibration_from_scene(scene))
-        except (UrushiInputError, OSError, RuntimeError) as exc:
-            self.report({'ERROR'}, str(exc))
-            return {'CANCELLED'}
+        lib = library.library_from_scene(scene)
+        if self.include_presets:
+            lib = core_library.merge(core_library.presets(), lib).library
+        calibration = library.calibration_from_scene(scene)
+        result = assets.publish(lib, bpy.path.abspath(self.filepath), builder=self.builder, calibration=calibration,
+                                calibration_label="scene calibration" if calibration.source == "fit" else "paper")
         for name, reason in result.skipped:
             self.report({'WARNING'}, f"{name} skipped: {reason}")
         where = ""
         if self.register_library:
             where = f"; asset library {assets.register_library(result.out.parent)!r}"
         self.report({'INFO'}, f"Published {len(result.assets)} assets to {result.out}{where}")
-        return {'FINISHED'}
 
 
-class URUSHI_OT_register_asset_library(bpy.types.Operator):
+class URUSHI_OT_register_asset_library(UrushiOperator, bpy.types.Operator):
     """Add the folder of a published asset .blend to Preferences ▸ File Paths ▸ Asset Libraries, so the Asset Browser shows it"""
 
     bl_idname = "urushi.register_asset_library"
     bl_label = "Register Asset Library"
-    bl_options = {'REGISTER'}
+    bl_options = {'REGISTER'}  # changes the preferences, not the file
 
     directory: bpy.props.StringProperty(name="Folder", subtype='DIR_PATH')
 
@@ -88,12 +82,11 @@ class URUSHI_OT_register_asset_library(bpy.types.Operator):
         context.window_manager.fileselect_add(self)
         return {'RUNNING_MODAL'}
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
         from ..addon import assets
+        from ..core.util.errors import UrushiInputError
 
         folder = bpy.path.abspath(self.directory)
         if not os.path.isdir(folder):
-            self.report({'ERROR'}, f"{folder!r} is not a folder; pick the folder of the published .blend")
-            return {'CANCELLED'}
+            raise UrushiInputError(f"{folder!r} is not a folder; pick the folder of the published .blend")
         self.report({'INFO'}, f"Asset library {assets.register_library(folder)!r}: {folder}")
-        return {'FINISHED'}

@@ -4,32 +4,32 @@ from __future__ import annotations
 
 import bpy
 
+from ._base import UrushiOperator
+
 
 def _largest_area(screen: bpy.types.Screen) -> bpy.types.Area:
     return max(screen.areas, key=lambda area: area.width * area.height)
 
 
-class URUSHI_OT_open_image(bpy.types.Operator):
+class URUSHI_OT_open_image(UrushiOperator, bpy.types.Operator):
     """Show this plot or preview in an Image Editor at full size (an open one, else a new window)"""
 
     bl_idname = "urushi.open_image"
     bl_label = "Open in Image Editor"
-    bl_options = {'REGISTER'}  # changes what an editor shows, no data
+    bl_options = {'REGISTER', 'INTERNAL'}  # a panel's button for one image; changes what an editor shows
 
     image_name: bpy.props.StringProperty(name="Image", options={'HIDDEN', 'SKIP_SAVE'})
 
     @classmethod
-    def poll(cls, context: bpy.types.Context) -> bool:
-        if context.window is None or context.screen is None:
-            cls.poll_message_set("Needs a Blender window")
-            return False
-        return True
+    def unavailable(cls, context: bpy.types.Context) -> str | None:
+        return "Needs a Blender window" if context.window is None or context.screen is None else None
 
-    def execute(self, context: bpy.types.Context) -> set[str]:
+    def run(self, context: bpy.types.Context) -> None:
+        from ..core.util.errors import UrushiInputError
+
         image = bpy.data.images.get(self.image_name)
         if image is None:
-            self.report({'ERROR'}, f"No image named {self.image_name!r}; draw the plot again")
-            return {'CANCELLED'}
+            raise UrushiInputError(f"No image named {self.image_name!r}; draw the plot again")
         area = next((a for a in context.screen.areas if a.type == 'IMAGE_EDITOR'), None)
         window = context.window
         if area is None:
@@ -42,8 +42,7 @@ class URUSHI_OT_open_image(bpy.types.Operator):
                 pass  # background mode has no window system: reported below
             window = next(iter(set(context.window_manager.windows) - before), None)
             if window is None:
-                self.report({'ERROR'}, "Blender could not open a new window; open an Image Editor and try again")
-                return {'CANCELLED'}
+                raise UrushiInputError("Blender could not open a new window; open an Image Editor and try again")
             area = _largest_area(window.screen)
             area.type = 'IMAGE_EDITOR'
         area.spaces.active.image = image
@@ -52,4 +51,3 @@ class URUSHI_OT_open_image(bpy.types.Operator):
             with context.temp_override(window=window, area=area, region=region):
                 bpy.ops.image.view_all(fit_view=True)
         self.report({'INFO'}, f"{image.name} ({image.size[0]} × {image.size[1]} px) in the Image Editor")
-        return {'FINISHED'}

@@ -2,12 +2,10 @@
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import curved as fit, render, scenes  # noqa: E402
 from urushi.core.capture import description as capture, simulation_plan as sp
@@ -44,12 +42,20 @@ def test_both_methods_recover_m_within_3_percent(empty_scene, shape) -> None:
         assert res.m == pytest.approx(M_TRUE, rel=0.03), (method, res.m)
         assert res.plan["glossy_bounces"] == 0
     a, r = results["analytic"], results["render"]
-    assert a.renders == 2 and r.renders >= 6
-    assert len(r.evaluations) >= 6 and all(e.m > 0 for e in r.evaluations)
+    # issue 17: the render method starts from the analytic m: 1 geometry + 4 specular renders.
+    print("\n", [(e.kind, e.m) for e in r.render_log])
+    assert a.renders == 2 and [e.kind for e in a.render_log] == ["geometry", "verification"]
+    assert r.search == "bracket" and r.renders <= 5 and r.renders == len(r.render_log)
+    assert [e.kind for e in r.render_log] == ["geometry"] + ["specular"] * 4
+    assert [e.m for e in r.render_log[1:]] == [e.m for e in r.evaluations]
+    assert all(e.seconds > 0 and e.samples > 0 for e in r.render_log)
+    assert len(r.evaluations) == 4 and all(e.m > 0 for e in r.evaluations)
     assert a.verify_rmse_rel < 0.02
     # m = 0.02 spans a few pixels here (ρ ≈ 0.55): the first 4×4-sample geometry suffices.
     assert a.supersample == 4 and r.supersample == 0
-    assert a.seconds < r.seconds
+    # The analytic method is faster because it renders less (its speed-up is timed in
+    # benchmarks/bench_curved.py, not asserted here: a shared machine makes wall clocks flaky).
+    assert a.renders < r.renders
     print(f"\n{shape}: analytic m={a.m:.5f} in {a.seconds:.2f} s ({a.renders} renders), "
           f"render m={r.m:.5f} in {r.seconds:.2f} s ({r.renders} renders): ratio {r.seconds / a.seconds:.1f}x")
 
@@ -63,21 +69,22 @@ def test_plan_render_agrees_with_all_effects_and_is_faster(empty_scene) -> None:
     plan = sp.make_plan(CAP, mesh, variance=sp.single_sample_variance(meas.image, CAP), peak=meas.peak,
                         border_px=meas.border_px, noise_target=0.01)
     reference = sp.all_effects_plan(CAP, plan.samples)
-    times = {}
     images = {}
     for name, p in (("plan", plan), ("all", reference)):
         render.apply_plan(empty_scene, p)
-        started = time.perf_counter()
         with fit._MaterialSwap(built.object, mat):
             images[name] = curved.luminance(render.render_passes(empty_scene)["combined"])
-        times[name] = time.perf_counter() - started
     x0, y0, x1, y1 = plan.border_px
     diff = images["plan"] - images["all"][y0:y1, x0:x1]
     rms = float(np.sqrt(np.mean(diff ** 2))) / float(images["all"].max())
     assert rms <= plan.noise_target, rms
-    assert times["plan"] < times["all"]
-    print(f"\nplan vs all effects: rms {100 * rms:.3f} % of the peak (target {100 * plan.noise_target:g} %), "
-          f"{times['all'] / times['plan']:.1f}x faster ({plan.samples} spp, border {plan.border_px})")
+    # Faster by doing less (the time itself is in benchmarks/, not asserted on a shared machine):
+    # fewer pixels × samples, and no more bounces of any kind than the reference.
+    assert images["plan"].size * plan.samples < images["all"].size * reference.samples
+    assert images["plan"].shape == (y1 - y0, x1 - x0)
+    for bounces in ("max_bounces", "diffuse_bounces", "glossy_bounces", "transmission_bounces"):
+        assert getattr(plan, bounces) <= getattr(reference, bounces)
+    assert plan.max_bounces < reference.max_bounces
 
 
 def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
@@ -108,3 +115,59 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     assert err_0 > 0.02 and err_0 > 2.0 * err_b and without.m > with_b.m
     print(f"\nV-grooves: m = {with_b.m:.5f} (rmse {with_b.rmse_rel:.4f} of peak) with {planned.glossy_bounces} "
           f"glossy bounces, {without.m:.5f} (rmse {without.rmse_rel:.4f}) with direct light only (true {m_true})")
+    # issue 21: the default (auto) picks the interreflection-aware method here: analytic direct light
+    # plus the rendered indirect light (Glossy Indirect x Glossy Color), a few renders, not one per step.
+    auto = fit.fit_curved(empty_scene, cap, built.object, photo, plan=planned, profile="mask",
+                          border_px=(0, 0, cap.width, cap.height), method="auto")
+    err_i = abs(auto.m / m_true - 1)
+    print(f"interreflection: m = {auto.m:.5f} ({auto.renders} renders, indirect share {auto.indirect_share:.3f}, "
+          f"{auto.seconds:.2f} s); render m = {with_b.m:.5f} ({with_b.renders} renders, {with_b.seconds:.2f} s)")
+    assert auto.method == "interreflection" and "glossy reflection" in auto.method_reason
+    assert auto.renders <= 4 and "indirect" in [e.kind for e in auto.render_log]
+    # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
+    assert 0.1 < auto.indirect_share < 0.3
+    # Measured −2.9 %: on facets far below a pixel the analytic direct part (s capped at 24) limits it,
+    # not the indirect term (docs/capture.md); the render method remains the reference here.
+    assert err_i < 0.05
+
+
+def test_bowl_auto_runs_analytic_when_its_interreflections_miss_the_fit_region(empty_scene) -> None:
+    """issue 21: a bowl's inside reflects onto itself, but not inside the highlight's border; the plan
+    says so and auto keeps the analytic method, which recovers m (all-paths photo)."""
+    theta = np.linspace(0.0, np.pi / 2, 24)
+    bowl = shapes.revolve(0.02 * np.sin(theta), 0.02 * (1 - np.cos(theta)), 96, name="bowl")
+    built = scenes.build_capture_scene(empty_scene, CAP, mesh=bowl)
+    render.apply_plan(empty_scene, sp.all_effects_plan(CAP, 128))
+    with fit._MaterialSwap(built.object, fit.specular_material(M_TRUE, 1.5)):
+        photo = render.render_passes(empty_scene)["combined"][..., :3]
+    res = fit.fit_curved(empty_scene, CAP, built.object, photo, mesh=bowl)
+    assert res.method == "analytic" and "outside the fitted region" in res.method_reason
+    assert res.m == pytest.approx(M_TRUE, rel=0.01) and res.renders == 2
+    assert res.plan["concave_fraction"] > 0
+
+
+def test_cli_fits_several_photos_in_one_call(empty_scene, tmp_path, capfd) -> None:
+    """issue 17: `fit-curved --hdr A B`: Blender and the scene once, one result per photo, in order."""
+    import json
+
+    from urushi.cli import main
+    from urushi.core.capture import mesh_io
+    from urushi.core.hdr.io import HDRImage
+
+    mesh = shapes.sphere(0.02, 48, 96)
+    built = scenes.build_capture_scene(empty_scene, CAP, mesh=mesh)
+    box = sp.make_plan(CAP, concave=False, border_px=(8, 24, 40, 56))
+    paths = []
+    for m in (0.02, 0.03):
+        rgba = _photo(empty_scene, built.object, box, m=m, samples=32)
+        image = HDRImage(rgb=rgba[..., :3].copy(), valid=np.ones(rgba.shape[:2], bool),
+                         variance=np.full(rgba.shape[:2] + (3,), np.nan, np.float32), meta={})
+        paths.append(str(image.write(tmp_path / f"cup_{m:g}.exr", variance=False)))
+    obj = mesh_io.write_obj(mesh, tmp_path / "sphere.obj", units="m")
+    capfd.readouterr()
+    assert main(["fit-curved", "--hdr", *paths, "--mesh", str(obj), "--mesh-units", "m", "--preset", "sake-cup",
+                 "--width", "96", "--height", "96", "--json"]) == 0
+    out = json.loads(capfd.readouterr().out)
+    assert out["count"] == 2 and [r["image"] for r in out["results"]] == paths
+    for r, m in zip(out["results"], (0.02, 0.03)):
+        assert r["m"] == pytest.approx(m, rel=0.03)
