@@ -15,6 +15,8 @@ from . import fit_flat
 from . import build_capture_scene, fit_curved
 from . import campaign_open, campaign_run
 from . import calibrate, library_add, library_apply, library_duplicate, library_export, library_import, library_load_presets, library_remove
+from . import library_publish
+from . import open_image
 
 classes: tuple[type, ...] = (
     doctor.URUSHI_OT_doctor,
@@ -31,6 +33,8 @@ classes: tuple[type, ...] = (
     library_export.URUSHI_OT_library_export,
     library_load_presets.URUSHI_OT_library_load_presets,
     library_apply.URUSHI_OT_library_apply,
+    library_publish.URUSHI_OT_library_publish,
+    library_publish.URUSHI_OT_register_asset_library,
     calibrate.URUSHI_OT_calibrate,
     create_material.URUSHI_OT_create_material,
     create_material.URUSHI_OT_rebuild_material,
@@ -39,4 +43,5 @@ classes: tuple[type, ...] = (
     fit_curved.URUSHI_OT_fit_curved,
     campaign_open.URUSHI_OT_campaign_open,
     campaign_run.URUSHI_OT_campaign_run,
+    open_image.URUSHI_OT_open_image,
 )

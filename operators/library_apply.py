@@ -28,9 +28,9 @@ class URUSHI_OT_library_apply(UrushiOperator, bpy.types.Operator):
         item = library.active_sample(context.scene)
         # The scene's library and calibration: the same path as the sidebar's Measured Material.
         inputs = materials.resolve_inputs(sample=item.name, scene=context.scene)
-        self.warn(inputs.warnings)
         material = materials.build_material(inputs.name, inputs.m, builder=self.builder, ior=inputs.ior,
                                             base_color=inputs.base_color, provenance=inputs.provenance())
+        self.warn(materials.material_provenance(material)["warnings"])   # the input warnings included
         names = materials.assign(material, context.selected_objects)
         if not names:
             self.report({'WARNING'}, f"Material {material.name!r} built, but no selected object can hold a material")

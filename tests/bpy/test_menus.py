@@ -12,11 +12,11 @@ from urushi.panels import menus  # noqa: E402
 
 
 def test_every_operator_is_in_a_menu() -> None:
-    """Every operator but the panels' internal helpers (file browsers of a field)."""
+    """Every operator but the panels' internal helpers (file browsers of a field, a plot's open button)."""
     listed = {idname for idname in menus.WORKFLOW + menus.MATERIAL if idname is not None}
     commands = {cls.bl_idname for cls in urushi.operators.classes if 'INTERNAL' not in cls.bl_options}
     assert commands == listed
-    assert {cls.bl_idname for cls in urushi.operators.classes} - commands == {"urushi.choose_file"}
+    assert {cls.bl_idname for cls in urushi.operators.classes} - commands == {"urushi.choose_file", "urushi.open_image"}
 
 
 def test_menus_are_appended_and_removed(registered) -> None:
