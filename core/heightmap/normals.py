@@ -124,11 +124,32 @@ def _square_stencil(pitch: tuple[float, float], k: int) -> np.ndarray:
     return np.stack([di.ravel(), dj.ravel()], axis=1)
 
 
+def _plane3x3_band(zp: np.ndarray, mp: np.ndarray, rows, pad: tuple[int, int], nx: int,
+                   pitch: tuple[float, float], out: np.ndarray) -> np.ndarray:
+    """Closed form where all 9 points are valid: the x weights are −dx, 0, dx in each of 3 rows, so
+    the least-squares slope is z_x = Σ_rows (z[+1] − z[−1]) / (6 dx) (likewise z_y); ``ok``."""
+    hy, hx = pad
+
+    def shifted(arr: np.ndarray, di: int, dj: int) -> np.ndarray:
+        return arr[_pca._shift(rows, hy + dj), hx + di:hx + di + nx]
+
+    ok = shifted(mp, 0, 0).copy()
+    sx, sy = np.zeros(ok.shape), np.zeros(ok.shape)
+    for d in (-1, 0, 1):
+        sx += shifted(zp, 1, d) - shifted(zp, -1, d)
+        sy += shifted(zp, d, 1) - shifted(zp, d, -1)
+        for e in (-1, 0, 1):
+            ok &= shifted(mp, d, e)
+    out[...] = slopes_to_normals(sx / (6.0 * pitch[0]), sy / (6.0 * pitch[1]))
+    out[~ok] = np.nan
+    return ok
+
+
 def plane3x3_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
                      progress: Optional[ProgressCallback] = None) -> tuple[np.ndarray, np.ndarray]:
     """Normals of the least-squares plane over the valid 3 × 3 neighbourhood."""
-    return _pca.local_fits(z, mask, pitch, _square_stencil(pitch, 9), None, _solve_lsq, progress=progress,
-                           label="plane3x3 normals")
+    return _pca.local_fits(z, mask, pitch, _square_stencil(pitch, 9), None, _solve_lsq, fast=_plane3x3_band,
+                           progress=progress, label="plane3x3 normals")
 
 
 @dataclass(frozen=True)

@@ -21,6 +21,7 @@ than k valid candidates, or collinear neighbours, gets no normal.
 
 from __future__ import annotations
 
+import functools
 import itertools
 import math
 from typing import Callable, Optional, Union
@@ -146,8 +147,8 @@ def _smallest_eigenvalue(a: float, b: float, c: float, p: np.ndarray, q: np.ndar
     return m + 2.0 * s * np.cos(phi + 2.0 * math.pi / 3.0)
 
 
-def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int], nx: int, stencil: np.ndarray,
-               pitch: tuple[float, float], out: np.ndarray) -> np.ndarray:
+def _fast_band(zp: np.ndarray, mp: np.ndarray, rows: Rows, pad: tuple[int, int], nx: int,
+               pitch: tuple[float, float], out: np.ndarray, stencil: np.ndarray) -> np.ndarray:
     """Closed-form normals of one band into ``out`` (NaN where not all stencil points are valid); ``ok``."""
     hy, hx = pad
     xy = stencil * np.asarray(pitch, dtype=np.float64)
@@ -233,11 +234,13 @@ def solve_tls(cov: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offsets: np.ndarray, k: Optional[int],
-               solve: Callable, fast: Optional[np.ndarray] = None, rows: Optional[np.ndarray] = None,
+               solve: Callable, fast: Optional[Callable[..., np.ndarray]] = None, rows: Optional[np.ndarray] = None,
                progress: Optional[ProgressCallback] = None, label: str = "") -> tuple[np.ndarray, np.ndarray]:
     """Normals of local fits over ``offsets`` (module docstring): ``(normals (m, nx, 3), valid (m, nx))``.
 
-    ``fast``: the k-point stencil of the closed-form path (None: general path everywhere).
+    ``fast(zp, mp, rows, pad, nx, pitch, out) -> ok``: the closed-form path of a band (padded
+    heights and mask, the band's rows, the padding, the width, the pitch, the band's output
+    normals); points it leaves out go to the general path. None: general path everywhere.
     ``rows``: compute these rows only (m = len(rows)); None: every row (m = ny).
     """
     ny, nx = z.shape
@@ -252,7 +255,7 @@ def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offs
         band = slice(b0, b1) if rows is None else np.asarray(rows[b0:b1])
         centre = mp[_shift(band, hy), hx:hx + nx]
         if fast is not None:
-            ok = _fast_band(zp, mp, band, (hy, hx), nx, fast, pitch, normals[b0:b1])
+            ok = fast(zp, mp, band, (hy, hx), nx, pitch, normals[b0:b1])
             valid[b0:b1] = ok
             todo = centre & ~ok
         else:
@@ -308,5 +311,6 @@ def pca_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], k: 
     k = check_k(pitch, k)
     if candidates is None:  # candidates beyond the first k replace neighbours missing at borders or drop-outs
         candidates = neighbour_offsets(pitch, max(4 * k, k + 16))
-    return local_fits(z, mask, pitch, candidates, k, solve_tls, fast=candidates[:k], rows=rows, progress=progress,
+    fast = functools.partial(_fast_band, stencil=candidates[:k])
+    return local_fits(z, mask, pitch, candidates, k, solve_tls, fast=fast, rows=rows, progress=progress,
                       label=f"pca normals (k={k})")

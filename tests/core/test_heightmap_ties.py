@@ -47,6 +47,17 @@ def test_closed_form_pca_equals_eigh_to_1e12_rad(make) -> None:
     assert _angles(fast[ok_fast], slow[ok_fast]).max() < 1e-12
 
 
+def test_closed_form_plane3x3_equals_the_general_least_squares_path() -> None:
+    surf = S.with_laser(S.random_surface((120, 130), target_R=0.2, correlation_length=10e-6, seed=5),
+                        noise_sigma=20e-9, dropout_fraction=0.03)
+    mask = surf.mask & np.isfinite(surf.z)
+    z = np.where(mask, surf.z, 0.0)
+    for pitch in (surf.pitch, (2e-6, 3e-6)):
+        fast, ok_fast = N.plane3x3_normals(z, mask, pitch)
+        slow, ok_slow = P.local_fits(z, mask, pitch, N.stencil("plane3x3", pitch, 9), None, N._solve_lsq)
+        assert np.array_equal(ok_fast, ok_slow) and _angles(fast[ok_fast], slow[ok_fast]).max() < 1e-12
+
+
 def test_tie_choices_split_only_the_shell_of_the_kth_neighbour() -> None:
     assert [c for c, _ in P.tie_choices((1.0, 1.0), 6)] == ["(+1,+1)", "(-1,+1)", "(-1,-1)", "(+1,-1)"]
     assert len(P.tie_choices((1.0, 1.0), 5)) == 1 and len(P.tie_choices((1.0, 1.0), 9)) == 1
