@@ -7,7 +7,7 @@ import os
 import bpy
 
 from ._format import num, triple
-from ._widgets import LABEL_FACTOR, SidebarSection, plot_preview, prop_column, value_rows, warning_lines
+from ._widgets import LABEL_FACTOR, SidebarSection, path_field, plot_preview, prop_column, value_rows, warning_lines
 
 #: (provenance key, label, note) of the numbers shown; all are dimensionless (said once, in the heading).
 _NUMBERS = (
@@ -19,7 +19,6 @@ _NUMBERS = (
     ("ior", "IOR", ""),
     ("F0", "F0", "at 0°"),
 )
-_BUILDERS = {"principled": "Principled (GGX)", "cook-torrance": "Cook–Torrance"}
 
 
 def _built(date: str) -> str:
@@ -29,11 +28,11 @@ def _built(date: str) -> str:
 
 def draw_provenance(layout: bpy.types.UILayout, material: bpy.types.Material) -> None:
     """Read-only provenance of a Urushi material as ``label | value`` rows, with units."""
-    from ..addon.materials import material_provenance
+    from ..addon.materials import BUILDER_INFO, material_provenance
 
     prov = material_provenance(material)
     builder = str(prov.get("builder", "?"))
-    value_rows(layout, (("Builder", _BUILDERS.get(builder, builder)),
+    value_rows(layout, (("Builder", BUILDER_INFO.get(builder, (builder,))[0]),
                         ("Made By", str(prov.get("made_by", "?"))),
                         ("Blender", str(prov.get("blender", "?")))))
     layout.label(text="Values (dimensionless)")
@@ -65,18 +64,14 @@ class URUSHI_PT_material_properties(bpy.types.Panel):
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        return getattr(context, "material", None) is not None
-
-    def draw(self, context: bpy.types.Context) -> None:
         from ..addon.materials import is_urushi_material
 
+        # Only on Urushi's materials: every other material would show an empty panel.
+        return is_urushi_material(getattr(context, "material", None))
+
+    def draw(self, context: bpy.types.Context) -> None:
         layout = self.layout
         mat = context.material
-        if not is_urushi_material(mat):
-            col = layout.column(align=True)
-            col.label(text="Not made by Urushi.", icon='INFO')
-            col.label(text="Create one: 3D View ▸ Sidebar ▸ Urushi")
-            return
         draw_provenance(layout, mat)
         row = layout.row(align=True)
         row.operator("urushi.rebuild_material", text="Rebuild", icon='FILE_REFRESH').builder = 'KEEP'
@@ -101,17 +96,20 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
             col.prop(props, "m")
         elif props.source == 'R':
             col.prop(props, "R")
-            col.prop(props, "calibration_path")
+            path_field(col, props, "material", "calibration_path")
         else:
-            col.prop(props, "sample")
-            col.prop(props, "library_path")
-            col.prop(props, "calibration_path")
+            if props.library_path or not len(context.scene.urushi.library):
+                col.prop(props, "sample")  # a file's samples, or the paper's presets
+            else:
+                col.prop_search(props, "sample", context.scene.urushi, "library", icon='MATERIAL')
+            path_field(col, props, "material", "library_path")
+            path_field(col, props, "material", "calibration_path")
         col = prop_column(layout)
         col.prop(props, "builder")
         if props.source != 'SAMPLE':
             col.prop(props, "ior")
         col = prop_column(layout)
-        col.prop(props, "spectrum_path")
+        path_field(col, props, "material", "spectrum_path")
         if props.spectrum_path:
             col.prop(props, "illuminant")
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import bpy
 
 from ._format import num, with_unit
-from ._widgets import SidebarSection, preview_strip, prop_column, result_box, section
+from ._widgets import SidebarSection, path_field, preview_strip, prop_column, result_box, section
 
 #: (image property suffix, title) of the previews drawn under the result (side by side: short titles).
 _PREVIEWS = (("deviation", "Height (µm)"), ("normals", "Normals"), ("shaded", "Lit at 45°"))
@@ -22,7 +22,7 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
         props = context.scene.urushi.roughness
         layout = self.layout
         col = prop_column(layout)
-        col.prop(props, "filepath")
+        path_field(col, props, "roughness", "filepath")
         col.prop(props, "height_unit")
         col.prop(props, "xy_unit")
         col.prop(props, "pitch_x_um", text="Pitch X (µm)")
@@ -66,7 +66,8 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
         col.prop(props, "use_crop")
         if props.use_crop:
             sub = col.column(align=True)
-            for name, text in (("crop_x", "Crop X0 (points)"), ("crop_y", "Y0"), ("crop_w", "Width"),
+            sub.label(text="Crop (Grid Points)")
+            for name, text in (("crop_x", "First Column"), ("crop_y", "First Row"), ("crop_w", "Width"),
                                ("crop_h", "Height")):
                 sub.prop(props, name, text=text)
         col.prop(props, "use_region")
