@@ -22,6 +22,7 @@ WORKFLOW: tuple[str | None, ...] = (
     "urushi.library_export", "urushi.library_load_presets", "urushi.calibrate", None,
     "urushi.create_material", "urushi.library_apply", "urushi.material_preview", "urushi.rebuild_material", None,
     "urushi.build_capture_scene", "urushi.fit_curved", None,
+    "urushi.campaign_open", "urushi.campaign_run", None,
     "urushi.doctor",
 )
 #: Operators of the Material specials menu ▸ Urushi.
