@@ -29,6 +29,9 @@ class JobOperator(UrushiOperator):
 
     #: Timer period [s] of the modal loop: progress redraws and Blender calls are served this often.
     TIMER_S = 0.05
+    #: How the operator's last job ended: "finished", "cancelled" or "error: …" (set on the class,
+    #: so a script or the GUI tests can read ``bpy.types.URUSHI_OT_x.last_end`` after a modal run).
+    last_end = ""
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
@@ -62,15 +65,19 @@ class JobOperator(UrushiOperator):
         try:
             status = self.apply(context, result_of())
         except Cancelled:
-            self.on_end(context, "cancelled")
+            self._ended(context, "cancelled")
             self.report({'WARNING'}, f"{self.bl_label} cancelled")
             return {'CANCELLED'}
         except self.handled as exc:
-            self.on_end(context, f"error: {exc}")
+            self._ended(context, f"error: {exc}")
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
-        self.on_end(context, None)
+        self._ended(context, None)
         return {'FINISHED'} if status is None else status
+
+    def _ended(self, context: bpy.types.Context, error: str | None) -> None:
+        type(self).last_end = error or "finished"
+        self.on_end(context, error)
 
     # ------------------------------------------------------------------ modal
 
@@ -119,4 +126,4 @@ class JobOperator(UrushiOperator):
         """Blender ends the operator (a file is loaded, the window closes): stop the work."""
         self._runner.join(5.0)
         self._stop(context)
-        self.on_end(context, "cancelled")
+        self._ended(context, "cancelled")

@@ -495,6 +495,7 @@ def esc_cancels():
         yield 0.2
     esc["ended_after_s"] = round(time.monotonic() - t0, 1)
     esc["R_after"], esc["library_after"] = user_scene().urushi.roughness.R, library_state()
+    esc["end"] = bpy.types.URUSHI_OT_measure_roughness.last_end  # operators/_job.JobOperator.last_end
     LOG["esc"] = esc
     say(f"Esc check: {esc}")
 

@@ -96,6 +96,7 @@ def test_esc_cancels_a_running_measure_roughness(session: dict) -> None:
     esc = session["result"].get("esc")
     assert esc is not None, session["log"][-4000:]
     assert esc["started"] == ["RUNNING_MODAL"] and esc["running"], esc
+    assert esc["end"] == "cancelled", esc
     assert esc["R_after"] == esc["R_before"] and esc["library_after"] == esc["library_before"], esc
 
 

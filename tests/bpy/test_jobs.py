@@ -137,3 +137,13 @@ def test_a_running_job_operator_is_greyed_out_with_a_reason(registered) -> None:
     finally:
         _job._running.discard(cls)
     assert bpy.ops.urushi.calibrate.poll()
+
+
+def test_how_the_last_job_ended_is_kept_on_the_class(registered) -> None:
+    assert bpy.ops.urushi.library_load_presets() == {'FINISHED'}
+    assert bpy.ops.urushi.calibrate() == {'FINISHED'}
+    assert bpy.types.URUSHI_OT_calibrate.last_end == "finished"
+    bpy.context.scene.urushi.library.clear()
+    with pytest.raises(RuntimeError, match="at least 2"):
+        bpy.ops.urushi.calibrate()
+    assert bpy.types.URUSHI_OT_calibrate.last_end.startswith("error: ")
