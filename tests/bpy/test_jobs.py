@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import jobs  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 import urushi.operators  # noqa: E402
 from urushi.panels import menus  # noqa: E402

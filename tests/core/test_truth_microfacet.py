@@ -50,3 +50,23 @@ def test_nothing_is_reflected_from_below_the_horizon(below):
     l = down if below in ("light", "both") else up
     v = down if below in ("viewer", "both") else direction(25.0, 180.0)
     assert float(cook_torrance_specular(n, l, v, 0.3, ior=1.5)) == 0.0
+
+
+def test_schlick_and_fresnel_against_their_formulas():
+    from urushi.core.optics.microfacet import fresnel_dielectric, fresnel_schlick
+
+    c = np.array([1.0, 0.9, 0.5, 0.2, 0.05])
+    # Schlick (1994): F0 + (1 − F0)(1 − cos)^5
+    assert fresnel_schlick(c, 0.04) == pytest.approx(0.04 + 0.96 * (1 - c) ** 5, rel=1e-14)
+    # exact unpolarized dielectric, the renderer's own Cook–Torrance form
+    assert fresnel_dielectric(c, 1.5) == pytest.approx(truth.fresnel_unpolarized(c, 1.5), rel=1e-12)
+
+
+def test_log_cos_is_minus_infinity_from_90_degrees_on():
+    from urushi.core.optics.microfacet import log_cos
+
+    theta = np.array([0.0, 1e-8, 0.3, 1.5, 0.5 * math.pi, 1.6, 2.5, -1.6])
+    got = log_cos(theta)
+    assert got[[0, 2, 3]] == pytest.approx(np.log(np.cos(theta[[0, 2, 3]])), rel=1e-12, abs=1e-30)
+    assert got[1] == pytest.approx(-0.5e-16, rel=1e-9)  # −θ²/2: where cos θ rounds to 1
+    assert np.all(got[4:] == -np.inf)
