@@ -12,6 +12,7 @@ import bpy
 from . import operators, panels
 from .panels import menus
 from .addon import preferences, properties
+from .core.util import limits
 
 _cli_handle = None
 
@@ -32,6 +33,7 @@ def register() -> None:
     for cls in _classes():
         bpy.utils.register_class(cls)
     properties.register_pointers()
+    preferences.apply_memory_limit()
     menus.register_menus()
     if hasattr(bpy.utils, "register_cli_command"):  # Blender 4.2+
         _cli_handle = bpy.utils.register_cli_command("urushi", _cli_command)
@@ -44,6 +46,7 @@ def unregister() -> None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     menus.unregister_menus()
+    limits.set_session_limit(None)
     properties.unregister_pointers()
     for cls in reversed(_classes()):
         bpy.utils.unregister_class(cls)

@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from typing import Any
 
+from ..core.util.numbers import integer, number
+
 NAME = "predict"
 HELP = "predict m from R (--R) or R from m (--m) with eq. 13; default calibration: the paper's"
 
@@ -18,7 +20,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON (from `urushi calibrate -o`) or a sample library JSON/CSV "
                              "to calibrate from; default: the paper's m = -0.0023 + 0.0831·R")
-    parser.add_argument("--level", type=float, default=0.95, help="probability of the intervals (0.95)")
+    parser.add_argument("--level", type=number(0.0, 1.0, lo_open=True, hi_open=True, what="a probability"), default=0.95, help="probability of the intervals (0.95)")
     parser.add_argument("--negative", choices=("clamp", "raise"), default="clamp",
                         help="a prediction below the floor (m 1e-5, R 0): clamp with a warning (default) or fail")
 
@@ -37,6 +39,11 @@ def _check_inputs(args: argparse.Namespace) -> None:
     if args.m is not None and args.m > 0 and not M_RANGE[0] <= args.m <= M_RANGE[1]:
         raise UrushiInputError(f"m = {args.m:g} is outside the valid Beckmann range {M_RANGE[0]:g} … {M_RANGE[1]:g}; "
                                "m is the RMS slope of the microfacets (e.g. 0.019 for the paper's sake cup)")
+
+
+def files(args: argparse.Namespace):
+    """The calibration file, if given; no outputs."""
+    return [("--calibration", args.calibration)], []
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:

@@ -70,8 +70,9 @@ def test_half_a_noise_model_names_both_flags(bracket, tmp_path, capfd) -> None:
 def test_fifo_and_folder_given_as_a_frame_say_what_they_are(bracket, tmp_path, capfd) -> None:
     fifo = tmp_path / "frame.dng"
     os.mkfifo(fifo)  # reading it would block for ever: it must never be opened
-    assert f"{fifo}: is a FIFO; pass a RAW file" in refused(capfd, tmp_path, *bracket[:2], fifo)
-    assert f"{tmp_path}: is a folder; pass a RAW file" in refused(capfd, tmp_path, *bracket[:2], tmp_path)
+    # The command line checks every input before the merge (core/util/paths.py): its words.
+    assert f"{fifo}: a FIFO (named pipe), not a regular file" in refused(capfd, tmp_path, *bracket[:2], fifo)
+    assert f"{tmp_path}: a folder, not a file" in refused(capfd, tmp_path, *bracket[:2], tmp_path)
 
 
 def test_frame_larger_than_the_memory_limit_is_refused_before_unpacking(bracket, tmp_path, capfd,
