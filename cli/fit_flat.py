@@ -3,8 +3,11 @@
 from __future__ import annotations
 
 import argparse
+import os
 from pathlib import Path
 from typing import Any
+
+from ..core.util.numbers import number
 
 NAME = "fit-flat"
 HELP = "fit the Beckmann roughness m to the highlight in an HDR image of a flat sample (eq. 10-12)"
@@ -14,14 +17,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("image", metavar="IMAGE", nargs="+",
                         help="HDR EXR (RGBA, A = 0 invalid; IMAGE.variance.exr used if present); several: one "
                              "result per image, in order, under 'results'")
-    parser.add_argument("--deg-per-px", type=float, required=True, metavar="DEG",
+    parser.add_argument("--deg-per-px", type=number(what="the angle of one pixel in degrees"), required=True, metavar="DEG",
                         help="angle of one pixel at the image centre in degrees (the paper: 0.0246)")
-    parser.add_argument("--distance-mm", type=float, default=1160.0, metavar="D",
+    parser.add_argument("--distance-mm", type=number(0.0, 1e9, lo_open=True, what="a distance in mm"), default=1160.0, metavar="D",
                         help="camera (and co-located light) distance from the sample, mm (default 1160)")
-    parser.add_argument("--light-radius-mm", type=float, default=0.0, metavar="R",
+    parser.add_argument("--light-radius-mm", type=number(0.0, 1e9, what="a radius in mm"), default=0.0, metavar="R",
                         help="radius of the light, mm; > 0 turns the light model on (default 0: point light)")
     parser.add_argument("--light-shape", choices=("disk", "sphere"), default="disk", help="shape of the light (default disk)")
-    parser.add_argument("--light-position-mm", type=float, nargs=3, metavar=("X", "Y", "Z"),
+    parser.add_argument("--light-position-mm", type=number(-1e9, 1e9, what="a coordinate in mm"), nargs=3, metavar=("X", "Y", "Z"),
                         help="light centre in mm when it is not at the camera (world axes of docs/design.md)")
     parser.add_argument("--no-light-model", action="store_true",
                         help="treat the light as a point even with --light-radius-mm (the bias is reported)")
@@ -39,14 +42,27 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="pixel weights: 1/variance when available (auto, default), required, or none")
     parser.add_argument("--channel", choices=("Y", "R", "G", "B", "mean"), default="Y",
                         help="intensity channel (default Y, Rec. 709 luminance)")
-    parser.add_argument("--peak", type=float, nargs=2, metavar=("X", "Y"),
+    parser.add_argument("--peak", type=number(-1e9, 1e9, what="a pixel coordinate"), nargs=2, metavar=("X", "Y"),
                         help="manual peak position in pixels (x = column, y = row from the top)")
-    parser.add_argument("--fit-radius-px", type=float, metavar="R", help="radius of the fitted disc (default 5 half widths)")
-    parser.add_argument("--ior", type=float, default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
-    parser.add_argument("--white-reflectance", type=float, default=1.0,
+    parser.add_argument("--fit-radius-px", type=number(what="a radius in pixels"), metavar="R", help="radius of the fitted disc (default 5 half widths)")
+    parser.add_argument("--ior", type=number(1.0, 3.0, lo_open=True, what="a refractive index"), default=1.5, help="physical mode: index for the Fresnel term (default 1.5)")
+    parser.add_argument("--white-reflectance", type=number(0.0, 1.0, lo_open=True, what="a reflectance"), default=1.0,
                         help="physical mode: reflectance of the white reference (default 1.0)")
     parser.add_argument("--plot", metavar="DIR", help="write fit_flat_profile.png (Fig. 13) and fit_flat_grid.png (Fig. 12); "
                         "with several images IMAGE_profile.png and IMAGE_grid.png")
+
+
+def files(args: argparse.Namespace):
+    """Inputs (each EXR and its variance side file) and outputs (the plot folder) of the command."""
+    from ..core.hdr import variance_path
+    from ..core.util.paths import folder_outputs
+
+    images = [Path(image) for image in args.image]
+    inputs = [("IMAGE", image) for image in images]
+    inputs += [("IMAGE (variance)", variance_path(image)) for image in images if os.path.lexists(variance_path(image))]
+    stems = ["fit_flat"] if len(images) == 1 else [image.stem for image in images]
+    names = [f"{stem}_{kind}.png" for stem in stems for kind in ("profile", "grid")]
+    return inputs, folder_outputs("--plot", args.plot, names)
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
@@ -58,16 +74,9 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """
     from ..core.util.errors import UrushiInputError
 
-    images = list(args.image)
-    for image in images:
-        if not Path(image).is_file():
-            raise UrushiInputError(f"{image}: no such file; give the HDR EXR of the flat sample")
-    if args.distance_mm <= 0 or args.light_radius_mm < 0:
-        raise UrushiInputError("--distance-mm must be > 0 and --light-radius-mm ≥ 0")
-    if args.plot and not Path(args.plot).is_dir():
-        raise UrushiInputError(f"--plot {args.plot}: folder does not exist; create it first")
+    images = list(args.image)  # files(args) checked them, and the plot folder, before any fit
     if len(images) == 1:
-        return _output(_fit(images[0], args, ctx, ctx.progress), args, "fit_flat")
+        return _output(_fit(images[0], args, ctx, ctx.progress), args, ctx, "fit_flat")
     fits = []
     for k, image in enumerate(images):
         ctx.progress(k / len(images), f"image {k + 1} of {len(images)}: {image}")
@@ -75,7 +84,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
             fits.append(_fit(image, args, ctx, None, prefix=f"{image}: "))
         except UrushiInputError as exc:
             raise UrushiInputError(f"{image}: {exc}") from None
-    results = [{"image": str(image), **_output(res, args, Path(image).stem)} for image, res in zip(images, fits)]
+    results = [{"image": str(image), **_output(res, args, ctx, Path(image).stem)} for image, res in zip(images, fits)]
     return {"count": len(results), "results": results}
 
 
@@ -97,10 +106,11 @@ def _fit(image: str, args: argparse.Namespace, ctx: Any, progress: Any, prefix: 
     return res
 
 
-def _output(res, args: argparse.Namespace, stem: str) -> dict[str, Any]:
+def _output(res, args: argparse.Namespace, ctx: Any, stem: str) -> dict[str, Any]:
     out = res.to_dict()
     if args.plot:
         from ..core.fit import plots
 
-        out["plots"] = [str(p) for p in plots.write_plots(res, args.plot, stem=stem)]
+        written = plots.write_plots(res, ctx.output_folder(args.plot), stem=stem)  # staged: moved in on success
+        out["plots"] = [str(Path(args.plot) / p.name) for p in written]
     return out

@@ -28,7 +28,12 @@ class URUSHI_OT_library_export(UrushiOperator, bpy.types.Operator, ExportHelper)
         from ..addon import library
         from ..core.calibration import library as core_library
 
+        from ..core.calibration.library_file import add_to_file
+
         lib = library.library_from_scene(context.scene)
-        write = core_library.to_csv if self.filepath.lower().endswith(".csv") else core_library.save
-        path = write(lib, self.filepath)
+        if self.filepath.lower().endswith(".csv"):
+            path = core_library.to_csv(lib, self.filepath)
+        else:  # merged under the file's lock: samples another process added are kept
+            add_to_file(self.filepath, lib)
+            path = self.filepath
         self.report({'INFO'}, f"Wrote {len(lib.samples)} samples to {path}")

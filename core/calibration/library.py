@@ -25,8 +25,9 @@ from typing import Any, Mapping
 
 from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
-from ..util.jsonfile import read_json
+from ..util.jsonfile import read_json, read_text
 from ..util.results import ResultMixin
+from . import finishes
 
 FORMAT = "urushi-sample-library"
 #: Version of the JSON format written; files of this or an older version are read.
@@ -92,6 +93,10 @@ _NUMBER_FIELDS = ("R", "R_stderr", "m", "m_stderr", "ior", "F0")
 _POSITIVE = {"m": "Beckmann m", "m_stderr": "a standard error", "R_stderr": "a standard error", "ior": "an IOR"}
 
 
+#: Upper bounds of dimensionless fields: R is a standard deviation of unit vectors (eq. 7).
+_AT_MOST = {"R": 1.0, "R_stderr": 1.0, "m": 10.0, "m_stderr": 10.0}
+
+
 def _err(origin: str, where: str, what: str) -> UrushiInputError:
     return UrushiInputError(f"{origin}: {where}: {what}")
 
@@ -152,7 +157,12 @@ def sample_from_dict(d: Any, origin: str = "library", where: str = "sample") -> 
     where = f"{where} {name!r}"
     kw: dict[str, Any] = {"name": name.strip()}
     for key in _NUMBER_FIELDS:
+        if isinstance(d.get(key), str) and d[key] != "":  # JSON: "0.0246" is a typo, not a number
+            raise _err(origin, f"{where}.{key}", f"{d[key][:40]!r} is text, not a number; write it without quotes")
         v = _number(origin, f"{where}.{key}", d.get(key))
+        if v is not None and key in _AT_MOST and v > _AT_MOST[key]:
+            raise _err(origin, f"{where}.{key}", f"{v:g} exceeds {_AT_MOST[key]:g} ({key} is dimensionless, "
+                       "not in % or degrees)")
         if v is not None and key in _POSITIVE and v <= 0:
             raise _err(origin, f"{where}.{key}", f"{v} must be positive ({_POSITIVE[key]})")
         if v is not None and key in ("R", "F0") and v < 0:
@@ -375,7 +385,7 @@ def from_csv_text(text: str, origin: str = "CSV") -> Library:
                                "the first line must name the columns, e.g. name,R,m")
     reader.fieldnames = header
     samples = []
-    for row in reader:
+    for row in _rows(reader, origin):
         line_no = reader.line_num  # csv skips blank lines, so count the reader's lines
         row = {k: (v or "").strip() for k, v in row.items() if k is not None}
         if not any(row.values()):
@@ -415,10 +425,18 @@ def from_csv_text(text: str, origin: str = "CSV") -> Library:
     return Library(samples=tuple(samples), created=now_iso(), modified=now_iso())
 
 
+def _rows(reader: csv.DictReader, origin: str):
+    """The reader's rows; a CSV-level failure (a field over 128 KiB, a NUL byte) is bad input."""
+    try:
+        yield from reader
+    except csv.Error as exc:
+        raise UrushiInputError(f"{origin}: line {reader.line_num}: {exc}; is this a CSV table of samples?") from None
+
+
 def from_csv(path: str | os.PathLike) -> Library:
     """Read a CSV file (see :func:`from_csv_text`)."""
-    path = Path(path)
-    return from_csv_text(path.read_text(encoding="utf-8-sig"), origin=str(path))
+    text = read_text(path, "give a CSV table with a header row (e.g. name,R,m)")
+    return from_csv_text(text.removeprefix("\ufeff"), origin=str(path))
 
 
 def read_any(path: str | os.PathLike) -> Library:
@@ -473,15 +491,17 @@ def calibrate(library: Library, *, method: str = "ols", ratio: float | None = No
 _PAPER_REF = "Tominaga, Doi & Sakai 2025, J. Imaging (docs/design.md reference table)"
 
 _PRESETS: tuple[dict[str, Any], ...] = (
-    {"name": "lacquer C", "kind": "lacquer", "R": 0.0554, "m": 0.00287,
+    {"name": "lacquer C", "kind": "lacquer", "R": 0.0554, "m": 0.00287, "finish": "black lacquer",
      "notes": "glossy painted lacquer finish (test plate C); m grid minimum i = 349 → 0.002865, E = 0.001997"},
-    {"name": "lacquer D", "kind": "lacquer", "R": 0.1062, "m": 0.011236,
+    {"name": "lacquer D", "kind": "lacquer", "R": 0.1062, "m": 0.011236, "finish": "black lacquer",
      "notes": "30 % glossy black lacquer painted finish (test plate D)"},
-    {"name": "acrylic", "kind": "plastic", "R": 0.0310, "m": 0.002288, "notes": "black acrylic board"},
-    {"name": "PVC", "kind": "plastic", "R": 0.0740, "m": 0.002222, "notes": "black PVC board"},
+    {"name": "acrylic", "kind": "plastic", "R": 0.0310, "m": 0.002288, "finish": "black acrylic",
+     "notes": "black acrylic board"},
+    {"name": "PVC", "kind": "plastic", "R": 0.0740, "m": 0.002222, "finish": "black PVC",
+     "notes": "black PVC board"},
     {"name": "towel holder (flat)", "kind": "lacquer", "m": 0.01859,
-     "notes": "lacquer towel holder, flat part; R not published (§6.1, Fig. 15)"},
-    {"name": "sake cup", "kind": "lacquer", "R": 0.2560,
+     "notes": "lacquer towel holder, flat part; R not published (§6.1, Fig. 15); colour not stated"},
+    {"name": "sake cup", "kind": "lacquer", "R": 0.2560, "finish": "red lacquer",
      "notes": "red lacquer sake cup, flat bottom (§6.1); the paper derives m = 0.0193 from eq. 13 "
               "(its rounded coefficients give 0.0190); m is left empty because it was not measured"},
     {"name": "towel holder curved front", "kind": "lacquer", "m": 0.030,
@@ -491,13 +511,24 @@ _PRESETS: tuple[dict[str, Any], ...] = (
 )
 
 
+def _preset(p: dict[str, Any]) -> Sample:
+    fields = {key: value for key, value in p.items() if key != "finish"}
+    notes = [p["notes"], _PAPER_REF]
+    if "finish" in p:
+        finish = finishes.FINISHES[p["finish"]]
+        fields.update(finish.fields())
+        notes.append(finish.note())
+    return make_sample(source="from the paper", **{**fields, "notes": "; ".join(notes)})
+
+
 def presets() -> Library:
     """The paper's samples (docs/design.md table), each with ``source = "from the paper"``.
 
     Only measured quantities are filled in: values the paper derived through eq. 13 are in
-    the notes, not in R or m, so that calibrating from the presets is not circular.
+    the notes, not in R or m, so that calibrating from the presets is not circular. Colour
+    and IOR are documented stand-ins (:mod:`urushi.core.calibration.finishes`), said so in
+    the notes; the towel holder's colour is not stated in the paper and stays empty.
     """
-    samples = tuple(make_sample(source="from the paper", **{**p, "notes": p["notes"] + "; " + _PAPER_REF})
-                    for p in _PRESETS)
+    samples = tuple(_preset(p) for p in _PRESETS)
     return Library(samples=samples, created=now_iso(), modified=now_iso())
 

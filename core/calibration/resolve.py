@@ -62,7 +62,7 @@ class MaterialInputs:
     def provenance(self) -> dict[str, Any]:
         """The ``provenance`` argument of ``addon.materials.build_material``."""
         return {"R": self.R, "calibration": self.calibration, "sample": self.sample,
-                "source_files": list(self.source_files)}
+                "source_files": list(self.source_files), "warnings": list(self.warnings)}
 
 
 @dataclass(frozen=True)
