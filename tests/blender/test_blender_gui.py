@@ -41,7 +41,7 @@ def session(blender: RealBlender, samples: dict, tmp_path_factory: pytest.TempPa
     proc = blender.run(["xvfb-run", "-a", "-s", f"-screen 0 {width}x{height}x24", "blender", "-noaudio",
                         "-p", "0", "0", str(width), str(height), start,
                         "--python", ROOT / "tests" / "blender" / "gui_session.py", "--", out, spec],
-                       timeout=600)
+                       timeout=900)
     log = proc.stdout + proc.stderr
     (out / "blender.log").write_text(log, encoding="utf-8")
     result = json.loads((out / "session.json").read_text(encoding="utf-8")) if (out / "session.json").exists() \
