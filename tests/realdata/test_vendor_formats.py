@@ -15,6 +15,7 @@ from surfalize.file.common import FileHandler
 
 from urushi.core import heightmap
 from urushi.core.heightmap import formats
+from urushi.core.util.errors import UrushiInputError
 
 DATA = Path(__file__).resolve().parent.parent / "data" / "realdata" / "heightmaps"
 VENDOR = sorted(p.name for p in DATA.iterdir() if formats.EXTENSIONS.get(p.suffix.lower()) not in (None, "x3p"))
@@ -61,7 +62,7 @@ def test_a_truncated_real_file_is_one_clear_error(tmp_path: Path, name: str) -> 
     for keep in (0, 7, 100, len(data) // 2):  # the height data of each file spans its middle byte
         p = tmp_path / name
         p.write_bytes(data[:keep])
-        with pytest.raises(heightmap.readers.UrushiInputError) as err:
+        with pytest.raises(UrushiInputError) as err:
             heightmap.load(p)
         assert str(err.value).startswith(f"{name}: ") and "\n" not in str(err.value)
 
@@ -97,7 +98,7 @@ def test_seeded_header_mutations_give_a_height_map_or_one_clear_error(tmp_path: 
         p.write_bytes(raw)
         try:
             hm = heightmap.load(p)
-        except heightmap.readers.UrushiInputError as exc:
+        except UrushiInputError as exc:
             assert str(exc).startswith(f"{p.name}: ") and "\n" not in str(exc), str(exc)
             outcomes["refused"] += 1
         else:
