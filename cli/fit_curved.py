@@ -6,6 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
+from ..core.util.numbers import number
+
 NAME = "fit-curved"
 HELP = "fit Beckmann m to an HDR photo of a curved object by rendering its mesh (analytic or render method)"
 
@@ -30,12 +32,21 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--profile", choices=curved.PROFILES, default="line",
                         help="line: across the highlight line (Fig. 19, default); mask: every pixel of the region")
     parser.add_argument("--register", action="store_true", help="shift the photo onto the model's highlight")
-    parser.add_argument("--ior", type=float, default=1.5, help="refractive index of the coating (default 1.5)")
-    parser.add_argument("--noise-target", type=float, default=0.01, help="plan's noise target (default 0.01)")
-    parser.add_argument("--m-min", type=float, default=curved.M_BOUNDS[0], help="search interval low end")
-    parser.add_argument("--m-max", type=float, default=curved.M_BOUNDS[1], help="search interval high end")
+    parser.add_argument("--ior", type=number(what="a refractive index"), default=1.5, help="refractive index of the coating (default 1.5)")
+    parser.add_argument("--noise-target", type=number(0.0, 1.0, lo_open=True, what="a relative noise"), default=0.01, help="plan's noise target (default 0.01)")
+    parser.add_argument("--m-min", type=number(what="a Beckmann m"), default=curved.M_BOUNDS[0], help="search interval low end")
+    parser.add_argument("--m-max", type=number(what="a Beckmann m"), default=curved.M_BOUNDS[1], help="search interval high end")
     parser.add_argument("--calibration", metavar="FILE", help="calibration JSON for R (default: the paper's eq. 13)")
     parser.add_argument("--plot", metavar="DIR", help="write the captured vs fitted profile plot here")
+
+
+def files(args: argparse.Namespace):
+    """Inputs (photos, capture, mesh, calibration) and the plot folder of the command."""
+    from ..core.util.paths import folder_outputs
+
+    plots = [f"{Path(path).stem}_fit_curved_{args.method}.png" for path in args.hdr]
+    return ([*(("--hdr", path) for path in args.hdr), ("--capture", args.capture), ("--mesh", args.mesh),
+             ("--calibration", args.calibration)], folder_outputs("--plot", args.plot, plots))
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
@@ -91,7 +102,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         for warning in result.warnings:
             ctx.warn(f"{path}: {warning}" if many else warning)
         results.append((path, result))
-    outs = [_output(path, result, args, mesh.notes) for path, result in results]
+    outs = [_output(path, result, args, ctx, mesh.notes) for path, result in results]
     if len(outs) == 1:
         return outs[0]
     return {"count": len(outs), "results": [{"image": str(path), **out} for (path, _), out in zip(results, outs)]}
@@ -102,15 +113,14 @@ def _progress(ctx: Any, k: int, n: int):
     return lambda f, msg: ctx.progress((k + f) / n, msg if n == 1 else f"photo {k + 1}/{n}: {msg}")
 
 
-def _output(path: str, result, args: argparse.Namespace, notes: tuple[str, ...] = ()) -> dict[str, Any]:
+def _output(path: str, result, args: argparse.Namespace, ctx: Any, notes: tuple[str, ...] = ()) -> dict[str, Any]:
     from ..core.fit import curved
 
     out = result.to_dict()
     out["warnings"] = list(notes) + out["warnings"]
     if args.plot:
-        folder = Path(args.plot)
-        folder.mkdir(parents=True, exist_ok=True)
-        plot = folder / f"{Path(path).stem}_fit_curved_{args.method}.png"
-        curved.plot_profiles(result, plot, title=f"{Path(path).name}: {args.method} fit")
-        out["plot"] = str(plot)
+        name = f"{Path(path).stem}_fit_curved_{args.method}.png"
+        curved.plot_profiles(result, ctx.output_folder(args.plot) / name,  # staged: moved in on success
+                             title=f"{Path(path).name}: {args.method} fit")
+        out["plot"] = str(Path(args.plot) / name)
     return out

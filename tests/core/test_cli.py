@@ -83,8 +83,113 @@ def test_core_warnings_become_one_warning_line(capfd) -> None:
     command = types.SimpleNamespace(NAME="probe", HELP="test", add_arguments=lambda p: None, run=run)
     assert run_command(["probe", "--json"], "urushi", [command]) == 0
     out, err = capfd.readouterr()
-    assert json.loads(out) == {"ok": True}
+    assert json.loads(out) == {"urushi_version": __import__("urushi").__version__, "command": "probe", "ok": True,
+                               "warnings": ["frame_2.dng: LibRaw: odd maker notes"]}
     assert err.strip() == "urushi: warning: frame_2.dng: LibRaw: odd maker notes"
+
+
+def test_version_flag() -> None:
+    done = urushi("--version")
+    assert done.returncode == 0 and done.stdout.strip() == f"urushi {__import__('urushi').__version__}"
+
+
+@pytest.mark.parametrize("argv", [["--json", "predict", "--R", "0.256"], ["predict", "--json", "--R", "0.256"]])
+def test_json_before_or_after_the_command_and_every_warning_in_it(argv: list[str]) -> None:
+    done = urushi(*argv)
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["urushi_version"] == __import__("urushi").__version__ and payload["command"] == "predict"
+    stderr_warnings = [line[len("urushi: warning: "):] for line in done.stderr.splitlines()
+                       if line.startswith("urushi: warning: ")]
+    assert stderr_warnings and payload["warnings"] == stderr_warnings  # the "no interval" warning too
+
+
+def test_text_output_has_no_python_reprs() -> None:
+    done = urushi("predict", "--R", "0.256")
+    assert done.returncode == 0, done.stderr
+    assert "interval: null" in done.stdout and "clamped: false" in done.stdout
+    for repr_ in (": None", ": False", ": True", "{'"):
+        assert repr_ not in done.stdout, repr_
+
+
+def test_quiet_and_terminal_progress() -> None:
+    import io
+
+    from urushi.cli._context import Context
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    tty, pipe, quiet = Terminal(), io.StringIO(), io.StringIO()
+    for stream, flags in ((tty, {}), (pipe, {}), (quiet, {"quiet": True})):
+        ctx = Context(stderr=stream, **flags)
+        ctx.progress(0.1, "reading")
+        ctx.progress(0.9, "fitting\nthe lobe")
+        ctx.warn("odd")
+    assert tty.getvalue().count("\r\x1b[K") == 2 and tty.getvalue().count("\n") == 2  # one redrawn line + warning
+    assert pipe.getvalue().splitlines()[1].startswith("[ 90%] fitting the lobe (")
+    assert quiet.getvalue() == "urushi: warning: odd\n"
+
+
+def test_every_command_result_has_version_and_command(tmp_path) -> None:
+    done = urushi("doctor", "--json", "--no-blender", "--quiet")
+    payload = json.loads(done.stdout)
+    assert payload["command"] == "doctor" and "urushi_version" in payload and payload["warnings"] == []
+    assert done.stderr == ""
+
+
+def test_a_path_with_a_newline_gives_one_error_line(tmp_path) -> None:
+    done = urushi("predict", "--R", "0.1", "--calibration", str(tmp_path / "two\nlines.json"))
+    assert done.returncode == 2
+    assert done.stderr.count("\n") == 1 and "two lines.json: no such file" in done.stderr, done.stderr
+
+
+def test_numpy_runtime_warnings_stay_off_stderr(capfd) -> None:
+    import types
+
+    import numpy as np
+
+    from urushi.cli._runner import run_command
+
+    def run(args, ctx):
+        with np.errstate(all="warn"):
+            return {"value": float(np.float64(1e308) * 10.0)}  # overflow: a RuntimeWarning
+
+    command = types.SimpleNamespace(NAME="probe", HELP="test", add_arguments=lambda p: None, run=run)
+    assert run_command(["probe"], "urushi", [command]) == 0
+    out, err = capfd.readouterr()
+    assert "value: null" in out and err == ""  # inf is not JSON: null
+
+
+def test_progress_redraws_in_place_on_a_real_terminal(tmp_path) -> None:
+    """stderr on a pseudo-terminal: progress lines overwrite each other; on a pipe they are lines."""
+    import os
+    import pty
+
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("name,R,m\na,0.03,0.0022\nb,0.06,0.0028\nc,0.1,0.011\n")
+    master, slave = pty.openpty()
+    try:
+        done = subprocess.run([sys.executable, "-m", "urushi", "calibrate", str(pairs)], stdout=subprocess.PIPE,
+                              stderr=slave, timeout=120, cwd="/")
+        os.close(slave)
+        chunks = []
+        while True:
+            try:
+                chunk = os.read(master, 65536)
+            except OSError:  # EIO: the terminal's other end is closed and drained
+                break
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(master)
+    seen = b"".join(chunks).decode()
+    assert done.returncode == 0
+    assert seen.count("\r\x1b[K[") >= 2 and "[100%]" in seen
+    piped = urushi("calibrate", str(pairs))
+    assert "\r" not in piped.stderr and piped.stderr.count("%]") >= 2
 
 
 def test_fit_flat_many_images_in_one_call(tmp_path) -> None:
