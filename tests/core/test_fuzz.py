@@ -25,8 +25,6 @@ _spec.loader.exec_module(fuzz)
 #: the test is expected to fail for them, strictly, so that fixing the reader flips it and the
 #: entry must be removed. Each names the defect the fuzzer found.
 KNOWN_DEFECTS = {
-    "exr-height": "heightmap image reader: a damaged EXR gives a 1-value buffer, reshaped without a check",
-    "tiff-height": "heightmap image reader: a damaged TIFF gives a 1-value buffer, reshaped without a check",
     "ply-ascii": "mesh_io.read_ply: non-numeric or misplaced tokens in an ASCII body raise ValueError",
     "ply-binary": "mesh_io.read_ply: a body shorter than the header says raises ValueError/IndexError",
 }
