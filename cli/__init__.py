@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "calibrate",
     "predict",
     "material",
+    "library",
     "scene",
     "fit-curved",
     "batch",

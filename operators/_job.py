@@ -19,8 +19,9 @@ from ..addon import jobs
 from ..core.util.progress import Cancelled
 from ._base import UrushiOperator
 
-#: bl_idname of each job operator now running (one at a time per operator).
-_running: set[str] = set()
+#: The job operator classes now running (one job at a time per operator). Classes, not
+#: ``bl_idname``: an operator instance reads its idname as "URUSHI_OT_x", its class as "urushi.x".
+_running: set[type] = set()
 
 
 class JobOperator(UrushiOperator):
@@ -28,10 +29,13 @@ class JobOperator(UrushiOperator):
 
     #: Timer period [s] of the modal loop: progress redraws and Blender calls are served this often.
     TIMER_S = 0.05
+    #: How the operator's last job ended: "finished", "cancelled" or "error: …" (set on the class,
+    #: so a script or the GUI tests can read ``bpy.types.URUSHI_OT_x.last_end`` after a modal run).
+    last_end = ""
 
     @classmethod
     def poll(cls, context: bpy.types.Context) -> bool:
-        if cls.bl_idname in _running:
+        if cls in _running:
             cls.poll_message_set(f"{cls.bl_label} is running; Esc cancels it")
             return False
         return super().poll(context)
@@ -61,22 +65,26 @@ class JobOperator(UrushiOperator):
         try:
             status = self.apply(context, result_of())
         except Cancelled:
-            self.on_end(context, "cancelled")
+            self._ended(context, "cancelled")
             self.report({'WARNING'}, f"{self.bl_label} cancelled")
             return {'CANCELLED'}
         except self.handled as exc:
-            self.on_end(context, f"error: {exc}")
+            self._ended(context, f"error: {exc}")
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
-        self.on_end(context, None)
+        self._ended(context, None)
         return {'FINISHED'} if status is None else status
+
+    def _ended(self, context: bpy.types.Context, error: str | None) -> None:
+        type(self).last_end = error or "finished"
+        self.on_end(context, error)
 
     # ------------------------------------------------------------------ modal
 
     def _start(self, context: bpy.types.Context, work: jobs.Work) -> set[str]:
         self._runner = jobs.JobRunner(work)
         self._runner.start()
-        _running.add(self.bl_idname)
+        _running.add(type(self))
         wm = context.window_manager
         self._timer = wm.event_timer_add(self.TIMER_S, window=context.window)
         wm.modal_handler_add(self)
@@ -100,7 +108,7 @@ class JobOperator(UrushiOperator):
         wm.progress_end()
         if context.workspace is not None:
             context.workspace.status_text_set(None)
-        _running.discard(self.bl_idname)
+        _running.discard(type(self))
 
     def modal(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         if event.type == 'ESC':
@@ -118,4 +126,4 @@ class JobOperator(UrushiOperator):
         """Blender ends the operator (a file is loaded, the window closes): stop the work."""
         self._runner.join(5.0)
         self._stop(context)
-        self.on_end(context, "cancelled")
+        self._ended(context, "cancelled")

@@ -32,7 +32,7 @@ def check_m(m: float) -> float:
     m = float(m)
     if not (math.isfinite(m) and M_RANGE[0] <= m <= M_RANGE[1]):
         raise UrushiInputError(f"Beckmann m = {m:g} is outside {M_RANGE[0]:g}…{M_RANGE[1]:g}; "
-                               "check the value (m is the RMS slope, e.g. 0.0193 for the sake cup)")
+                               "check the value (m is the RMS slope, e.g. 0.019 for the paper's sake cup)")
     return m
 
 
@@ -62,7 +62,7 @@ class MaterialInputs:
     def provenance(self) -> dict[str, Any]:
         """The ``provenance`` argument of ``addon.materials.build_material``."""
         return {"R": self.R, "calibration": self.calibration, "sample": self.sample,
-                "source_files": list(self.source_files)}
+                "source_files": list(self.source_files), "warnings": list(self.warnings)}
 
 
 @dataclass(frozen=True)

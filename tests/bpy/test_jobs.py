@@ -9,7 +9,7 @@ import time
 
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import jobs  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
@@ -128,11 +128,22 @@ def test_run_inline_calls_blender_directly(empty_scene) -> None:
 def test_a_running_job_operator_is_greyed_out_with_a_reason(registered) -> None:
     from urushi.operators import _job
 
-    _job._running.add("urushi.calibrate")
+    cls = bpy.types.URUSHI_OT_calibrate
+    _job._running.add(cls)
     try:
         assert not bpy.ops.urushi.calibrate.poll()
         with pytest.raises(RuntimeError, match="Calibrate R–m is running; Esc cancels it"):
             bpy.ops.urushi.calibrate()
     finally:
-        _job._running.discard("urushi.calibrate")
+        _job._running.discard(cls)
     assert bpy.ops.urushi.calibrate.poll()
+
+
+def test_how_the_last_job_ended_is_kept_on_the_class(registered) -> None:
+    assert bpy.ops.urushi.library_load_presets() == {'FINISHED'}
+    assert bpy.ops.urushi.calibrate() == {'FINISHED'}
+    assert bpy.types.URUSHI_OT_calibrate.last_end == "finished"
+    bpy.context.scene.urushi.library.clear()
+    with pytest.raises(RuntimeError, match="at least 2"):
+        bpy.ops.urushi.calibrate()
+    assert bpy.types.URUSHI_OT_calibrate.last_end.startswith("error: ")

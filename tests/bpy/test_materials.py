@@ -8,9 +8,10 @@ import math
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import materials, node_compat, render, scenes  # noqa: E402
+from urushi.core import fit  # noqa: E402
 from urushi.core.optics import ggx_match  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
 from urushi.core.optics.microfacet import f0_from_ior  # noqa: E402
@@ -58,7 +59,8 @@ def test_cook_torrance_tree(empty_scene):
     links = {(l.from_node.name, l.to_node.name) for l in mat.node_tree.links}
     assert links == {(materials.NODE_FRESNEL, materials.NODE_TINT), (materials.NODE_TINT, materials.NODE_SPECULAR),
                      (materials.NODE_DIFFUSE, materials.NODE_ADD), (materials.NODE_SPECULAR, materials.NODE_ADD),
-                     (materials.NODE_ADD, materials.NODE_OUTPUT)}
+                     (materials.NODE_ADD, materials.NODE_OUTPUT),
+                     (materials.NODE_TWIN, materials.NODE_TWIN_OUTPUT)}   # the export twin (test_export.py)
 
 
 def test_principled_tree(empty_scene):
@@ -94,6 +96,18 @@ def test_provenance_and_no_silent_overwrite(empty_scene):
     prov = materials.material_provenance(rebuilt)
     assert prov["builder"] == "principled" and prov["R"] == pytest.approx(0.256)  # kept on rebuild
     assert prov["source_files"] == ["a.exr", "b.csv"]
+
+
+def test_input_warnings_are_stored_and_survive_a_rebuild(empty_scene):
+    inputs = materials.resolve_inputs(R=0.01)   # the paper's eq. 13 gives m < 0: clamped to 1e-5
+    assert any("clamped" in w for w in inputs.warnings)
+    mat = materials.build_material(inputs.name, inputs.m, provenance=inputs.provenance())
+    prov = materials.material_provenance(mat)
+    assert prov["input_warnings"] == list(inputs.warnings)
+    assert prov["warnings"][:len(inputs.warnings)] == list(inputs.warnings)
+    assert any("float32" in w for w in prov["warnings"])     # α = 1e-5 is below Cycles' float32 limit
+    materials.rebuild(mat, builder="principled")
+    assert materials.material_provenance(mat)["input_warnings"] == list(inputs.warnings)
 
 
 @pytest.mark.parametrize("m", [0.0, -1e-3, 2.0, float("nan")])
@@ -187,15 +201,14 @@ def test_mirror_cutoff_warning_matches_the_render(empty_scene):
 
 
 def test_fit_flat_recovers_m_from_the_cook_torrance_render(empty_scene):
-    fit = pytest.importorskip("urushi.core.fit", reason="core.fit (fit_flat, another issue) is not in the tree yet")
-    if not hasattr(fit, "fit_flat"):
-        pytest.skip("core.fit.fit_flat (another issue) is not written yet: cannot check m recovery")
     mat = materials.build_material("CT", M, ior=IOR, base_color=(0, 0, 0))
     img = _render(mat)
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)
     result = fit.fit_flat(rgba, DPP, distance_m=D)
     print(f"fit_flat on the Cook–Torrance render: m = {result.m:.6g} (truth {M})")
-    assert result.m == pytest.approx(M, rel=0.02)
+    # measured +0.034 % (5.2.3) and +0.037 % (4.2.23); Cycles is seeded, so 0.2 % leaves room for
+    # other Cycles builds while a 1 % error of the fit or the material would fail
+    assert result.m == pytest.approx(M, rel=2e-3)
 
 
 def test_eevee_renders_the_principled_builder(empty_scene):

@@ -269,8 +269,8 @@ ERRORS: tuple[Row, ...] = (
     Row("roughness:k-too-small", lambda d, k: hm(k.grid(d), "--k", "2"), r"argument --k: 2 is out of range; give a neighbour count in \[3, 64\]"),
     Row("roughness:crop-outside", lambda d, k: hm(k.grid(d), "--crop", "40", "40", "20", "20"),
         r"crop 40 40 20 20 does not fit the 48 x 48 map"),
-    Row("roughness:unknown-format", lambda d, k: hm(text(d / "scan.dat", "1 2 3\n")),
-        r"unknown height-map format '\.dat'; use \.csv"),
+    Row("roughness:unknown-format", lambda d, k: hm(text(d / "scan.hgt", "1 2 3\n")),
+        r"unknown height-map format '\.hgt'; use \.csv"),
     Row("roughness:missing-file", lambda d, k: hm(d / "gone.csv"), r"gone\.csv: no such file; check the path"),
     Row("roughness:x3p-empty", lambda d, k: ["roughness", str(text(d / "scan.x3p", ""))],
         r"scan\.x3p: not a ZIP archive, so not an x3p file"),
@@ -404,6 +404,10 @@ ERRORS: tuple[Row, ...] = (
     # ---- demo
     Row("demo:out-is-a-file", lambda d, k: ["demo", "--quick", "--no-blender", "--out", str(text(d / "out", "x"))],
         r"--out .*out: is a file, but an output folder goes there; give --out a folder"),
+    Row("library:nothing-to-publish", lambda d, k: ["library", "publish", "-o", str(d / "lib.blend")],
+        r"nothing to publish: give LIB\.json, --presets or both"),
+    Row("library:output-is-input", lambda d, k: ["library", "publish", str(text(d / "l.json", "{}")), "-o",
+                                                 str(d / "l.json")], r"-o names an input file"),
     # ---- Blender commands (rows run in tests/bpy/test_operator_errors.py)
     Row("material:m-above-range", lambda d, k: ["material", "--m", "5", "-o", str(d / "m.blend")],
         r"Beckmann m = 5 is outside 1e-05…1"),

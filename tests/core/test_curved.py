@@ -95,7 +95,15 @@ def test_result_dataclass_plot_and_calibration(tmp_path) -> None:
     assert withcal.R_interval[0] < withcal.R < withcal.R_interval[1]
     out = tmp_path / "profile.png"
     curved.plot_profiles(res, out)
-    assert out.stat().st_size > 5000
+    import matplotlib.image
+
+    png = matplotlib.image.imread(out)[..., :3]
+    assert png.shape == (572, 704, 3)  # 6.4 × 5.2 in at 110 dpi
+    r, g, b = png[..., 0], png[..., 1], png[..., 2]
+    # each series is drawn: the red fit line, the black photo points, the blue residuals
+    assert np.count_nonzero((r > 0.8) & (g < 0.2) & (b < 0.2)) > 200
+    assert np.count_nonzero(png.max(axis=-1) < 0.1) > 200
+    assert np.count_nonzero((b > 0.8) & (r < 0.2) & (g < 0.2)) > 50
 
 
 def test_geometry_from_passes_recovers_visibility() -> None:
@@ -195,3 +203,46 @@ def test_supersample_from_the_highlight_width_meets_its_bias() -> None:
         errors[bias] = abs(fit.m / m_true - 1)
         assert errors[bias] < bias, (s, errors[bias])
     assert errors[1e-3] < errors[1e-2]
+
+
+def test_interreflection_pieces() -> None:
+    """issue 21: auto's choice, the fixed correction and the secant step of the render updates."""
+    assert curved.choose_method("auto", 2, "x: glossy")[0] == "interreflection"
+    assert curved.choose_method("auto", 0, "convex")[0] == "analytic"
+    assert curved.choose_method("render", 2, "x") == ("render", "--method render given")
+    g = shapes.exact_geometry(CAP, "sphere", 0.02, 2, (50, 50, 70, 70))
+    spec = g.specular_model()
+    extra = 0.1 * spec(0.02)
+    model = curved.WithIndirect(spec, curved.FixedCorrection(extra))
+    keep = np.zeros(spec.shape_px, bool)
+    keep[5:10, 5:10] = True
+    assert np.allclose(model(0.021), spec(0.021) + extra)
+    assert np.allclose(model.restrict(keep)(0.021)[keep], model(0.021)[keep])
+    assert curved.indirect_share(extra, spec(0.02)) == pytest.approx(0.1 / 1.1)
+    # A linear fixed-point map fit(m) = m* + 0.7 (m − m*) in ln m: one secant step lands on m*.
+    star = 0.02
+    fmap = lambda m: np.exp(np.log(star) + 0.7 * (np.log(m) - np.log(star)))  # noqa: E731
+    m0 = 0.021
+    m1 = float(fmap(m0))
+    assert curved.next_render_m([(m0, m1)]) == m1
+    assert curved.next_render_m([(m0, m1), (m1, float(fmap(m1)))]) == pytest.approx(star, rel=1e-9)
+    # σ(m) grows with the rendered correction's noise, not at all without it.
+    assert curved.stderr_with_render_noise(1e-4, 0.01, 0.0) == 1e-4
+    assert curved.stderr_with_render_noise(1e-4, 0.01, 0.02) == pytest.approx(1e-4 * 5 ** 0.5)
+
+
+def test_bracket_from_a_close_start_takes_four_evaluations_else_falls_back() -> None:
+    """issue 17: the render method's search from the analytic m."""
+    import math
+
+    calls = []
+
+    def objective(m):
+        calls.append(m)
+        return (math.log(m / 0.0203)) ** 2 + 0.3 * (math.log(m / 0.0203)) ** 3
+
+    m, why = curved.bracket_log_m(objective, 0.02, curved.M_BOUNDS)
+    assert why is None and len(calls) == 4 and m == pytest.approx(0.0203, rel=2e-3)
+    calls.clear()
+    m, why = curved.bracket_log_m(objective, 0.01, curved.M_BOUNDS)   # 70 % off: the bracket cannot hold
+    assert "steps of 4 %" in why and len(calls) > 4 and m == pytest.approx(0.0203, rel=5e-3)
