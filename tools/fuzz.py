@@ -97,6 +97,19 @@ def _height_image(suffix: str) -> Callable[[Path], Path]:
     return make
 
 
+#: Real instrument files of the repository (tests/data/realdata/SOURCES.md), the vendor readers' seeds.
+REAL_HEIGHTMAPS = Path(__file__).resolve().parents[1] / "tests" / "data" / "realdata" / "heightmaps"
+VENDOR_SEEDS = {"sdf": "surfalize_test_ascii.sdf", "tmd": "surfalize_test_1.tmd", "nms": "surfalize_test_1.nms",
+                "opd": "surfalize_test_1.opd", "sur": "surfalize_test_uncompressed.sur", "plu": "surfalize_test_1.plu",
+                "dat": "surfalize_test_1.dat"}
+
+
+def _real(name: str) -> Callable[[Path], Path]:
+    def make(d: Path) -> Path:
+        return Path(shutil.copy(REAL_HEIGHTMAPS / name, d / name))
+    return make
+
+
 def _hdr(d: Path) -> Path:
     from urushi.core.synthetic.highlight import flat_highlight
 
@@ -163,6 +176,12 @@ def _hm(p: Path, d: Path) -> list[str]:
     return ["roughness", str(p), "--pitch-um", "2", "--height-unit", "um"]
 
 
+def _vendor(p: Path, d: Path) -> list[str]:
+    """roughness of an instrument file, on a small corner (the reader is what is fuzzed; sdf is 7 x 4)."""
+    small = p.suffix == ".sdf"
+    return ["roughness", str(p), "--crop", "0", "0", "4" if small else "24", "3" if small else "24"]
+
+
 def _scene(p: Path, d: Path) -> list[str]:
     return ["scene", "--preset", "sake-cup", "--mesh", str(p), "-o", str(d / "s.blend")]
 
@@ -174,6 +193,7 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("x3p", _x3p, lambda p, d: ["roughness", str(p)]),
     Format("tiff-height", _height_image(".tif"), _hm),
     Format("exr-height", _height_image(".exr"), _hm),
+    *(Format(f"vendor-{ext}", _real(name), _vendor) for ext, name in VENDOR_SEEDS.items()),
     Format("hdr-exr", _hdr, lambda p, d: ["fit-flat", str(p), "--deg-per-px", "0.0246", "--no-compare"]),
     Format("raw-dng", _raw, lambda p, d: ["merge", *sorted(map(str, d.glob("*.dng"))), "-o", str(d / "out.exr")],
            ("out.exr", "out.variance.exr")),
