@@ -70,3 +70,25 @@ def test_log_cos_is_minus_infinity_from_90_degrees_on():
     assert got[[0, 2, 3]] == pytest.approx(np.log(np.cos(theta[[0, 2, 3]])), rel=1e-12, abs=1e-30)
     assert got[1] == pytest.approx(-0.5e-16, rel=1e-9)  # −θ²/2: where cos θ rounds to 1
     assert np.all(got[4:] == -np.inf)
+
+
+@pytest.mark.parametrize("eta", [1.1, 1.5, 0.8])
+def test_fresnel_for_any_relative_index_and_total_internal_reflection(eta):
+    from urushi.core.optics.microfacet import fresnel_dielectric
+
+    c = np.linspace(0.02, 1.0, 25)
+    g2 = eta * eta - 1.0 + c * c
+    inside = g2 > 0
+    assert fresnel_dielectric(c[inside], eta) == pytest.approx(truth.fresnel_unpolarized(c[inside], eta), rel=1e-12)
+    assert np.all(fresnel_dielectric(c[~inside], eta) == 1.0)  # total internal reflection (η < 1, grazing)
+
+
+def test_smith_g1_and_the_lobe_derivative_in_the_far_tail():
+    from urushi.core.optics.microfacet import get_lobe, smith_g1_beckmann
+
+    t2 = np.array([1e-4, 0.01, 0.3, 2.0])
+    want = 1.0 / (1.0 + truth.smith_lambda_beckmann(t2, 0.2))
+    assert smith_g1_beckmann(t2, 0.2) == pytest.approx(want, rel=1e-12)
+    # where the lobe is 0 (far tail, φ = 90° with tan² = ∞) its derivative is 0, not 0·∞ = NaN
+    d = get_lobe("beckmann").d_paper_dp(np.array([0.0, 1.0, np.inf]), 0.001)
+    assert np.all(np.isfinite(d)) and d[1] == 0.0 and d[2] == 0.0
