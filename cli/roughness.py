@@ -3,21 +3,28 @@
 from __future__ import annotations
 
 import argparse
+from pathlib import Path
 from typing import Any
 
+from ..core.heightmap import formats
+from ..core.util.numbers import integer, number
+
 NAME = "roughness"
-HELP = "roughness R (std-dev of surface normals) of a height map (.csv/.txt/.asc/.xyz/.npy/.tif/.exr/.x3p)"
+HELP = f"roughness R (std-dev of surface normals) of a height map ({formats.extension_list()})"
+_GIVEN = ", ".join(f.name for f in formats.FORMATS.values() if f.units != formats.UNITS_FROM_FILE)
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help="height map; x3p carries its units, other formats need "
-                                                     "--height-unit and --pitch-um (XYZ lists: --xy-unit)")
-    parser.add_argument("--pitch-um", nargs="+", type=float, metavar=("DX", "DY"),
+    parser.add_argument("file", metavar="FILE", help=f"height map; instrument files and x3p carry their units, "
+                                                     f"{_GIVEN} need --height-unit and --pitch-um (XYZ lists: "
+                                                     "--xy-unit instead of --pitch-um)")
+    parser.add_argument("--pitch-um", nargs="+", type=number(0.0, 1e6, lo_open=True, what="a pitch in um"),
+                        metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
     parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
-    parser.add_argument("--format", choices=("grid", "xyz", "npy", "image", "x3p"),
-                        help="file format, instead of the one the extension implies")
+    parser.add_argument("--format", choices=formats.names(),
+                        help="file format, instead of the one the extension implies (docs/roughness.md lists them)")
     parser.add_argument("--detrend",
                         help="none | plane | poly:N | moving-average:W (W points, odd) | gaussian:LC_UM "
                              "(ISO 16610-61 cutoff in um); default plane")
@@ -30,20 +37,60 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "(or --region); docs/roughness.md")
     parser.add_argument("--normals", choices=("pca", "gradient", "plane3x3"), default="pca",
                         help="normal estimator (default pca, as MATLAB pcnormals)")
-    parser.add_argument("--k", type=int, default=6, help="neighbours of the pca estimator, query point included (default 6)")
-    parser.add_argument("--crop", nargs=4, type=int, metavar=("X0", "Y0", "W", "H"),
+    parser.add_argument("--k", type=integer(3, 64, what="a neighbour count"), default=6, help="neighbours of the pca estimator, query point included (default 6)")
+    parser.add_argument("--crop", nargs=4, type=integer(0, 1 << 31, what="grid points"), metavar=("X0", "Y0", "W", "H"),
                         help="region of interest in grid points (column, row, width, height), applied first "
                              "(before detrending)")
-    parser.add_argument("--region", nargs=4, type=int, metavar=("X0", "Y0", "W", "H"),
+    parser.add_argument("--region", nargs=4, type=integer(0, 1 << 31, what="grid points"), metavar=("X0", "Y0", "W", "H"),
                         help="analysis region in grid points of the (cropped) map, applied after detrending: "
                              "R, Sdq, Sq count only its points")
     parser.add_argument("--sdq-differences", metavar="central|forward", default="central",
                         help="Sdq from central differences (default) or forward differences (as surfalize)")
-    parser.add_argument("--noise-nm", type=float, metavar="SIGMA",
+    parser.add_argument("--noise-nm", type=number(0.0, 1e9, what="a height noise in nm"), metavar="SIGMA",
                         help="known height noise in nm (default: estimated from local quadratic fits)")
     parser.add_argument("--noise-reference", metavar="FILE",
-                        help="scan of a flat reference (same units and pitch): its R is the noise floor")
+                        help="scan of a flat reference (same units and pitch; a file with its own units uses "
+                             "them): its R is the noise floor")
     parser.add_argument("--plot", metavar="DIR", help="write deviation.png, normals.png, shaded.png into DIR")
+
+
+def files(args: argparse.Namespace):
+    """Inputs (the height map, the noise reference) and outputs (the plot folder) of the command."""
+    from ..core.util.paths import folder_outputs
+
+    return ([("FILE", args.file), ("--noise-reference", args.noise_reference)],
+            folder_outputs("--plot", args.plot, PLOT_NAMES))
+
+
+#: What ``--plot DIR`` writes (core.heightmap.plots.plot_all).
+PLOT_NAMES = ("deviation.png", "normals.png", "shaded.png")
+
+
+#: Largest ratio of the two pitches: the pca stencil's search grows with it (a 1e9 ratio needed 15 GiB).
+MAX_PITCH_RATIO = 1e3
+
+
+def check_work(args: argparse.Namespace, hm: Any) -> None:
+    """Bound the work that the options size, from the map's shape and pitch, before any of it.
+
+    Raises UrushiInputError for a detrend window reaching past the map (``gaussian:1e9``
+    would build a kernel of 10⁹ points) and for pitches more than :data:`MAX_PITCH_RATIO` apart.
+    """
+    from ..core.heightmap import detrend
+    from ..core.util.errors import UrushiInputError
+    from ..core.util.limits import check_window
+
+    pitch = min(hm.pitch)
+    # No --detrend: the default (plane) or the recipe's fixed window, which no option sizes.
+    kind, param = detrend.parse(args.detrend) if args.detrend is not None else ("plane", None)
+    if kind == "gaussian":
+        check_window(4.0 * detrend.GAUSS_SIGMA_PER_CUTOFF * param / pitch, hm.shape, f"--detrend {args.detrend}")
+    elif kind == "moving-average":
+        width = param[1] if param[0] == "points" else param[1] / pitch
+        check_window(width / 2.0, hm.shape, f"--detrend {args.detrend}")
+    if max(hm.pitch) > MAX_PITCH_RATIO * pitch:
+        raise UrushiInputError(f"--pitch-um: the pitches {hm.pitch[0] * 1e6:g} and {hm.pitch[1] * 1e6:g} um differ by "
+                               f"more than {MAX_PITCH_RATIO:g} times; check the units of DX and DY")
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
@@ -57,7 +104,12 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
                 format=args.format)
     ctx.progress(0.0, f"reading {args.file}")
     hm = heightmap.load(args.file, **opts)
-    reference = heightmap.load(args.noise_reference, **opts) if args.noise_reference else None
+    reference = None
+    if args.noise_reference:  # a reference file with its own units takes none of the unit options
+        own = formats.for_path(Path(args.noise_reference), args.format).units == formats.UNITS_FROM_FILE
+        reference = heightmap.load(args.noise_reference, **(dict(format=args.format) if own else opts))
+    for grid in (hm, reference) if reference is not None else (hm,):
+        check_work(args, grid)
     res = heightmap.roughness(hm, crop=args.crop, region=args.region, recipe=args.recipe, detrend=args.detrend,
                               border=args.border, normals=args.normals, k=args.k,
                               sdq_differences=args.sdq_differences,
@@ -69,5 +121,6 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if args.plot:
         from ..core.heightmap import plots
 
-        out["plots"] = {k: str(v) for k, v in plots.plot_all(res, args.plot).items()}
+        written = plots.plot_all(res, ctx.output_folder(args.plot))  # staged: moved in on success
+        out["plots"] = {k: str(Path(args.plot) / v.name) for k, v in written.items()}
     return out

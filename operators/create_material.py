@@ -31,8 +31,7 @@ class URUSHI_OT_create_material(UrushiOperator, bpy.types.Operator):
         mat = materials.build_material(inputs.name, inputs.m, builder=props.builder, ior=inputs.ior,
                                        base_color=inputs.base_color, provenance=inputs.provenance())
         assigned = materials.assign(mat, context.selected_objects)
-        self.warn(inputs.warnings)
-        self.warn(materials.material_provenance(mat)["warnings"])
+        self.warn(materials.material_provenance(mat)["warnings"])   # the input warnings included
         where = f" on {', '.join(assigned)}" if assigned else " (no mesh selected: kept with a fake user)"
         if not assigned:
             mat.use_fake_user = True

@@ -20,8 +20,10 @@ WORKFLOW: tuple[str | None, ...] = (
     "urushi.fit_flat", None,
     "urushi.library_add", "urushi.library_remove", "urushi.library_duplicate", "urushi.library_import",
     "urushi.library_export", "urushi.library_load_presets", "urushi.calibrate", None,
+    "urushi.library_publish", "urushi.register_asset_library", None,
     "urushi.create_material", "urushi.library_apply", "urushi.material_preview", "urushi.rebuild_material", None,
     "urushi.build_capture_scene", "urushi.fit_curved", None,
+    "urushi.campaign_open", "urushi.campaign_run", None,
     "urushi.doctor",
 )
 #: Operators of the Material specials menu ▸ Urushi.

@@ -181,6 +181,28 @@ def material() -> bool:
     return True
 
 
+def material_warnings():
+    """A material from R = 0.01: eq. 13 clamps m; the Material tab shows the warning it keeps."""
+    if not has_op("create_material"):
+        return False
+    props = bpy.context.scene.urushi.material
+    props.source, props.R, props.builder = "R", 0.01, "cook-torrance"
+    call("create_material")
+    redraw()   # the provenance panel grows by several lines: let the panel layout settle twice
+    yield SETTLE_S
+    redraw()
+    return True
+
+
+def open_plot():
+    """The calibration plot at full size: no Image Editor is open, so a new window shows it."""
+    if not has_op("open_image"):
+        return False
+    call("open_image", image_name=user_scene().urushi.calibration.plot.name)
+    yield SETTLE_S
+    return True
+
+
 def library_material() -> bool:
     if not has_op("library_apply"):
         return False
@@ -248,9 +270,11 @@ WORKFLOW = (
     ("flat_fit", fit_flat),
     ("calibration", calibrate),
     ("material", material),
+    ("material_warnings", material_warnings),
     ("library_material", library_material),
     ("capture_scene", capture_scene),
     ("fit_curved", fit_curved),
+    ("open_plot", open_plot),
 )
 
 
@@ -495,6 +519,7 @@ def esc_cancels():
         yield 0.2
     esc["ended_after_s"] = round(time.monotonic() - t0, 1)
     esc["R_after"], esc["library_after"] = user_scene().urushi.roughness.R, library_state()
+    esc["end"] = bpy.types.URUSHI_OT_measure_roughness.last_end  # operators/_job.JobOperator.last_end
     LOG["esc"] = esc
     say(f"Esc check: {esc}")
 
