@@ -10,7 +10,7 @@ import sys
 import numpy as np
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 from urushi.addon import assets, library, materials  # noqa: E402
 from urushi.core.calibration import library as core_library  # noqa: E402

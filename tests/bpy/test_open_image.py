@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-bpy = pytest.importorskip("bpy")
+import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 
 def test_open_image_shows_the_plot_in_an_open_image_editor(registered):
