@@ -92,8 +92,8 @@ own `python -m urushi` process:
 |---|---|---|
 {table}
 
-100 samples of one 32² scan each (`--jobs 2`): {t100:.1f} s for {res['n_steps']} steps, {per_step:.2f} s per
-step of wall time with two at a time, against {start:.2f} s for a bare `python -c "import numpy, scipy.ndimage"`
-start (the floor of a step that is a new process): the scheduling itself adds
-{max(per_step * 2 - start, 0.0):.2f} s per step and process beyond that start.
+100 samples of one 32² scan each (`--jobs 2`): {t100:.1f} s for {res['n_steps']} steps, {per_step:.2f} s of wall time per
+step with two at a time, so {per_step * 2:.2f} s per step process, against {start:.2f} s for a bare
+`python -c "import numpy, scipy.ndimage"` (the floor of any step that is a new process); the other
+{max(per_step * 2 - start, 0.0):.2f} s are Urushi's import and CLI, the 32² roughness itself and the campaign's bookkeeping.
 """
