@@ -46,6 +46,7 @@ def unregister() -> None:
         bpy.utils.unregister_cli_command(_cli_handle)
         _cli_handle = None
     menus.unregister_menus()
+    limits.set_session_source(None)
     limits.set_session_limit(None)
     properties.unregister_pointers()
     for cls in reversed(_classes()):

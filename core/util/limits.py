@@ -14,6 +14,7 @@ a message that names the estimate and the remedy, instead of swapping or being k
 from __future__ import annotations
 
 import math
+from typing import Callable
 import os
 
 from .errors import UrushiInputError
@@ -27,6 +28,15 @@ MAX_SETTING_GIB = float(1 << 20)
 _GIB = float(1 << 30)
 #: Blender's preference "Memory limit" sets this (GiB) inside Blender; the variable still wins.
 _session_gib: float | None = None
+#: Or a function that reads the limit (GiB or None) when it is needed: Blender's preference, read
+#: where it is stored (a property update callback would do, but bpy 4.2 crashes at exit with one).
+_session_source: Callable[[], float | None] | None = None
+
+
+def set_session_source(source: Callable[[], float | None] | None) -> None:
+    """Read the process's limit from ``source()`` (GiB, or None for the default) each time."""
+    global _session_source
+    _session_source = source
 
 
 def set_session_limit(gib: float | None) -> None:
@@ -50,7 +60,8 @@ def max_memory_bytes() -> int:
     """
     raw = os.environ.get(ENV_VAR, "").strip()
     if not raw:
-        return int((_session_gib or DEFAULT_MAX_MEMORY_GIB) * _GIB)
+        session = _session_source() if _session_source is not None else _session_gib
+        return int((session or DEFAULT_MAX_MEMORY_GIB) * _GIB)
     try:
         gib = float(raw)
     except ValueError:

@@ -27,3 +27,25 @@ def registered(empty_scene):
         yield urushi
     finally:
         urushi.unregister()
+
+
+# bpy 4.2 as a Python module segfaults while Python finalizes when a bpy class with methods was
+# registered in the process (reproduced with a bare PropertyGroup that has one method, nothing of
+# Urushi's: `register_class(A); unregister_class(A)`, then exit). pytest has reported everything by
+# pytest_unconfigure, so the process ends there with pytest's own exit status instead of the crash.
+_EXIT: dict[str, int] = {}
+
+
+def pytest_sessionfinish(session, exitstatus) -> None:
+    _EXIT["status"] = int(exitstatus)
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config) -> None:
+    import os
+    import sys
+
+    if "status" in _EXIT and bpy.app.version < (4, 3, 0):
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT["status"])
