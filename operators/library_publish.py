@@ -36,9 +36,11 @@ class URUSHI_OT_library_publish(UrushiOperator, bpy.types.Operator, ExportHelper
 
     @classmethod
     def unavailable(cls, context: bpy.types.Context) -> str | None:
+        from ..addon import scenes
+
         if len(context.scene.urushi.library) == 0:
             return "The library is empty: add samples or Load Paper Presets"
-        return None
+        return scenes.preview_rendering()   # the previews render in a new Cycles scene
 
     def invoke(self, context: bpy.types.Context, event) -> set[str]:
         folder = _asset_folder(context)
