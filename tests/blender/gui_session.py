@@ -486,7 +486,7 @@ def open_urushi_tab():
 
 # ----------------------------------------------------------------------------------------- Esc check
 #: Height map big enough that Measure Roughness runs for seconds, so that Esc comes while it runs.
-ESC_SHAPE = (1601, 1601)
+ESC_SHAPE = (2801, 2801)  # long enough on an idle machine (1601² ended before the Esc arrived)
 ESC_TIMEOUT_S = 120.0
 
 
@@ -503,7 +503,7 @@ def esc_cancels():
     props = user_scene().urushi.roughness
     esc = {"R_before": props.R, "library_before": library_state()}
     esc["started"] = sorted(call("measure_roughness", "INVOKE_DEFAULT", expect="RUNNING_MODAL", filepath=str(path)))
-    yield 0.5
+    yield 0.2
     with bpy.context.temp_override(**context_for()):
         esc["running"] = not bpy.ops.urushi.measure_roughness.poll()  # greyed while its job runs
     area = context_for()["area"]
@@ -545,6 +545,9 @@ def session():
     redraw()
     yield SETTLE_S
     screenshot("urushi_tab")
+    # Esc first, while the main window is the only one: a later step opens an Image Editor window,
+    # which can lie over the viewport and take the key press.
+    yield from esc_cancels()
     for name, step in WORKFLOW:
         try:
             ran = step()
@@ -563,7 +566,6 @@ def session():
     t0 = time.monotonic()
     yield from undo_checks()
     say(f"undo checks done in {time.monotonic() - t0:.1f} s")
-    yield from esc_cancels()
 
 
 def finish(ok: bool) -> None:
