@@ -21,14 +21,19 @@ STENCIL = ((1, 0), (0, 1), (-1, 0), (0, -1), (1, 1))  # besides the query point 
 BAND_ROWS = 64
 
 
-def pca_floor(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
-    """Normals ``(ny − 2, nx − 2, 3)`` of the interior points (k = 6 PCA, closed form)."""
+def _banded(band, z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
+    """Interior normals ``(ny − 2, nx − 2, 3)`` computed ``BAND_ROWS`` rows at a time by ``band``."""
     ny, nx = z.shape
     out = np.empty((ny - 2, nx - 2, 3))
     for r0 in range(1, ny - 1, BAND_ROWS):
         r1 = min(ny - 1, r0 + BAND_ROWS)
-        out[r0 - 1:r1 - 1] = _pca_band(z[r0 - 1:r1 + 1], pitch)
+        out[r0 - 1:r1 - 1] = band(z[r0 - 1:r1 + 1], pitch)
     return out
+
+
+def pca_floor(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
+    """Normals ``(ny − 2, nx − 2, 3)`` of the interior points (k = 6 PCA, closed form)."""
+    return _banded(_pca_band, z, pitch)
 
 
 def _pca_band(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
@@ -57,12 +62,7 @@ def _pca_band(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
 
 def gradient_floor(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:
     """Normals ``(ny − 2, nx − 2, 3)`` of the interior points from central differences."""
-    ny, nx = z.shape
-    out = np.empty((ny - 2, nx - 2, 3))
-    for r0 in range(1, ny - 1, BAND_ROWS):
-        r1 = min(ny - 1, r0 + BAND_ROWS)
-        out[r0 - 1:r1 - 1] = _gradient_band(z[r0 - 1:r1 + 1], pitch)
-    return out
+    return _banded(_gradient_band, z, pitch)
 
 
 def _gradient_band(z: np.ndarray, pitch: tuple[float, float]) -> np.ndarray:

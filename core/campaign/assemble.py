@@ -23,12 +23,12 @@ from ..util.report import Section, write_html
 from ..version import __version__
 from .run import STATE_FORMAT, StepState
 from .spec import CampaignSpec, SampleSpec
-from .steps import Step, file_sha256
+from .steps import Step
 
 
 def save_state(path: Path, spec: CampaignSpec, states: dict[str, StepState]) -> None:
     """batch.json, written atomically (the only file a run rewrites while it goes)."""
-    rows = [{k: v for k, v in asdict(st).items()} for st in states.values()]
+    rows = [asdict(st) for st in states.values()]
     summary = {k: sum(r["status"] == k for r in rows) for k in ("done", "failed", "blocked", "pending")}
     write_text_atomic(path, json.dumps({"format": STATE_FORMAT, "urushi_version": __version__,
                                         "campaign": str(spec.path), "summary": summary, "steps": rows},
@@ -52,14 +52,14 @@ def sample_values(s: SampleSpec, steps: list[Step], states: dict[str, StepState]
         if len(Rs) > 1:  # spread of repeated scans, not the scan's own noise model
             mean = out["R"]
             out["R_stderr"] = math.sqrt(math.fsum((x - mean) ** 2 for x in Rs) / (len(Rs) - 1) / len(Rs))
-        out["R_input_sha256"] = file_sha256(Path(scans[0][0].argv[0]))
+        out["R_input_sha256"] = library.sha256_file(Path(scans[0][0].argv[0]))
     for kind in ("fit_flat", "fit_curved"):
         for st in mine:
             if st.kind == kind and (r := _result(st, states)) is not None:
                 out["m"], out["m_stderr"] = float(r["m"]), r.get("m_stderr")
                 out["m_kind"] = kind
                 image = Path(st.argv[0]) if kind == "fit_flat" else Path(st.argv[st.argv.index("--hdr") + 1])
-                out["m_input_sha256"] = file_sha256(image)
+                out["m_input_sha256"] = library.sha256_file(image)
     if isinstance(out["m_stderr"], float) and not math.isfinite(out["m_stderr"]):
         out["m_stderr"] = None
     return out

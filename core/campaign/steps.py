@@ -16,6 +16,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..calibration.library import sha256_file
 from ..version import __version__
 from .spec import CURVED_FILES, STEP_COMMANDS, CampaignSpec, SampleSpec
 
@@ -116,14 +117,6 @@ def campaign_steps(spec: CampaignSpec, out: Path) -> list[Step]:
     return steps
 
 
-def file_sha256(path: Path) -> str:
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        for block in iter(lambda: fh.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
-
-
 def step_key(step: Step, upstream: dict[str, list[Path]]) -> str:
     """The SHA-256 that decides whether ``step`` must run again.
 
@@ -131,5 +124,5 @@ def step_key(step: Step, upstream: dict[str, list[Path]]) -> str:
     """
     files = [*step.reads, *(p for dep in step.after for p in upstream[dep])]
     payload = {"urushi": __version__, "command": step.command, "argv": list(step.argv),
-               "files": [[str(p), file_sha256(p)] for p in files]}
+               "files": [[str(p), sha256_file(p)] for p in files]}
     return hashlib.sha256(json.dumps(payload, sort_keys=True).encode()).hexdigest()
