@@ -80,7 +80,8 @@ def _mark(material: bpy.types.Material, sample: Sample, catalog_id: str) -> None
     data.description = "\n".join(filter(None, [provenance.summary(prov, "\n"), sample.notes]))
     for tag in asset_catalog.tags_for(kind=sample.kind, source=sample.source, m=prov["m"]):
         data.tags.new(tag, skip_if_exists=True)
-    data["urushi"] = {k: v for k, v in material[materials.PROVENANCE_KEY].items()}
+    # Not the material's own group: it stores unknown numbers as NaN, which crash the indexer.
+    data["urushi"] = provenance.asset_metadata(prov)
 
 
 def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance",

@@ -67,6 +67,12 @@ def test_published_blend_has_assets_with_catalog_tags_description_preview(empty_
     # The warning travels: in the provenance, the asset metadata and the description.
     assert "clamped" in materials.material_provenance(tray)["input_warnings"][0]
     assert "WARNING:" in tray.asset_data.description and "clamped" in tray.asset_data["urushi"]["warnings"]
+    # Nothing Blender 5.2.2's asset indexer segfaults on (NaN, lists of strings: provenance.asset_metadata).
+    for mat in mats.values():
+        for key, value in mat.asset_data["urushi"].to_dict().items():
+            values = value if isinstance(value, list) else [value]
+            assert all(isinstance(v, str) or np.isfinite(v) for v in values), (mat.name, key, value)
+    assert "R" not in pvc.asset_data["urushi"] and tray.asset_data["urushi"]["R"] == pytest.approx(0.01)
     # Previews: rendered swatches, the red cup is red, the black PVC dark.
     assert tuple(cup.preview.icon_size) == (assets.ICON_SIZE, assets.ICON_SIZE)
     red, black = _preview(cup), _preview(pvc)

@@ -42,3 +42,14 @@ def test_provenance_summary_has_the_numbers_and_the_warnings_last() -> None:
     assert lines[0] == "Beckmann m = 1e-05" and "R = 0.01" in lines and "source: a.x3p" in lines
     assert lines[-2:] == ["WARNING: eq. 13 clamped", "WARNING: float32"]
     assert not any(line.startswith("builder") for line in lines)   # absent values are left out
+
+
+def test_asset_metadata_leaves_out_what_blenders_asset_indexer_crashes_on() -> None:
+    """NaN/inf floats and lists of strings in asset metadata segfault Blender 5.2.2's Asset Browser
+    (core.export.provenance.asset_metadata); finite numbers, number lists and texts stay as they are."""
+    meta = provenance.asset_metadata({
+        "m": 0.01, "R": None, "ggx_k": float("nan"), "alpha": float("inf"), "n": 3, "sample": "cup",
+        "warnings": ["eq. 13 clamped", "float32"], "source_files": [], "base_color": [0.1, 0.2, 0.3],
+        "bad_color": [0.1, float("nan"), 0.3]})
+    assert meta == {"m": 0.01, "n": 3, "sample": "cup", "warnings": "eq. 13 clamped\nfloat32", "source_files": "",
+                    "base_color": [0.1, 0.2, 0.3]}
