@@ -36,14 +36,14 @@ class UrushiHDRProperties(bpy.types.PropertyGroup):
         name="Output", subtype='FILE_PATH', default="",
         description="EXR to write (empty: <first frame>_hdr.exr beside the RAW files)")
     clip_fraction: bpy.props.FloatProperty(
-        name="Clip Point", default=0.98, min=0.5, max=1.0, precision=3,
+        name="Clip Fraction", default=0.98, min=0.5, max=1.0, precision=3,
         description="A photosite counts while below this fraction of (white − black), dimensionless")
     estimator: bpy.props.EnumProperty(name="Estimator", items=_ESTIMATOR_ITEMS, default="sum")
     white_region: bpy.props.FloatProperty(
         name="White Region", default=0.5, min=0.01, max=1.0, subtype='FACTOR',
         description="Central fraction of the white image's width and height averaged for the white factor")
     use_estimated_ratios: bpy.props.BoolProperty(
-        name="Use Measured Ratios", default=False,
+        name="Use Estimated Ratios", default=False,
         description="Use the exposure ratios measured between frames instead of the EXIF times")
     # Result of the last merge (written by the operator only).
     has_result: bpy.props.BoolProperty(name="Has Result")

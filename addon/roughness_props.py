@@ -1,4 +1,12 @@
-"""Settings and last result of "Measure Roughness" (``scene.urushi.roughness``)."""
+"""Settings and last result of "Measure Roughness" (``scene.urushi.roughness``).
+
+Pitches and the Gaussian cutoff are plain floats in µm, not ``subtype='DISTANCE'`` lengths:
+Blender shows a length in the scene's length unit, and a new scene's is metres, so a 2 µm
+pitch would read "0.000002 m" (or "0 m" at the default precision) until the user changes the
+scene's units. The unit is in the label instead, as in the CLI flag (``--pitch-um``).
+"""
+
+from pathlib import Path
 
 import bpy
 
@@ -14,10 +22,10 @@ class UrushiRoughnessProperties(bpy.types.PropertyGroup):
                                         description="Unit of the heights in the file (x3p: ignored, metres)")
     xy_unit: bpy.props.EnumProperty(name="XY Unit", items=_UNITS, default="um",
                                     description="Unit of the x, y coordinates of an XYZ list")
-    pitch_x_um: bpy.props.FloatProperty(name="Pitch X (µm)", default=2.0, min=1e-4, precision=4,
-                                        description="Spacing of the points along a row, micrometres")
-    pitch_y_um: bpy.props.FloatProperty(name="Pitch Y (µm)", default=2.0, min=1e-4, precision=4,
-                                        description="Spacing of the rows, micrometres")
+    pitch_x_um: bpy.props.FloatProperty(name="Pitch X (µm)", default=2.0, min=1e-4, soft_min=0.01, soft_max=1000.0,
+                                        precision=4, description="Spacing of the points along a row, micrometres")
+    pitch_y_um: bpy.props.FloatProperty(name="Pitch Y (µm)", default=2.0, min=1e-4, soft_min=0.01, soft_max=1000.0,
+                                        precision=4, description="Spacing of the rows, micrometres")
     detrend: bpy.props.EnumProperty(name="Detrend", default="plane", items=[
         ("none", "None", "Heights minus their mean"),
         ("plane", "Plane", "Least-squares plane"),
@@ -27,7 +35,7 @@ class UrushiRoughnessProperties(bpy.types.PropertyGroup):
     poly_degree: bpy.props.IntProperty(name="Degree", default=2, min=0, max=12)
     window_points: bpy.props.IntProperty(name="Window (points)", default=51, min=3, max=10001, step=2,
                                          description="Odd number of points of the moving-average window")
-    cutoff_um: bpy.props.FloatProperty(name="Cutoff λc (µm)", default=80.0, min=1e-3,
+    cutoff_um: bpy.props.FloatProperty(name="Cutoff λc (µm)", default=80.0, min=1e-3, soft_min=1.0, soft_max=8000.0,
                                        description="Gaussian cutoff wavelength, micrometres")
     border: bpy.props.EnumProperty(name="Border", default="drop", items=[
         ("drop", "Drop", "Leave out points whose filter window leaves the map"),
@@ -84,6 +92,22 @@ class UrushiRoughnessProperties(bpy.types.PropertyGroup):
         if self.detrend == "gaussian":
             return f"gaussian:{self.cutoff_um:g}"
         return self.detrend
+
+
+def unit_fields(filepath: str) -> tuple[str, ...]:
+    """The unit properties that apply to the height map ``filepath``: none where the format carries
+    its units (x3p, instrument files), else the height unit with the pitch (a bare grid) or with the
+    x/y unit (an XYZ list; the pitch comes from the coordinates). The rule is the format's
+    (:data:`urushi.core.heightmap.formats.FORMATS`); an unknown suffix counts as a bare grid.
+
+    >>> unit_fields("scan.x3p"), unit_fields("scan.xyz")
+    ((), ('height_unit', 'xy_unit'))
+    """
+    from ..core.heightmap import formats
+
+    fmt = formats.FORMATS.get(formats.EXTENSIONS.get(Path(filepath).suffix.lower(), ""))
+    return {formats.UNITS_FROM_FILE: (), formats.UNITS_XYZ: ("height_unit", "xy_unit")}.get(
+        fmt.units if fmt is not None else formats.UNITS_GIVEN, ("height_unit", "pitch_x_um", "pitch_y_um"))
 
 
 classes: tuple[type, ...] = (UrushiRoughnessProperties,)

@@ -41,17 +41,17 @@ class URUSHI_OT_measure_roughness(JobOperator, bpy.types.Operator):
 
     def prepare(self, context: bpy.types.Context) -> jobs.Work:
         from ..core import heightmap
-        from ..core.heightmap import formats, plots
+        from ..addon.roughness_props import unit_fields
+        from ..core.heightmap import plots
 
         props = context.scene.urushi.roughness
         path = Path(bpy.path.abspath(self.filepath or props.filepath))
         props.filepath = str(path)
-        # The panel's unit fields apply only where the format has none (an unknown suffix: load() names it).
-        fmt = formats.FORMATS.get(formats.EXTENSIONS.get(path.suffix.lower(), ""))
-        units = fmt.units if fmt is not None else formats.UNITS_GIVEN
-        load = dict(height_unit=None if units == formats.UNITS_FROM_FILE else props.height_unit,
-                    pitch=(props.pitch_x_um, props.pitch_y_um) if units == formats.UNITS_GIVEN else None,
-                    pitch_unit="um", xy_unit=props.xy_unit if units == formats.UNITS_XYZ else None)
+        # The panel's unit fields apply only where the format has none (the panel shows just those).
+        fields = unit_fields(str(path))
+        load = dict(height_unit=props.height_unit if "height_unit" in fields else None,
+                    pitch=(props.pitch_x_um, props.pitch_y_um) if "pitch_x_um" in fields else None,
+                    pitch_unit="um", xy_unit=props.xy_unit if "xy_unit" in fields else None)
         options = dict(crop=(props.crop_x, props.crop_y, props.crop_w, props.crop_h) if props.use_crop else None,
                        region=(props.region_x, props.region_y, props.region_w, props.region_h)
                        if props.use_region else None,

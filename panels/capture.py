@@ -67,7 +67,7 @@ class URUSHI_PT_capture(SidebarSection, bpy.types.Panel):
             for name in ("camera_distance", "camera_tilt", "light_distance", "light_tilt"):
                 col.prop(props, name)
         col.prop(props, "light_radius")
-        col.prop(props, "deg_per_px", text="Pixel Angle (°)")
+        col.prop(props, "deg_per_px", text="Degrees per Pixel")
         col.prop(props, "width")
         col.prop(props, "height")
         col = prop_column(layout)

@@ -34,7 +34,7 @@ class URUSHI_PT_fit_flat(SidebarSection, bpy.types.Panel):
             path_field(col, props, "fit_flat", "filepath")
         else:
             col.prop(props, "image")
-        col.prop(props, "deg_per_px", text="Pixel Angle (°)")
+        col.prop(props, "deg_per_px", text="Degrees per Pixel")
         col.prop(props, "distance")
         col.prop(props, "light_radius")
         col = prop_column(layout)

@@ -87,7 +87,7 @@ class URUSHI_PT_hdr(SidebarSection, bpy.types.Panel):
         body = section(layout, "urushi_hdr_settings", "Settings")
         if body is not None:
             col = body.column(align=True)
-            col.prop(props, "clip_fraction", text="Clip Point (× white)")
+            col.prop(props, "clip_fraction", text="Clip Fraction (× White)")
             col.prop(props, "white_region", text="White Region")
             body.prop(props, "use_estimated_ratios")
         prop_column(layout).prop(props, "output_path")

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import bpy
 
+from ..addon.roughness_props import unit_fields
 from ._format import num, with_unit
 from ._widgets import SidebarSection, path_field, preview_strip, prop_column, result_box, section
 
@@ -23,10 +24,14 @@ class URUSHI_PT_roughness(SidebarSection, bpy.types.Panel):
         layout = self.layout
         col = prop_column(layout)
         path_field(col, props, "roughness", "filepath")
-        col.prop(props, "height_unit")
-        col.prop(props, "xy_unit")
-        col.prop(props, "pitch_x_um", text="Pitch X (µm)")
-        col.prop(props, "pitch_y_um", text="Y (µm)")
+        fields = unit_fields(props.filepath)   # none where the file carries its units (x3p, instruments)
+        for name in fields:
+            if name == "pitch_y_um":
+                col.prop(props, name, text="Y (µm)")
+            else:
+                col.prop(props, name)
+        if not fields:
+            col.label(text="Units and Pitch: From the File", icon='INFO')
         col = prop_column(layout)
         col.prop(props, "sample_name")
         body = section(layout, "urushi_roughness_settings", "Settings")

@@ -39,3 +39,19 @@ def test_sidebar_sections_follow_the_workflow(registered) -> None:
     # Blender's Title Case on every operator label (words of 4+ letters capitalised).
     lower = [label for label in labels if any(w[0].islower() for w in label.split() if len(w) > 3)]
     assert not lower, lower
+
+
+@pytest.mark.parametrize("path, fields", [
+    ("scan.x3p", ()), ("scan.PLU", ()), ("scan.vk4", ()), ("scan.gwy", ()),          # units in the file
+    ("scan.npy", ("height_unit", "pitch_x_um", "pitch_y_um")), ("grid.csv", ("height_unit", "pitch_x_um", "pitch_y_um")),
+    ("points.xyz", ("height_unit", "xy_unit")),                                      # pitch from the coordinates
+    ("", ("height_unit", "pitch_x_um", "pitch_y_um")),                               # no file yet: a bare grid
+])
+def test_roughness_panel_shows_unit_fields_only_where_the_format_has_no_units(path, fields) -> None:
+    """panels/roughness draws ``unit_fields(filepath)``; Measure Roughness passes exactly those to the reader."""
+    from urushi.addon.roughness_props import unit_fields
+    from urushi.core.heightmap import formats
+
+    assert unit_fields(path) == fields
+    assert all(unit_fields(f"a{ext}") == () for ext, name in formats.EXTENSIONS.items()
+               if formats.FORMATS[name].units == formats.UNITS_FROM_FILE)
