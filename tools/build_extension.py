@@ -92,7 +92,7 @@ MARKER_ENV: dict[str, dict[str, str]] = {
 # What the zips bundle. Versions come from requirements/pins.txt and extension.txt for the
 # target Python. matplotlib draws Urushi's plots (roughness previews, calibration, fits); the
 # names after it are its runtime requirements (check_closure() fails if one is missing).
-BUNDLE = ("scipy", "rawpy", "exifread", "filelock", "colour-science", "typing-extensions",
+BUNDLE = ("scipy", "rawpy", "h5py", "exifread", "filelock", "colour-science", "typing-extensions",
           "matplotlib", "contourpy", "cycler", "fonttools", "kiwisolver", "packaging", "pillow",
           "pyparsing", "python-dateutil", "tzdata")
 # Pure-Python wheels: Blender installs one version of a distribution into the extensions'

@@ -257,13 +257,6 @@ def test_gwyddion_damage_is_one_clear_error(tmp_path: Path, cut, message: str) -
         heightmap.load(tmp_path / "bad.gwy")
 
 
-def test_zygo_datx_is_refused_with_the_export_to_use(tmp_path: Path) -> None:
-    p = tmp_path / "scan.datx"
-    p.write_bytes(b"\x89HDF\r\n\x1a\n" + bytes(100))
-    with pytest.raises(UrushiInputError, match=r"scan\.datx: Zygo \.datx \(HDF5\) is not read yet; in Mx export"):
-        heightmap.load(p)
-
-
 def test_metropro_header_lies(tmp_path: Path) -> None:
     raw = bytearray(b"\x88\x1b\x03\x6f" + struct.pack(">HI", 1, 834) + bytes(834 - 10 + 4 * 12))
     struct.pack_into(">2H", raw, 68, 4, 3)                      # 4 x 3 phase counts, no intensity block

@@ -28,7 +28,7 @@ from typing import Callable, Optional
 from ...util.errors import UrushiInputError
 from .. import x3p
 from ..model import HeightMap
-from . import arrays, digitalsurf, gwyddion, keyence, text, vendor, zygo
+from . import arrays, datx, digitalsurf, gwyddion, keyence, text, vendor, zygo
 from .request import Request
 
 __all__ = ["EXTENSIONS", "FILTER_GLOB", "FORMATS", "Format", "Request", "UNITS_FROM_FILE", "UNITS_GIVEN",
@@ -115,8 +115,9 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("dat", "Zygo MetroPro DAT", (".dat",), UNITS_FROM_FILE, "Urushi",
            "scale of the MetroPro Reference Guide (= surfalize 0.19.2 / 8 for phase_res 1: surfalize misreads it), "
            f"pitch equal to surfalize, on a real file ({_REAL})", _file_units(zygo.read_dat)),
-    Format("datx", "Zygo DATX (HDF5)", (".datx",), UNITS_FROM_FILE, "not read: refused with the export to use",
-           "the refusal (tests/core/test_heightmap_formats.py)", _file_units(zygo.refuse_datx)),
+    Format("datx", "Zygo Mx DATX (HDF5)", (".datx",), UNITS_FROM_FILE, "Urushi (h5py; links to other files refused)",
+           "heights and pitch equal to SurfaceTopography 1.25.0 on a file in the Mx layout, mask, refusals "
+           "(no public real file; tests/core/test_heightmap_datx.py)", _file_units(datx.read_datx)),
 )}
 
 #: Suffix → format name, from :data:`FORMATS`.

@@ -1,4 +1,4 @@
-"""Zygo MetroPro ``.dat`` (binary, big-endian) and the refusal of Zygo ``.datx`` (HDF5).
+"""Zygo MetroPro ``.dat`` (binary, big-endian); Zygo Mx ``.datx`` (HDF5) is read by :mod:`.datx`.
 
 MetroPro layout (MetroPro Reference Guide 0347M, as read by Gwyddion's metropro.c and
 SurfaceTopography): magic ``88 1b 03 6f/70/71`` (header formats 1, 2, 3; header 834, 834 or
@@ -57,8 +57,3 @@ def read_dat(path: Path) -> HeightMap:
               "heights_as": "MetroPro Reference Guide (surfalize reads 8x for phase_res 1)"}
     return make_heightmap(z, (lateral, lateral), None, source, path.name)
 
-
-def refuse_datx(path: Path) -> HeightMap:
-    """Zygo ``.datx`` is HDF5; it is not read (no h5py in the extension, no public sample to check)."""
-    raise Blob(path, b"").fail("Zygo .datx (HDF5) is not read yet; in Mx export the map as .x3p, .sdf or MetroPro "
-                               ".dat, which Urushi reads with their units")
