@@ -16,6 +16,7 @@ from typing import Iterable
 
 import bpy
 
+from ..addon.messages import in_blender_words
 from ..core.util.errors import UrushiError
 
 
@@ -54,7 +55,7 @@ class UrushiOperator:
         try:
             status = self.run(context)
         except self.handled as exc:
-            self.report({'ERROR'}, str(exc))
+            self.report({'ERROR'}, in_blender_words(str(exc)))
             return {'CANCELLED'}
         return {'FINISHED'} if status is None else status
 

@@ -16,6 +16,7 @@ from typing import Any, Callable
 import bpy
 
 from ..addon import jobs
+from ..addon.messages import in_blender_words
 from ..core.util.progress import Cancelled
 from ._base import UrushiOperator
 
@@ -70,7 +71,7 @@ class JobOperator(UrushiOperator):
             return {'CANCELLED'}
         except self.handled as exc:
             self._ended(context, f"error: {exc}")
-            self.report({'ERROR'}, str(exc))
+            self.report({'ERROR'}, in_blender_words(str(exc)))
             return {'CANCELLED'}
         self._ended(context, None)
         return {'FINISHED'} if status is None else status

@@ -225,7 +225,7 @@ class Calibration(ResultMixin):
                 raise UrushiInputError(
                     f"{context} gives {quantity} = {value:.6g}, below the smallest allowed {quantity} "
                     f"= {floor:g}; this sample is smoother than the calibration can describe "
-                    f"(use negative='clamp' to clamp, or a calibration that covers it)")
+                    f"(use --negative clamp to clamp, or a calibration that covers it)")
             warnings.append(f"{context} gives {quantity} = {value:.6g}; clamped to {floor:g}, the "
                             f"smallest {quantity} Urushi uses (the calibration does not describe "
                             "surfaces this smooth)")

@@ -41,21 +41,19 @@ def _request(path: Path, units: str, name: str, height_unit: Optional[str], pitc
     """Apply the format's unit rule: refuse what the file already carries, require what it lacks."""
     if units == UNITS_FROM_FILE:
         if height_unit is not None or pitch is not None or xy_unit is not None:
-            raise UrushiInputError(f"{path.name}: {name} files carry their units and pitch; do not pass a "
-                                   "height unit or pitch (--height-unit, --pitch-um, --xy-unit on the command line)")
+            raise UrushiInputError(f"{path.name}: {name} files carry their units and pitch; do not pass "
+                                   "--height-unit, --pitch-um or --xy-unit")
         return Request(max_bytes=max_bytes)
     if height_unit is None:
-        raise UrushiInputError(f"{path.name} carries no units; give the height unit (height_unit= nm, um, mm or m; "
-                               "--height-unit on the command line)")
+        raise UrushiInputError(f"{path.name} carries no units; give the height unit (--height-unit nm, um, mm "
+                               "or m)")
     unit_factor(height_unit, "height_unit")
     if units == UNITS_GIVEN:
         if pitch is None:
-            raise UrushiInputError(f"{path.name} carries no pitch; give pitch=(dx, dy) with pitch_unit "
-                                   "(--pitch-um DX [DY] on the command line)")
+            raise UrushiInputError(f"{path.name} carries no pitch; give the point spacing (--pitch-um DX [DY])")
         return Request(height_unit=height_unit, pitch_m=_pitch_m(path, pitch, pitch_unit), max_bytes=max_bytes)
     if xy_unit is None:
-        raise UrushiInputError(f"{path.name}: an XYZ list carries no units; give height_unit and xy_unit "
-                               "(--height-unit and --xy-unit on the command line)")
+        raise UrushiInputError(f"{path.name}: an XYZ list carries no units; give --height-unit and --xy-unit")
     if pitch is not None:
         raise UrushiInputError(f"{path.name}: the pitch of an XYZ list comes from its coordinates; do not pass one")
     unit_factor(xy_unit, "xy_unit")
