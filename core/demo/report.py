@@ -21,6 +21,12 @@ from . import plots
 from .pipeline import FIT_OPTIONS, ROUGHNESS_OPTIONS, DemoRun
 
 
+def _tie_range(roughness: Any) -> str:
+    """``R_tie_range`` as "lo … hi" (or a dash where the estimator has no ties)."""
+    tie = getattr(roughness, "R_tie_range", None)
+    return "—" if tie is None else f"{tie[0]:.5f} … {tie[1]:.5f}"
+
+
 def _rel(value: float, truth: float) -> str:
     return f"{100 * (value / truth - 1):+.2f} %"
 
@@ -118,9 +124,12 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  f"{cfg.tilt_deg:g}° mounting tilt, stored as x3p with {cfg.height_step_m * 1e9:g} nm height steps. "
                  f"R from the files: plane detrend, PCA normals with k = 6 (the paper's pcnormals), eq. 7. "
                  f"The R error is the PCA estimator's known smoothing bias (it grows as the correlation length "
-                 f"approaches the pitch; docs/benchmarks.md) plus the noise.")
+                 f"approaches the pitch; docs/benchmarks.md) plus the noise. The PCA tie range is R over the four "
+                 f"equally near diagonals a 6th neighbour can be on a square grid (a systematic uncertainty of "
+                 f"the estimator; docs/roughness.md).")
     s1.table([{"sample": s.sample.name, "R true": s.R_true, "R recovered": s.roughness.R,
-               "error": _rel(s.roughness.R, s.R_true), "noise-corrected R": s.roughness.R_noise_corrected,
+               "error": _rel(s.roughness.R, s.R_true), "PCA tie range": _tie_range(s.roughness),
+               "noise-corrected R": s.roughness.R_noise_corrected,
                "Sdq": s.roughness.Sdq, "Sq (nm)": s.roughness.Sq_m * 1e9, "valid normals": s.roughness.n_valid,
                "invalid heights": s.roughness.n_invalid_heights} for s in run.samples])
     s1.figure(figs["height_maps"], "Height deviation after plane detrend (drop-outs blank)", out)

@@ -76,6 +76,8 @@ def test_report_is_labelled_synthetic_and_links_existing_files(demo_out) -> None
     out, _ = demo_out
     html = (out / "report.html").read_text(encoding="utf-8")
     assert "SYNTHETIC" in html and "R true" in html and "m recovered" in html
+    # The PCA tie range (issue 14) is a number pair beside each recovered R.
+    assert "PCA tie range" in html and re.search(r"0\.\d{5} … 0\.\d{5}", html)
     images = re.findall(r'<img src="([^"]+)"', html)
     assert len(images) >= 7
     for src in images:
