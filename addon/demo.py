@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 import bpy
 import numpy as np
@@ -178,30 +179,39 @@ def _display_to_linear(srgb: np.ndarray) -> np.ndarray:
     return np.where(srgb <= 0.04045, srgb / 12.92, ((srgb + 0.055) / 1.055) ** 2.4)
 
 
-def blender_step(run: DemoRun) -> None:
-    """Step 4 (module docstring); fills ``run.blender`` for the report and results.json."""
-    started = time.perf_counter()
-    clock = run.clock
-    out = run.out
-    plots_dir = out / "plots"
-    plots_dir.mkdir(parents=True, exist_ok=True)
-    data_dir = out / "data"
-
-    clock.tick(0.02, f"{len(run.samples)} measured materials")
+def _measured_materials(run: DemoRun) -> tuple[dict[str, bpy.types.Material], list[dict]]:
+    """Sub-step 1: one material per sample, and the report's table of them."""
     mats = {s.sample.name: _material_for(s) for s in run.samples}
-    material_rows = []
+    rows = []
     for s in run.samples:
         prov = materials.material_provenance(mats[s.sample.name])
-        material_rows.append({"material": mats[s.sample.name].name, "m": prov["m"], "R": prov["R"],
-                              "Cycles roughness = √m": prov["roughness_input"], "IOR": prov["ior"]})
+        rows.append({"material": mats[s.sample.name].name, "m": prov["m"], "R": prov["R"],
+                     "Cycles roughness = √m": prov["roughness_input"], "IOR": prov["ior"]})
+    return mats, rows
 
-    clock.tick(0.05, "flat capture scene (step 2's geometry)")
-    flat = _new_scene("Urushi Demo Flat Capture")
-    reference = next((s for s in run.samples if s.sample.name == "lacquer C"), run.samples[0])
-    scenes.build_flat_capture(flat, distance_m=run.cfg.distance_m, deg_per_px=run.cfg.deg_per_px,
-                              width=run.cfg.hdr_px, height=run.cfg.hdr_px, material=mats[reference.sample.name])
 
-    # The sake cup: mesh and spectrum go through files, as a user's scan and spectrometer data would.
+@dataclass
+class _Cup:
+    """Sub-step 3's sake cup: its capture, photo, fit and the two materials (true m, fitted m)."""
+
+    cap: capture_mod.Capture
+    scene: bpy.types.Scene
+    built: scenes.CaptureScene
+    mesh: "mesh_io.Mesh"
+    red: tuple[float, ...]           #: linear RGB of the red lacquer spectrum under D65
+    m_true: float
+    true_mat: bpy.types.Material
+    photo: np.ndarray
+    photo_seconds: float
+    files: dict[str, Path]           #: mesh, spectrum, photo
+
+
+def _cup_photo(run: DemoRun, data_dir: Path) -> _Cup:
+    """The sake cup at the paper's true m, rendered with every light path: the demo's "photo".
+
+    Mesh and spectrum go through files, as a user's scan and spectrometer data would.
+    """
+    clock = run.clock
     clock.tick(0.1, "sake cup: mesh (OBJ), red lacquer spectrum (CSV)")
     mesh_file = shapes.write(shapes.sake_cup(), data_dir / "sake_cup.obj")
     mesh = mesh_io.read_mesh(mesh_file, units="mm")
@@ -226,81 +236,125 @@ def blender_step(run: DemoRun) -> None:
                               meta={"synthetic": True, "software": "urushi demo (Cycles)",
                                     "truth": {"m": m_true, "R": SAKE_CUP_R_TRUE}}).write(
         data_dir / "sake_cup_photo.exr", variance=False)
-    clock.tick(0.35, "sake cup: fit-curved (analytic: 1 geometry render, numpy model, 1 verification render)")
-    shot = hdr.read(photo_file)
-    fit = curved.fit_curved(cup_scene, cap, built.object, shot.rgb, shot.valid, method="analytic", mesh=mesh,
-                            calibration=run.calibration, progress=clock.scaled(0.35, 0.6, "fit-curved"))
-    R_paper = float(regression.PAPER.predict_R(fit.m).R)
-    cup_mat = materials.build_material("Urushi sake cup (fit-curved)", fit.m, base_color=red,
-                                       provenance={"R": fit.R, "calibration": "urushi demo (synthetic)",
-                                                   "sample": "sake cup", "source_files": [str(photo_file),
-                                                                                          str(mesh_file)]})
-    cup_mat.use_fake_user = True
-    true_mat.use_fake_user = True
-    built.object.data.materials.clear()
-    built.object.data.materials.append(cup_mat)
-    core_curved.plot_profiles(fit, plots_dir / "sake_cup_profile.png",
-                              title=f"Sake cup: fit-curved (analytic), m = {fit.m:.4g} (true {m_true:.4g})")
-    plots.save_rgb(photo, plots_dir / "sake_cup_photo.png")
+    return _Cup(cap, cup_scene, built, mesh, red, m_true, true_mat, photo, t_photo,
+                {"mesh": mesh_file, "spectrum": spectrum_file, "photo": photo_file})
 
-    # Renders of the cup with every measured material and its own fitted one.
-    look, objs = _look_scene(built.object.data, run)
+
+def _cup_fit(run: DemoRun, cup: _Cup, plots_dir: Path):
+    """Fit m to the cup's photo (fit-curved, analytic) and give the cup its fitted material."""
+    run.clock.tick(0.35, "sake cup: fit-curved (analytic: 1 geometry render, numpy model, 1 verification render)")
+    shot = hdr.read(cup.files["photo"])
+    fit = curved.fit_curved(cup.scene, cup.cap, cup.built.object, shot.rgb, shot.valid, method="analytic",
+                            mesh=cup.mesh, calibration=run.calibration,
+                            progress=run.clock.scaled(0.35, 0.6, "fit-curved"))
+    cup_mat = materials.build_material("Urushi sake cup (fit-curved)", fit.m, base_color=cup.red,
+                                       provenance={"R": fit.R, "calibration": "urushi demo (synthetic)",
+                                                   "sample": "sake cup", "source_files": [str(cup.files["photo"]),
+                                                                                          str(cup.files["mesh"])]})
+    cup_mat.use_fake_user = True
+    cup.true_mat.use_fake_user = True
+    cup.built.object.data.materials.clear()
+    cup.built.object.data.materials.append(cup_mat)
+    core_curved.plot_profiles(fit, plots_dir / "sake_cup_profile.png",
+                              title=f"Sake cup: fit-curved (analytic), m = {fit.m:.4g} (true {cup.m_true:.4g})")
+    plots.save_rgb(cup.photo, plots_dir / "sake_cup_photo.png")
+    return fit, cup_mat
+
+
+def _assign(objs: list[bpy.types.Object], mat: bpy.types.Material) -> None:
+    for obj in objs:
+        obj.data.materials.clear()
+        obj.data.materials.append(mat)
+
+
+def _render_montage(run: DemoRun, cup: _Cup, mats: dict, fit, cup_mat, plots_dir: Path):
+    """Sub-step 4: the cup on its tray in every measured material and its own fitted one."""
+    look, objs = _look_scene(cup.built.object.data, run)
     images, labels = [], []
     # Glossiest first, so that the blur of the reflections grows along the rows.
     todo = ([(s.sample.name, mats[s.sample.name], s.fit.m, s.roughness.R)
              for s in sorted(run.samples, key=lambda s: s.fit.m)] + [("sake cup", cup_mat, fit.m, fit.R)])
     for k, (name, mat, m, R) in enumerate(todo):
-        clock.tick(0.6 + 0.35 * k / len(todo), f"render {k + 1}/{len(todo)}: cup in {mat.name} "
-                   f"({run.cfg.render_px}² px, {run.cfg.render_samples} spp)")
-        for obj in objs:
-            obj.data.materials.clear()
-            obj.data.materials.append(mat)
+        run.clock.tick(0.6 + 0.35 * k / len(todo), f"render {k + 1}/{len(todo)}: cup in {mat.name} "
+                       f"({run.cfg.render_px}² px, {run.cfg.render_samples} spp)")
+        _assign(objs, mat)
         images.append(_display_to_linear(_render_display(look)))
         labels.append(f"{name}: m = {m:.2g}, R = {R:.3f}")
     # One exposure for all panels (the scene's); the pixels are already display-referred (AgX).
     montage = plots.montage(images, labels, plots_dir / "renders.png", white=1.0)
-    for obj in objs:
-        obj.data.materials.clear()
-        obj.data.materials.append(cup_mat)
+    _assign(objs, cup_mat)
+    return look, montage, len(images)
 
-    clock.tick(0.97, "saving demo.blend")
+
+def _save_blend(blend: Path, keep: tuple[bpy.types.Scene, ...]) -> None:
+    """Sub-step 5: demo.blend, without the empty scenes Blender started with."""
     for scene in list(bpy.data.scenes):
-        if scene not in (flat, cup_scene, look) and not scene.objects:
+        if scene not in keep and not scene.objects:
             bpy.data.scenes.remove(scene)
-    blend = out / "demo.blend"
     with atomic_path(blend) as tmp:
         # Blender keeps a ".blend1" backup of a file it overwrites: let it write a new one.
         Path(tmp).unlink(missing_ok=True)
         bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False)
+
+
+def _cup_report(run: DemoRun, cup: _Cup, fit) -> dict:
+    """The report's and results.json's ``cup`` entry."""
+    cap, red = cup.cap, cup.red
+    return {"description": (f"Sake cup (synthetic body of revolution, rim radius 40 mm) in the paper's "
+                            f"sake-cup capture (camera {cap.camera_distance_mm:g} mm at {cap.camera_tilt_deg:g}°, "
+                            f"light {cap.light_distance_mm:g} mm at {cap.light_tilt_deg:g}° opposite), "
+                            f"{cap.width}² px of {cap.effective_deg_per_px():.4g}°. Red lacquer diffuse colour "
+                            f"from the synthetic spectrum under D65: linear RGB "
+                            f"({red[0]:.3f}, {red[1]:.3f}, {red[2]:.3f}). The photo is a Cycles render at the true m "
+                            f"with every light path (12 bounces, {run.cfg.cup_samples} spp, {cup.photo_seconds:.1f} s); "
+                            f"fit-curved's analytic model has direct light only, so interreflection inside the "
+                            f"cup is a model error the fit must live with."),
+            "m_true": cup.m_true, "R_true": SAKE_CUP_R_TRUE, "m_fit": fit.m, "m_stderr": fit.m_stderr,
+            "R_from_recovered": fit.R, "R_from_paper": float(regression.PAPER.predict_R(fit.m).R),
+            "renders": fit.renders, "fit_seconds": fit.seconds, "verify_rmse_rel": fit.verify_rmse_rel,
+            "fit": fit.to_dict(), "capture": cap.to_dict(),
+            "photo_png": "plots/sake_cup_photo.png", "profile_png": "plots/sake_cup_profile.png",
+            "photo_exr": "data/sake_cup_photo.exr", "mesh": "data/sake_cup.obj",
+            "spectrum": "data/red_urushi.csv"}
+
+
+def blender_step(run: DemoRun) -> None:
+    """Step 4 (module docstring); fills ``run.blender`` for the report and results.json."""
+    started = time.perf_counter()
+    clock = run.clock
+    out = run.out
+    plots_dir = out / "plots"
+    plots_dir.mkdir(parents=True, exist_ok=True)
+
+    clock.tick(0.02, f"{len(run.samples)} measured materials")
+    mats, material_rows = _measured_materials(run)
+
+    clock.tick(0.05, "flat capture scene (step 2's geometry)")
+    flat = _new_scene("Urushi Demo Flat Capture")
+    reference = next((s for s in run.samples if s.sample.name == "lacquer C"), run.samples[0])
+    scenes.build_flat_capture(flat, distance_m=run.cfg.distance_m, deg_per_px=run.cfg.deg_per_px,
+                              width=run.cfg.hdr_px, height=run.cfg.hdr_px, material=mats[reference.sample.name])
+
+    cup = _cup_photo(run, out / "data")
+    fit, cup_mat = _cup_fit(run, cup, plots_dir)
+    look, montage, n_renders = _render_montage(run, cup, mats, fit, cup_mat, plots_dir)
+
+    clock.tick(0.97, "saving demo.blend")
+    _save_blend(out / "demo.blend", (flat, cup.scene, look))
     run.warnings.extend(f"sake cup fit: {w}" for w in fit.warnings)
     run.blender = {
-        "summary": (f"{len(mats)} materials, sake cup m = {fit.m:.4g} (true {m_true:.4g}), "
-                    f"{len(images)} renders, demo.blend"),
+        "summary": (f"{len(mats)} materials, sake cup m = {fit.m:.4g} (true {cup.m_true:.4g}), "
+                    f"{n_renders} renders, demo.blend"),
         "blender": bpy.app.version_string,
         "materials": material_rows,
-        "cup": {"description": (f"Sake cup (synthetic body of revolution, rim radius 40 mm) in the paper's "
-                                f"sake-cup capture (camera {cap.camera_distance_mm:g} mm at {cap.camera_tilt_deg:g}°, "
-                                f"light {cap.light_distance_mm:g} mm at {cap.light_tilt_deg:g}° opposite), "
-                                f"{cap.width}² px of {cap.effective_deg_per_px():.4g}°. Red lacquer diffuse colour "
-                                f"from the synthetic spectrum under D65: linear RGB "
-                                f"({red[0]:.3f}, {red[1]:.3f}, {red[2]:.3f}). The photo is a Cycles render at the true m "
-                                f"with every light path (12 bounces, {run.cfg.cup_samples} spp, {t_photo:.1f} s); "
-                                f"fit-curved's analytic model has direct light only, so interreflection inside the "
-                                f"cup is a model error the fit must live with."),
-                "m_true": m_true, "R_true": SAKE_CUP_R_TRUE, "m_fit": fit.m, "m_stderr": fit.m_stderr,
-                "R_from_recovered": fit.R, "R_from_paper": R_paper, "renders": fit.renders,
-                "fit_seconds": fit.seconds, "verify_rmse_rel": fit.verify_rmse_rel,
-                "fit": fit.to_dict(), "capture": cap.to_dict(),
-                "photo_png": "plots/sake_cup_photo.png", "profile_png": "plots/sake_cup_profile.png",
-                "photo_exr": "data/sake_cup_photo.exr", "mesh": "data/sake_cup.obj",
-                "spectrum": "data/red_urushi.csv"},
+        "cup": _cup_report(run, cup, fit),
         "renders": [{"png": str(montage.relative_to(out)),
                      "caption": (f"The cup on a tray of the same material, rendered (Cycles, {run.cfg.render_px}² px, "
                                  f"{run.cfg.render_samples} spp, denoised, {LOOK_VIEW_TRANSFORM} view transform, one "
                                  "exposure for all) with each sample's measured material, glossiest first, and with "
                                  "its own fitted red lacquer: the edges of the softbox and strip reflections in the "
                                  "tray blur as m grows")}],
-        "blend": "demo.blend", "scenes": [flat.name, cup_scene.name, look.name],
+        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name],
         "seconds": time.perf_counter() - started,
     }
     clock.tick(1.0, run.blender["summary"])
