@@ -61,12 +61,17 @@ def _check_level(level: float) -> float:
     return level
 
 
-def _check_policy(level: float, negative: str) -> float:
-    """The interval level as a float, after checking it and the negative policy."""
+def _check_given(name: str, value: float, level: float, negative: str) -> tuple[float, float]:
+    """The given R (>= 0) or m (> 0) and the interval level as floats, after checking them and the policy."""
+    value = float(value)
     level = _check_level(level)
     if negative not in NEGATIVE_POLICIES:
         raise UrushiInputError(f"negative policy {negative!r} unknown; use one of {NEGATIVE_POLICIES}")
-    return level
+    if name == "R" and not (math.isfinite(value) and value >= 0):
+        raise UrushiInputError(f"R = {value} is not a non-negative number; give the laser roughness R >= 0")
+    if name == "m" and not (math.isfinite(value) and value > 0):
+        raise UrushiInputError(f"m = {value} is not a positive number; give the Beckmann roughness m > 0")
+    return value, level
 
 
 @dataclass(frozen=True)
@@ -226,11 +231,10 @@ class Calibration(ResultMixin):
         >>> from urushi.core.calibration.regression import PAPER
         >>> round(PAPER.predict_m(0.256).m, 4)
         0.019
+        >>> PAPER.predict_m(0.01).clamped  # eq. 13 gives m < 0 below R = 0.0277
+        True
         """
-        R = float(R)
-        level = _check_policy(level, negative)
-        if not math.isfinite(R) or R < 0:
-            raise UrushiInputError(f"R = {R} is not a non-negative number; give the laser roughness R >= 0")
+        R, level = _check_given("R", R, level, negative)
         b = self.band(np.array([R]), level)
         conf = pred = None
         if self.intervals_available:
@@ -270,13 +274,11 @@ class Calibration(ResultMixin):
         Example
         -------
         >>> from urushi.core.calibration.regression import PAPER
-        >>> round(PAPER.predict_R(0.030).R, 4)
-        0.3887
+        >>> p = PAPER.predict_R(0.030)  # the towel holder's curved front (§6.2)
+        >>> round(p.R, 4), p.interval  # the paper's line has no intervals
+        (0.3887, None)
         """
-        m = float(m)
-        level = _check_policy(level, negative)
-        if not math.isfinite(m) or m <= 0:
-            raise UrushiInputError(f"m = {m} is not a positive number; give the Beckmann roughness m > 0")
+        m, level = _check_given("m", m, level, negative)
         R_raw = self.R_center + (m - self.m_center) / self.c1
         conf = pred = None
         note = self.note
