@@ -81,6 +81,53 @@ def _plot(rows, path) -> None:
     plt.close(fig)
 
 
+def _results_table(rows: list[dict], reps: int) -> list[str]:
+    """The section's heading, what was run, and one table row per fit."""
+    lines = ["## Curved-object fit (`bench_curved`)", "",
+             f"{SIZE}² Cycles photos ({PHOTO_SPP} spp, seed {PHOTO_SEED}) of a sphere and a cylinder (radius 20 mm, "
+             "sake-cup geometry, 0.0246°/px) with known m, fitted by both methods; median of "
+             f"{reps} run(s) for analytic (search tolerance 1e-4 in ln m), one for render (deterministic, seed 0; the paper's "
+             "Brent search over the interval, ~13 renders, tolerance 2e-3; `render, bracket`: the default, 4 renders "
+             "around the analytic m of one geometry render). `time` excludes the analytic verification render, "
+             "which is listed separately (at the plan's spp, noise target 1 %). Plot: "
+             "`curved_accuracy_vs_time.png`.", "",
+             "| object | m | border (px) | method | s² or spp | renders | \\|m error\\| | time (s) | verify (s) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        x0, y0, x1, y1 = r["border"]
+        what = ((f"s={r['ss']}" if r["ss"] else f"s=auto ({r['s_used']})") if r["method"] == "analytic"
+                else f"{r['spp']} spp")
+        verify = f"{r['verify']:.2f} ({r['spp']} spp, rms {100 * r['verify_rmse']:.2f} %)" if r["verify"] else ""
+        lines.append(f"| {r['shape']} | {r['m']} | {x1 - x0}×{y1 - y0} | {r['method']} | {what} | {r['renders']} | "
+                     f"{100 * r['err']:.3f} % | {r['time']:.3f} | {verify} |")
+    return lines
+
+
+def _equal_accuracy_table(rows: list[dict], plans: dict) -> list[str]:
+    """Per object and m: the cheapest render rows that reach the analytic fit's error, as time ratios."""
+    lines: list[str] = []
+    lines += ["", "Equal accuracy (render rows vs analytic s = auto). *first*: the cheapest render row whose error is "
+              "at most the analytic error (Monte-Carlo luck can put a cheap row there); *reliable*: the cheapest row "
+              "from which every costlier row reaches it too. ≥: no row reaches it (the costliest row is a lower bound).", "",
+              "| object | m | analytic error | analytic fit (s) | + verify (s) | render row, first | ratio fit only / with verify | "
+              "render row, reliable | ratio fit only / with verify |", "|---|---|---|---|---|---|---|---|---|"]
+    for shape, m_true in plans:
+        ana = next(r for r in rows if (r["shape"], r["m"], r["method"], r["ss"]) == (shape, m_true, "analytic", SUPERSAMPLES[-1]))
+        ren = sorted((r for r in rows if (r["shape"], r["m"], r["method"]) == (shape, m_true, "render")),
+                     key=lambda r: r["time"])
+        ok = [r["err"] <= ana["err"] for r in ren]
+        first = next((i for i, hit in enumerate(ok) if hit), None)
+        reliable = next((i for i in range(len(ren)) if all(ok[i:])), None)
+        cells = []
+        for i in (first, reliable):
+            row, bound = (ren[i], "") if i is not None else (ren[-1], "≥ ")
+            cells.append(f"{row['spp']} spp ({100 * row['err']:.3f} %, {row['time']:.2f} s) | "
+                         f"{bound}{row['time'] / ana['time']:.0f}x / {bound}{row['time'] / (ana['time'] + ana['verify']):.1f}x")
+        lines.append(f"| {shape} | {m_true} | {100 * ana['err']:.3f} % | {ana['time']:.3f} | {ana['verify']:.2f} | "
+                     + " | ".join(cells) + " |")
+    return lines
+
+
 def run(plot_dir: Path, repeats: int) -> str:
     try:
         import bpy
@@ -128,41 +175,6 @@ def run(plot_dir: Path, repeats: int) -> str:
                              "verify": statistics.median(verify_t), "verify_rmse": res.verify_rmse_rel,
                              "border": meas.border_px})
     _plot(rows, plot_dir / "curved_accuracy_vs_time.png")
-    lines = ["## Curved-object fit (`bench_curved`)", "",
-             f"{SIZE}² Cycles photos ({PHOTO_SPP} spp, seed {PHOTO_SEED}) of a sphere and a cylinder (radius 20 mm, "
-             "sake-cup geometry, 0.0246°/px) with known m, fitted by both methods; median of "
-             f"{reps} run(s) for analytic (search tolerance 1e-4 in ln m), one for render (deterministic, seed 0; the paper's "
-             "Brent search over the interval, ~13 renders, tolerance 2e-3; `render, bracket`: the default, 4 renders "
-             "around the analytic m of one geometry render). `time` excludes the analytic verification render, "
-             "which is listed separately (at the plan's spp, noise target 1 %). Plot: "
-             "`curved_accuracy_vs_time.png`.", "",
-             "| object | m | border (px) | method | s² or spp | renders | \\|m error\\| | time (s) | verify (s) |",
-             "|---|---|---|---|---|---|---|---|---|"]
-    for r in rows:
-        x0, y0, x1, y1 = r["border"]
-        what = ((f"s={r['ss']}" if r["ss"] else f"s=auto ({r['s_used']})") if r["method"] == "analytic"
-                else f"{r['spp']} spp")
-        verify = f"{r['verify']:.2f} ({r['spp']} spp, rms {100 * r['verify_rmse']:.2f} %)" if r["verify"] else ""
-        lines.append(f"| {r['shape']} | {r['m']} | {x1 - x0}×{y1 - y0} | {r['method']} | {what} | {r['renders']} | "
-                     f"{100 * r['err']:.3f} % | {r['time']:.3f} | {verify} |")
-    lines += ["", "Equal accuracy (render rows vs analytic s = auto). *first*: the cheapest render row whose error is "
-              "at most the analytic error (Monte-Carlo luck can put a cheap row there); *reliable*: the cheapest row "
-              "from which every costlier row reaches it too. ≥: no row reaches it (the costliest row is a lower bound).", "",
-              "| object | m | analytic error | analytic fit (s) | + verify (s) | render row, first | ratio fit only / with verify | "
-              "render row, reliable | ratio fit only / with verify |", "|---|---|---|---|---|---|---|---|---|"]
-    for shape, m_true in plans:
-        ana = next(r for r in rows if (r["shape"], r["m"], r["method"], r["ss"]) == (shape, m_true, "analytic", SUPERSAMPLES[-1]))
-        ren = sorted((r for r in rows if (r["shape"], r["m"], r["method"]) == (shape, m_true, "render")),
-                     key=lambda r: r["time"])
-        ok = [r["err"] <= ana["err"] for r in ren]
-        first = next((i for i, hit in enumerate(ok) if hit), None)
-        reliable = next((i for i in range(len(ren)) if all(ok[i:])), None)
-        cells = []
-        for i in (first, reliable):
-            row, bound = (ren[i], "") if i is not None else (ren[-1], "≥ ")
-            cells.append(f"{row['spp']} spp ({100 * row['err']:.3f} %, {row['time']:.2f} s) | "
-                         f"{bound}{row['time'] / ana['time']:.0f}x / {bound}{row['time'] / (ana['time'] + ana['verify']):.1f}x")
-        lines.append(f"| {shape} | {m_true} | {100 * ana['err']:.3f} % | {ana['time']:.3f} | {ana['verify']:.2f} | "
-                     + " | ".join(cells) + " |")
+    lines = _results_table(rows, reps) + _equal_accuracy_table(rows, plans)
     lines += ["", f"Whole benchmark: {time.perf_counter() - started:.0f} s."]
     return "\n".join(lines) + "\n"

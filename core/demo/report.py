@@ -80,17 +80,9 @@ def _figures(run: DemoRun) -> dict[str, Path]:
     }
 
 
-def write_report(run: DemoRun, started: float) -> dict[str, Path]:
-    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
-
-    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
-    """
-    out = run.out
-    figs = _figures(run)
+def _intro_section(run: DemoRun, started: float) -> Section:
+    """What the demo is (synthetic data), its samples and the time of each step."""
     cfg = run.cfg
-    cal, paper = run.calibration, regression.PAPER
-    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
-
     intro = Section("What this is")
     intro.paragraph("SYNTHETIC DATA. Every laser scan, RAW photograph and rendering in this report was generated "
                     "by Urushi's own code (urushi.core.demo, urushi.core.synthetic) with fixed seeds; none is a "
@@ -110,6 +102,12 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                     f"{platform.python_version()}; {platform.machine()}.")
     intro.table(timing, digits=3)
 
+    return intro
+
+
+def _roughness_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 1: the laser height maps and R recovered from them."""
+    cfg, out = run.cfg, run.out
     s1 = Section("1. Laser height maps → R")
     s1.paragraph(f"Each sample is a periodic Gaussian random surface scaled to its true R, scanned on a "
                  f"{cfg.laser_px} × {cfg.laser_px} grid at {cfg.laser_pitch_m * 1e6:g} µm pitch (the paper's Keyence "
@@ -126,6 +124,12 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s1.figure(figs["height_maps"], "Height deviation after plane detrend (drop-outs blank)", out)
     s1.figure(figs["normals"], "Normals about their mean n0 (equal-area, log counts); cyan ring at θ = asin R", out)
 
+    return s1
+
+
+def _hdr_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 2: the RAW brackets, their HDR merge and m fitted to it."""
+    cfg, out = run.cfg, run.out
     s2 = Section("2. RAW brackets → HDR → m")
     s2.paragraph(f"The flat capture of the paper's Fig. 9: camera and point light co-located at "
                  f"{cfg.distance_m * 1000:g} mm, {cfg.hdr_px} × {cfg.hdr_px} HDR pixels of {cfg.deg_per_px:g}° "
@@ -147,6 +151,14 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s2.figure(figs["hdr_profiles"], "HDR profiles (black) and Beckmann fits (red) against φ", out)
     s2.figure(figs["grid"], "E(i) of the paper's grid m = 1/i (eq. 12), minimum in red", out)
 
+    return s2
+
+
+def _calibration_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 3: the recovered calibration line beside the true pairs' and the paper's (eq. 13)."""
+    out = run.out
+    cal, paper = run.calibration, regression.PAPER
+    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
     s3 = Section("3. R–m calibration")
     s3.paragraph("Ordinary least squares of m on R over the recovered pairs (eq. 13), beside the paper's line and "
                  "the line through the true pairs (which differs from the paper's only by the stated scatter). "
@@ -159,8 +171,11 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s3.figure(figs["calibration"], "R–m: recovered points and line with prediction band, the paper's line, true points", out)
     s3.figure(figs["errors"], "Recovered / true − 1 per sample", out)
 
-    sections = [intro, s1, s2, s3]
-    sections.append(_blender_section(run))
+    return s3
+
+
+def _files_section() -> Section:
+    """The files of the run's folder."""
     files = Section("Files")
     files.paragraph("All paths relative to this report's folder.")
     files.table([{"file": "results.json", "what": "every number of this report, truth and settings"},
@@ -170,7 +185,18 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  {"file": "data/laser/*.x3p", "what": "synthetic laser scans"},
                  {"file": "data/raw/*/*.dng", "what": "synthetic RAW brackets and the white reference"},
                  {"file": "data/hdr/*.exr", "what": "merged HDR images (+ variance side files)"}])
-    sections.append(files)
+    return files
+
+
+def write_report(run: DemoRun, started: float) -> dict[str, Path]:
+    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
+
+    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
+    """
+    out = run.out
+    figs = _figures(run)
+    sections = [_intro_section(run, started), _roughness_section(run, figs), _hdr_section(run, figs),
+                _calibration_section(run, figs), _blender_section(run), _files_section()]
     if run.warnings:
         w = Section("Warnings")
         for line in run.warnings:
