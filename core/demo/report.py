@@ -101,7 +101,6 @@ def _intro_section(run: DemoRun, started: float) -> Section:
     intro.paragraph(f"Run: {'--quick' if cfg.quick else 'full'}; Urushi {__version__}; Python "
                     f"{platform.python_version()}; {platform.machine()}.")
     intro.table(timing, digits=3)
-
     return intro
 
 
@@ -123,7 +122,6 @@ def _roughness_section(run: DemoRun, figs: dict[str, Path]) -> Section:
                "invalid heights": s.roughness.n_invalid_heights} for s in run.samples])
     s1.figure(figs["height_maps"], "Height deviation after plane detrend (drop-outs blank)", out)
     s1.figure(figs["normals"], "Normals about their mean n0 (equal-area, log counts); cyan ring at θ = asin R", out)
-
     return s1
 
 
@@ -150,7 +148,6 @@ def _hdr_section(run: DemoRun, figs: dict[str, Path]) -> Section:
     s2.figure(figs["hdr_images"], "Merged HDR images, log10 luminance relative to the white standard", out)
     s2.figure(figs["hdr_profiles"], "HDR profiles (black) and Beckmann fits (red) against φ", out)
     s2.figure(figs["grid"], "E(i) of the paper's grid m = 1/i (eq. 12), minimum in red", out)
-
     return s2
 
 
@@ -170,7 +167,6 @@ def _calibration_section(run: DemoRun, figs: dict[str, Path]) -> Section:
                "r²": paper.r2, "n": paper.n}], digits=5)
     s3.figure(figs["calibration"], "R–m: recovered points and line with prediction band, the paper's line, true points", out)
     s3.figure(figs["errors"], "Recovered / true − 1 per sample", out)
-
     return s3
 
 
