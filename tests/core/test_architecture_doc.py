@@ -13,7 +13,7 @@ is looked up in the folder of the last path named before it on that line. Paths 
 writes (``build/``, ``dist/``, ``out/``) and paths outside the repository (``~/...``) are not
 checked; neither is Blender's own ``blender_ext.py``. The other way round, every module of the
 repository but the tests and the ``__init__.py`` files must be on the map: a row of its own, a
-pattern, or a folder below a layer (``core/fit/curved/``).
+pattern, or the row of a folder below a layer (``| `core/fit/curved/` | ...``).
 """
 
 from __future__ import annotations
@@ -68,30 +68,37 @@ def problem(token: str, folder: Path | None) -> str | None:
 
 def tokens() -> list[tuple[int, str, Path | None]]:
     """(line number, token, folder of the last path before it on the line) for every path-like token."""
+    return [(n, token, folder) for n, token, folder, _ in _tokens()]
+
+
+def _tokens() -> list[tuple[int, str, Path | None, bool]]:
+    """As :func:`tokens`, and whether the token heads a table row (``| `path` | ...``)."""
     found = []
     for number, line in enumerate(DOC.read_text(encoding="utf-8").splitlines(), 1):
         folder: Path | None = None
-        for token in _CODE.findall(line):
-            token = token.strip()
+        head = line.startswith("| `") and line.index("`") + 1 or -1
+        for match in _CODE.finditer(line):
+            token = match.group(1).strip()
             if not _PATHLIKE.match(token) or token.startswith(GENERATED) or token in EXTERNAL:
                 continue
             if "/" in token:
-                found.append((number, token, None))
+                found.append((number, token, None, match.start(1) == head))
                 path = REPO / token.split("*")[0]
                 folder = path if token.endswith("/") else path.parent
             elif token.endswith(_SUFFIXES) and not token.startswith("."):  # not an extension such as `.py`
-                found.append((number, token, folder))
+                found.append((number, token, folder, False))
     return found
 
 
-def _is_named(rel: str, named: list[tuple[str, Path | None]]) -> bool:
-    for token, folder in named:
+def _is_named(rel: str, named: list[tuple[str, Path | None, bool]]) -> bool:
+    for token, folder, row_head in named:
         pattern = re.sub(r"<[^>]+>", "*", token)
         if "/" not in token:
             if (folder or REPO) / token == REPO / rel:
                 return True
-        elif token.endswith("/") and token.count("/") >= 2 and rel.startswith(token):
-            return True  # a folder such as core/fit/curved/ stands for its modules; core/ does not
+        elif token.endswith("/"):
+            if row_head and token.count("/") >= 2 and rel.startswith(token):
+                return True  # a row for core/fit/curved/ stands for its modules; core/ does not
         elif rel == token or ("*" in pattern and Path(rel).match(pattern)):
             return True
     return False
@@ -99,7 +106,7 @@ def _is_named(rel: str, named: list[tuple[str, Path | None]]) -> bool:
 
 def unnamed_modules() -> list[str]:
     """Modules of the repository (tests and __init__.py files aside) that ARCHITECTURE.md does not name."""
-    named = [(token, folder) for _, token, folder in tokens()]
+    named = [(token, folder, row_head) for _, token, folder, row_head in _tokens()]
     rels = []
     for dirpath, dirnames, filenames in os.walk(REPO):
         dirnames[:] = [d for d in dirnames if not d.startswith(".") and d not in ("tests", "build", "dist")]
@@ -140,7 +147,8 @@ def test_the_check_sees_paths_names_and_patterns() -> None:
     assert problem("tests/core/test_<area>_nothing_like_this*.py", None) is not None
     assert problem("text.py", REPO / "core" / "heightmap" / "formats") is None
     assert problem("text.py", REPO / "core") is not None
-    named = [("core/fit/curved/", None), ("operators/library_*.py", None), ("text.py", REPO / "core")]
+    named = [("core/fit/curved/", None, True), ("operators/library_*.py", None, False), ("text.py", REPO / "core", False)]
     assert _is_named("core/fit/curved/search.py", named) and _is_named("operators/library_import.py", named)
     assert _is_named("core/text.py", named) and not _is_named("core/fit/flat.py", named)
-    assert not _is_named("core/fit/flat.py", [("core/", None)])  # a layer's folder names no module
+    assert not _is_named("core/fit/flat.py", [("core/", None, True)])  # a layer's folder names no module
+    assert not _is_named("core/fit/curved/search.py", [("core/fit/curved/", None, False)])  # only a row's own folder
