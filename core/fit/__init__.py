@@ -6,6 +6,6 @@
 
 from .flat import AMPLITUDE_MODES, CHANNELS, METHODS, fit_flat, load_intensity
 from .flat_result import FlatFit
-from .model import MODELS, Capture
+from .model import MODELS, FlatGeometry
 
-__all__ = ["AMPLITUDE_MODES", "CHANNELS", "METHODS", "MODELS", "Capture", "FlatFit", "fit_flat", "load_intensity"]
+__all__ = ["AMPLITUDE_MODES", "CHANNELS", "METHODS", "MODELS", "FlatGeometry", "FlatFit", "fit_flat", "load_intensity"]

@@ -290,7 +290,7 @@ class _ForwardSetup:
     """The capture the model uses (light radius 0 when the light model is off), the lobe's
     intrinsic σ [px] with the blurs taken out, the quadrature orders and the light bias."""
 
-    capture: fm.Capture
+    capture: fm.FlatGeometry
     light_on: bool
     sigma_int: float
     quad: fm.Quadrature
@@ -302,9 +302,9 @@ def _forward_setup(pk: Peak, w: int, h: int, deg_per_px: float, distance_m: floa
                    footprint: bool, warnings: List[str]) -> _ForwardSetup:
     """The forward model's capture and quadrature, sized from the observed half width."""
     light_on = (light_radius_m > 0) if light_model is None else bool(light_model and light_radius_m > 0)
-    capture = fm.Capture(w, h, deg_per_px, distance_m, light_radius_m if light_on else 0.0, light_shape,
+    capture = fm.FlatGeometry(w, h, deg_per_px, distance_m, light_radius_m if light_on else 0.0, light_shape,
                          tuple(light_position_m) if light_position_m is not None else None)
-    blur_px = fm.Capture(w, h, deg_per_px, distance_m, light_radius_m, light_shape,
+    blur_px = fm.FlatGeometry(w, h, deg_per_px, distance_m, light_radius_m, light_shape,
                          capture.light_position_m).light_blur_px()
     sigma_obs = pk.hwhm_px / _SQRT_2LN2
     blur_var = (blur_px ** 2 / 4.0 if light_on else 0.0) + (1.0 / 12.0 if footprint else 0.0)
@@ -355,7 +355,7 @@ def _grid_search(problem: Problem, m_prof: float, scan_m: np.ndarray, grid_full:
 
 
 def _pixel_problem(intensity: np.ndarray, valid: np.ndarray, var_used: Optional[np.ndarray], pk: Peak,
-                   r_fit: float, capture: fm.Capture, normal: np.ndarray, quad: fm.Quadrature, model: str,
+                   r_fit: float, capture: fm.FlatGeometry, normal: np.ndarray, quad: fm.Quadrature, model: str,
                    amplitude: str, offset: bool, ior: float, white_reflectance: float) -> Problem:
     """Method ``2d``: every valid pixel (with a usable variance) in the fitted disc."""
     samples_y, samples_x = np.nonzero(valid)

@@ -44,7 +44,7 @@ _CHUNK_ENTRIES = 1_500_000
 
 
 @dataclasses.dataclass(frozen=True)
-class Capture:
+class FlatGeometry:
     """The flat capture (docs/design.md): pinhole camera straight above the sample.
 
     Attributes
@@ -145,7 +145,7 @@ class Tables:
     inv_cos: Optional[np.ndarray] = None
 
 
-def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike, quad: Quadrature,
+def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: ArrayLike, quad: Quadrature,
                  physical: bool = False, ior: float = 1.5) -> Tables:
     """Quadrature tables for sample positions ``x, y`` (px), each of shape (n,) or (n, D).
 

@@ -67,7 +67,7 @@ def flat_highlight(m: float, *, width: int = 512, height: int = 512, deg_per_px:
     HDRImage
         float32 ``rgb``, ``valid``, ``variance`` and ``meta["truth"]`` (all the inputs).
     """
-    capture = fm.Capture(width, height, deg_per_px, distance_m, light_radius_m, light_shape,
+    capture = fm.FlatGeometry(width, height, deg_per_px, distance_m, light_radius_m, light_shape,
                          tuple(light_position_m) if light_position_m is not None else None)
     sigma_px = m / math.sqrt(2.0) / capture.rad_per_px
     quad = fm.quadrature_orders(sigma_px, capture.light_blur_px(), footprint, light_radius_m > 0, boost)
@@ -77,7 +77,7 @@ def flat_highlight(m: float, *, width: int = 512, height: int = 512, deg_per_px:
     # Pixels far out in the tail: the lobe is below 1e-15 of its peak even at the nearest
     # point the blurs can reach, so they are left exactly at the offset.
     nrm = np.asarray(normal, dtype=np.float64)
-    point = fm.Capture(width, height, deg_per_px, distance_m, light_position_m=capture.light_position_m)
+    point = fm.FlatGeometry(width, height, deg_per_px, distance_m, light_position_m=capture.light_position_m)
     reach = capture.light_blur_px() + 1.0
     t_center = fm.build_tables(point, xs, ys, nrm, fm.Quadrature()).tan2_h[:, 0]
     phi_px = np.arctan(np.sqrt(t_center)) / capture.rad_per_px

@@ -199,7 +199,7 @@ def test_bad_options_are_input_errors():
 @given(m=st.floats(1e-5, 1.0), radius=st.sampled_from([0.0, 0.004, 0.02]), rho=st.floats(0.0, 400.0),
        model=st.sampled_from(fm.MODELS))
 def test_forward_model_finite_everywhere(m, radius, rho, model):
-    cap = fm.Capture(512, 512, DEG, 1.16, radius)
+    cap = fm.FlatGeometry(512, 512, DEG, 1.16, radius)
     quad = fm.quadrature_orders(m / math.sqrt(2) / cap.rad_per_px, cap.light_blur_px(), True, radius > 0)
     t = fm.build_tables(cap, np.array([255.5 + rho]), np.array([255.5]), (0, 0, 1), quad,
                         physical=model in ("beckmann", "ggx"))
