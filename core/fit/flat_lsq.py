@@ -32,13 +32,29 @@ class Problem:
         self.n_linear = (0 if self.paper else 1) + (1 if offset else 0)
         # The lobe's m-free logs, once: each evaluation is then one multiply-add and exp per entry.
         self.m_free = mf.get_lobe(model).m_free(tables.tan2_h)
+        self._last: Optional[Tuple[float, np.ndarray]] = None
 
     def shape(self, p: float, derivative: bool = False):
-        return fm.evaluate(self.model, self.tables, p, self.physical, self.white, derivative, self.m_free)
+        if not derivative and self._last is not None and self._last[0] == p:
+            return self._last[1], None  # the fit asks again at its optimum (E, σ, prediction)
+        out = fm.evaluate(self.model, self.tables, p, self.physical, self.white, derivative, self.m_free)
+        self._last = (p, out[0])
+        return out
 
     def solve(self, p: float) -> Tuple[float, float, float, np.ndarray, np.ndarray]:
         """Amplitude, offset, E = Σ w̃ r², shape values and prediction at parameter p."""
-        s, _ = self.shape(p)
+        return self.solve_shape(self.shape(p)[0])
+
+    def grid_energies(self, inverse_m: np.ndarray) -> np.ndarray:
+        """E at m = 1/i for consecutive integers i (eq. 12); Beckmann without the physical factor by the
+        two-multiply recurrence of :func:`urushi.core.fit.model.beckmann_integer_grid`."""
+        if self.model == "beckmann" and not self.physical:
+            return np.array([self.solve_shape(s)[2]
+                             for s in fm.beckmann_integer_grid(self.tables, inverse_m, self.m_free)])
+        return np.array([self.solve(1.0 / i)[2] for i in inverse_m])
+
+    def solve_shape(self, s: np.ndarray) -> Tuple[float, float, float, np.ndarray, np.ndarray]:
+        """:meth:`solve` given the shape values ``s`` of one parameter."""
         ones = [np.ones_like(s)] if self.offset else []
         if self.paper:
             lin = varpro.solve_linear(self.data, ones, self.w_norm, fixed=s)
@@ -144,7 +160,7 @@ def integer_grid(problem: Problem, m_cont: float, half_width: int, full: Optiona
         ii = np.arange(full[0], full[1] + 1)
     else:
         ii = np.arange(max(1, int(math.floor(i_c)) - half_width), int(math.ceil(i_c)) + half_width + 1)
-    es = np.array([problem.solve(1.0 / i)[2] for i in ii])
+    es = problem.grid_energies(ii)
     k = int(np.argmin(es))
     return int(ii[k]), float(es[k]), ii, es
 

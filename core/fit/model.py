@@ -164,17 +164,12 @@ def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: Arra
     q = weights.size
     nrm = np.asarray(normal, dtype=np.float64)
     nrm = nrm / np.linalg.norm(nrm)
-    # tan² about the normal from components in the normal's frame (cheaper than cross products).
+    # Everything in the normal's frame (e1, e2, n), rotated once: tan² is then (x² + y²)/z² of the
+    # components and cos = z, with no per-entry rotation or cross product.
     e1, e2, _ = geo.camera_basis(-nrm, world_up=(0.0, 1.0, 0.0) if abs(nrm[1]) < 0.9 else (1.0, 0.0, 0.0))
-    frame = np.stack([e1, e2, nrm])
-
-    level = nrm[0] == 0.0 and nrm[1] == 0.0
-
-    def tan2(vec: np.ndarray) -> np.ndarray:
-        local = vec if level else vec @ frame.T
-        return mf.tan2_from_components(local[..., 0], local[..., 1], local[..., 2])
-
-    cam = geo.camera_position(capture.distance_m)
+    frame = np.eye(3) if nrm[0] == 0.0 and nrm[1] == 0.0 else np.stack([e1, e2, nrm])
+    cam = frame @ geo.camera_position(capture.distance_m)
+    lights_l = lights @ frame.T
     out = {k: np.empty((n, q)) for k in (("tan2_h", "tan2_l", "tan2_v", "fresnel_ratio", "inv_cos")
                                          if physical else ("tan2_h",))}
     f0 = float(mf.f0_from_ior(ior))
@@ -184,29 +179,37 @@ def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: Arra
         px = x[a:b, :, None] + dx[None, None, :]
         py = y[a:b, :, None] + dy[None, None, :]
         pts = geo.flat_points(capture.width, capture.height, capture.deg_per_px, capture.distance_m, px, py)
-        v = cam - pts
-        v = v / np.sqrt(np.sum(v * v, axis=-1, keepdims=True))
+        ploc = pts.reshape(-1, 3) @ frame.T  # the points in the normal's frame
+        v = cam - ploc
+        v /= np.sqrt(np.sum(v * v, axis=-1, keepdims=True))  # (P, 3), P = points of the chunk
         if capture.colocated:
-            h = v[..., None, :]  # h ∝ v exactly; skip normalizing a sum of equal vectors
+            h = [v[:, k:k + 1] for k in range(3)]  # h ∝ v exactly; one light point
             l = h
         else:
-            l = lights - pts[..., None, :]
-            l = l / np.sqrt(np.sum(l * l, axis=-1, keepdims=True))
-            h = v[..., None, :] + l
+            l = [lights_l[None, :, k] - ploc[:, k:k + 1] for k in range(3)]  # (P, L) each
+            inv = 1.0 / np.sqrt(l[0] * l[0] + l[1] * l[1] + l[2] * l[2])
+            l = [c * inv for c in l]
+            h = [v[:, k:k + 1] + l[k] for k in range(3)]
         shape = (b - a, q)
-        out["tan2_h"][a:b] = np.broadcast_to(tan2(h), (b - a, d, dx.size, wl.size)).reshape(shape)
+        out["tan2_h"][a:b] = np.broadcast_to(mf.tan2_from_components(*h), (v.shape[0], wl.size)).reshape(shape)
         if physical:
-            full = (b - a, d, dx.size, wl.size, 3)
-            vv, ll = np.broadcast_to(v[..., None, :], full), np.broadcast_to(l, full)
-            hu = vv + ll
-            hu = hu / np.sqrt(np.sum(hu * hu, axis=-1, keepdims=True))
-            cos_l = np.sum(ll * nrm, axis=-1)
-            cos_v = np.sum(vv * nrm, axis=-1)
-            out["tan2_l"][a:b] = tan2(ll).reshape(shape)
-            out["tan2_v"][a:b] = tan2(vv).reshape(shape)
-            out["fresnel_ratio"][a:b] = (mf.fresnel_dielectric(np.sum(ll * hu, axis=-1), ior) / f0).reshape(shape)
-            out["inv_cos"][a:b] = (1.0 / (4.0 * cos_l * cos_v)).reshape(shape)
+            _physical_entries(out, slice(a, b), shape, [v[:, k:k + 1] for k in range(3)], l, ior, f0)
     return Tables(weights=weights, **out)
+
+
+def _physical_entries(out: dict, rows: slice, shape: Tuple[int, int], v: list, l: list, ior: float,
+                      f0: float) -> None:
+    """Fill the physical-amplitude tables of ``rows`` from view and light directions (unit, normal frame)."""
+    full = np.broadcast_shapes(v[0].shape, l[0].shape)
+    vv = [np.broadcast_to(c, full) for c in v]
+    ll = [np.broadcast_to(c, full) for c in l]
+    hu = [vv[k] + ll[k] for k in range(3)]
+    inv = 1.0 / np.sqrt(hu[0] * hu[0] + hu[1] * hu[1] + hu[2] * hu[2])
+    l_dot_h = (ll[0] * hu[0] + ll[1] * hu[1] + ll[2] * hu[2]) * inv
+    out["tan2_l"][rows] = mf.tan2_from_components(*ll).reshape(shape)
+    out["tan2_v"][rows] = mf.tan2_from_components(*vv).reshape(shape)
+    out["fresnel_ratio"][rows] = (mf.fresnel_dielectric(l_dot_h, ior) / f0).reshape(shape)
+    out["inv_cos"][rows] = (1.0 / (4.0 * ll[2] * vv[2])).reshape(shape)
 
 
 def width_to_param(model: str, m_equiv: ArrayLike) -> np.ndarray:
@@ -247,3 +250,55 @@ def evaluate(model: str, tables: Tables, p: float, physical: bool = False, white
         g = g * g2 * factor
     val = g @ tables.weights
     return val, (dg @ tables.weights if with_derivative else None)
+
+
+def beckmann_integer_grid(tables: Tables, inverse_m: np.ndarray, m_free: np.ndarray) -> np.ndarray:
+    """Quadrature averages of the paper's Beckmann lobe (eq. 10) at m = 1/i for consecutive integers i.
+
+    The grid of eq. 12 evaluates ``f = i² (1 + t)² exp(−t i²)`` at every i of a run; along it
+    ``exp(−t i²)`` follows from the previous i by two multiplies per table entry
+    (``exp(−t (i+1)²) = exp(−t i²) · exp(−t (2i+1))``, and that factor times ``exp(−2t)``),
+    so only the first i costs exponentials. The rounding grows by about one ulp per step
+    (≈ 1e-14 relative over a grid of 25); an entry that underflows stays 0, as the exact value would.
+
+    Parameters
+    ----------
+    tables
+        The fit's tables (``tan2_h``, ``weights``).
+    inverse_m
+        Consecutive integers i (1/m), increasing.
+    m_free
+        ``2 log(1 + tan²)`` of ``tables.tan2_h`` (:attr:`urushi.core.optics.microfacet.Lobe.m_free`).
+
+    Returns
+    -------
+    np.ndarray
+        (len(inverse_m), n): row k is ``evaluate("beckmann", tables, 1 / inverse_m[k])[0]``.
+
+    Examples
+    --------
+    >>> t = Tables(tan2_h=np.array([[1e-6, 4e-6]]), weights=np.array([0.5, 0.5]))
+    >>> mfree = 2 * np.log1p(t.tan2_h)
+    >>> bool(np.allclose(beckmann_integer_grid(t, np.arange(300, 303), mfree)[2],
+    ...                  evaluate("beckmann", t, 1 / 302)[0], rtol=1e-13))
+    True
+    """
+    ii = np.asarray(inverse_m, dtype=np.int64)
+    if ii.size == 0:
+        return np.empty((0, tables.tan2_h.shape[0]))
+    if np.any(np.diff(ii) != 1) or ii[0] < 1:
+        raise ValueError("beckmann_integer_grid needs consecutive integers i ≥ 1")
+    t = tables.tan2_h
+    i0 = float(ii[0])
+    with np.errstate(under="ignore"):
+        e = np.exp(m_free - t * (i0 * i0))
+        step = np.exp(t * -(2.0 * i0 + 1.0))
+        step_ratio = np.exp(t * -2.0)
+        out = np.empty((ii.size, t.shape[0]))
+        for k, i in enumerate(ii):
+            out[k] = (e @ tables.weights) * float(i * i)
+            if k + 1 < ii.size:
+                e *= step
+                step *= step_ratio
+    return out
+
