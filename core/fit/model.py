@@ -125,8 +125,13 @@ def quadrature_orders(sigma_px: float, light_blur_px: float, footprint: bool, li
         elif ratio < 0.3:
             rings, angles = 2, 6
         else:
-            rings = int(min(2 + math.ceil(3 * ratio), 10))
+            # 2 + ⌈1.8 ratio⌉ rings (Gauss–Legendre in ρ², already converged: m moves < 5e-9 against
+            # 2 + ⌈3 ratio⌉, tests/core/test_fit.py::test_light_rule_converged); angles ≡ 2 (mod 4) so
+            # the half-step stagger between rings and the profile's four diagonals do not repeat one
+            # another's angles (a multiple of 4 would put them on the same spokes).
+            rings = int(min(2 + math.ceil(1.8 * ratio), 10))
             angles = 2 * rings + 2
+            angles += 2 if angles % 4 == 0 else 0
     return Quadrature(fp, rings, angles)
 
 
