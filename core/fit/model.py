@@ -39,8 +39,10 @@ from ..optics import microfacet as mf
 #: The lobes a flat fit can use: the registry of :mod:`urushi.core.optics.microfacet`.
 MODELS = tuple(mf.LOBES)
 
-#: Table entries (samples × quadrature points) per chunk when building tables (bounds memory for big fits).
-_CHUNK_ENTRIES = 1_500_000
+#: Table entries (samples × quadrature points) per block of the table build, the evaluations and the
+#: eq. 12 grid: bounds memory for big fits, and a block's few arrays (≲ 1 MB) stay in the CPU cache,
+#: which on a loaded machine halves the time of these memory-bound passes.
+_BLOCK_ENTRIES = 32_768
 
 
 @dataclasses.dataclass(frozen=True)
@@ -178,7 +180,7 @@ def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: Arra
     out = {k: np.empty((n, q)) for k in (("tan2_h", "tan2_l", "tan2_v", "fresnel_ratio", "inv_cos")
                                          if physical else ("tan2_h",))}
     f0 = float(mf.f0_from_ior(ior))
-    step = max(1, _CHUNK_ENTRIES // q)
+    step = max(1, _BLOCK_ENTRIES // q)
     for a in range(0, n, step):
         b = min(a + step, n)
         px = x[a:b, :, None] + dx[None, None, :]
@@ -240,6 +242,13 @@ def evaluate(model: str, tables: Tables, p: float, physical: bool = False, white
              with_derivative: bool = False, m_free: Optional[np.ndarray] = None
              ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
     """Quadrature average of the lobe (times the physical factor) per sample, and ∂/∂p (``m_free``: see :func:`lobe`)."""
+    if not (physical or with_derivative) and m_free is not None:  # the searches' case: block by block
+        lb = mf.get_lobe(model)
+        t, rows = tables.tan2_h, max(1, _BLOCK_ENTRIES // tables.tan2_h.shape[1])
+        val = np.empty(t.shape[0])
+        for a in range(0, t.shape[0], rows):
+            val[a:a + rows] = lb.paper_prepared(t[a:a + rows], p, m_free[a:a + rows]) @ tables.weights
+        return val, None
     g, dg = lobe(model, tables.tan2_h, p, with_derivative, m_free)
     if physical:
         lb = mf.get_lobe(model)
@@ -293,17 +302,22 @@ def beckmann_integer_grid(tables: Tables, inverse_m: np.ndarray, m_free: np.ndar
         return np.empty((0, tables.tan2_h.shape[0]))
     if np.any(np.diff(ii) != 1) or ii[0] < 1:
         raise ValueError("beckmann_integer_grid needs consecutive integers i ≥ 1")
-    t = tables.tan2_h
+    t, w = tables.tan2_h, tables.weights
     i0 = float(ii[0])
+    out = np.empty((ii.size, t.shape[0]))
+    sq = (ii * ii).astype(np.float64)
+    rows = max(1, _BLOCK_ENTRIES // t.shape[1])
     with np.errstate(under="ignore"):
-        e = np.exp(m_free - t * (i0 * i0))
-        step = np.exp(t * -(2.0 * i0 + 1.0))
-        step_ratio = np.exp(t * -2.0)
-        out = np.empty((ii.size, t.shape[0]))
-        for k, i in enumerate(ii):
-            out[k] = (e @ tables.weights) * float(i * i)
-            if k + 1 < ii.size:
-                e *= step
-                step *= step_ratio
+        for a in range(0, t.shape[0], rows):
+            tc = t[a:a + rows]
+            e = np.exp(m_free[a:a + rows] - tc * (i0 * i0))
+            step = np.exp(tc * -(2.0 * i0 + 1.0))
+            step_ratio = np.exp(tc * -2.0)
+            for k in range(ii.size):
+                out[k, a:a + rows] = e @ w
+                if k + 1 < ii.size:
+                    e *= step
+                    step *= step_ratio
+    out *= sq[:, None]
     return out
 
