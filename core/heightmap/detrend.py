@@ -122,7 +122,7 @@ def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
     for a, (i, j) in enumerate(terms):
         for b, (i2, j2) in enumerate(terms):
             ata[a, b] = np.einsum("r,r,r->", lv[:, j], lv[:, j2], weight_rows[:, i * d1 + i2])
-    proj = lv.T @ (np.where(mask, z, 0.0) @ lu)  # (d+1, d+1): [j, i] = Σ P_j(v) z P_i(u)
+    proj = lv.T @ (z @ lu)  # (d+1, d+1): [j, i] = Σ P_j(v) z P_i(u)
     atz = np.array([proj[j, i] for i, j in terms])
     coef, *_ = np.linalg.lstsq(ata, atz, rcond=None)
     grid = np.zeros((d1, d1))
@@ -164,8 +164,11 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
     kind, arg = parse(spec)
     dx, dy = pitch
     # Centre first, in float64: filters and sums then never work next to a large offset.
-    mean = float(np.mean(z)) if mask.all() else float(np.mean(z[mask]))  # no gather for a full map
-    zc = np.where(mask, z - mean, 0.0)
+    full = bool(mask.all())
+    mean = float(np.mean(z)) if full else float(np.mean(z[mask]))  # no gather for a full map
+    zc = z - mean
+    if not full:
+        zc[~mask] = 0.0
     settings: dict[str, Any] = {"detrend": str(spec), "detrend_kind": kind, "border": border,
                                 "edge_handling": "none needed"}
     new_mask = mask
@@ -204,6 +207,9 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
                     f"detrend: {spec} needs a border of {hx} x {hy} points but the map is {z.shape[1]} x {z.shape[0]}; "
                     "use a smaller window/cutoff, a larger crop, or border keep")
             new_mask = _drop_border(mask, hx, hy)
-    deviation = np.where(new_mask, zc - base, np.nan)
+    deviation = zc
+    deviation -= base  # in place: zc is this function's own array
+    if not (full and new_mask is mask):
+        deviation[~new_mask] = np.nan
     return Detrended(deviation=deviation, mask=new_mask,
                      n_border_dropped=int(np.count_nonzero(mask) - np.count_nonzero(new_mask)), settings=settings)

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..util.errors import UrushiInputError
 from .normals import central_slopes
+from .pca import BAND_ROWS
 
 
 @dataclass(frozen=True)
@@ -197,11 +198,16 @@ def height_stats(deviation: np.ndarray, mask: np.ndarray) -> tuple[float, float]
 def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
                  slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
     zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
-    g2 = zx * zx
-    g2 += zy * zy  # NaN where either slope is missing
-    ok = mask & np.isfinite(g2)
-    n = int(np.count_nonzero(ok))
-    return float(np.sqrt(np.sum(g2, where=ok) / n)) if n else float("nan")
+    total, n = 0.0, 0
+    for r0 in range(0, zx.shape[0], BAND_ROWS):  # in bands of rows: the temporaries stay in the cache
+        band = slice(r0, r0 + BAND_ROWS)
+        g2 = zx[band] * zx[band]
+        g2 += zy[band] * zy[band]  # NaN where either slope is missing
+        ok = np.isfinite(g2)
+        ok &= mask[band]
+        n += int(np.count_nonzero(ok))
+        total += float(np.sum(g2, where=ok))
+    return float(np.sqrt(total / n)) if n else float("nan")
 
 
 def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
