@@ -22,8 +22,9 @@ class Context:
 
     Attributes
     ----------
-    json, quiet, force
-        The shared flags: result as JSON, no progress, replace outputs of another kind.
+    json, quiet, force, progress
+        The shared flags: result as JSON, no progress, replace outputs of another kind, progress
+        lines even where stderr is not a terminal.
     warnings
         Every warning of the run, in order (the JSON result's ``warnings`` lists them all).
     staging
@@ -34,6 +35,7 @@ class Context:
     json: bool = False
     quiet: bool = False
     force: bool = False
+    progress_lines: bool = False
     stderr: TextIO = field(default_factory=lambda: sys.stderr)
     warnings: list[str] = field(default_factory=list)
     staging: Staging = field(default_factory=Staging)
@@ -49,11 +51,13 @@ class Context:
             return False
 
     def progress(self, fraction: float, message: str) -> None:
-        """``[ 42%] message (3.1 s)`` on stderr: redrawn in place on a terminal, else one line each.
+        """``[ 42%] message (3.1 s)`` on stderr, redrawn in place on a terminal.
 
-        Usable as a core :data:`~urushi.core.util.progress.ProgressCallback`; silent with ``--quiet``.
+        Elsewhere (a pipe, a log file) nothing unless ``--progress`` asked for one line each: stderr
+        of a failed command is then its one error line (issue 15). Usable as a core
+        :data:`~urushi.core.util.progress.ProgressCallback`; silent with ``--quiet``.
         """
-        if self.quiet:
+        if self.quiet or not (self._tty() or self.progress_lines):
             return
         elapsed = time.perf_counter() - self._started
         line = f"[{100 * fraction:3.0f}%] {one_line(message)} ({elapsed:.1f} s)"
@@ -68,6 +72,13 @@ class Context:
         """End a progress line left open on a terminal, so the next line starts clean."""
         if self._open_line:
             self.stderr.write("\n")
+            self.stderr.flush()
+            self._open_line = False
+
+    def clear_progress(self) -> None:
+        """Erase a progress line left open on a terminal: a failed command shows only its error."""
+        if self._open_line:
+            self.stderr.write("\r\x1b[K")
             self.stderr.flush()
             self._open_line = False
 

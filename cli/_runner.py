@@ -42,6 +42,8 @@ SHARED_FLAGS: tuple[tuple[str, str], ...] = (
     ("--json", "print the result as one JSON object on stdout (errors too)"),
     ("--quiet", "no progress lines on stderr (warnings and errors still)"),
     ("--force", "replace an existing output of a different kind (e.g. a library where a calibration goes)"),
+    ("--progress", "progress lines on stderr even when it is not a terminal (a log); by default only a "
+                   "terminal shows progress, redrawn in place"),
 )
 
 
@@ -180,9 +182,12 @@ def _run_module(args: argparse.Namespace, ctx: Context) -> dict[str, Any]:
             result = dict(args._module.run(args, ctx))
             with _signals_deferred():  # all outputs move into place, or none: no signal in between
                 ctx.staging.commit()
+        except BaseException:
+            ctx.clear_progress()  # the error line stands alone
+            raise
         finally:
             ctx.staging.abort()
-            ctx.end_progress()
+        ctx.end_progress()
     return result
 
 
@@ -219,7 +224,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
                 sys.stdout = sys.stderr
             if getattr(args, "_module", None) is None:
                 raise UsageError(f"no command given (see `{prog} --help`)")
-            ctx = Context(json=args.json, quiet=args.quiet, force=args.force)
+            ctx = Context(json=args.json, quiet=args.quiet, force=args.force, progress_lines=args.progress)
             payload = _payload(_run_module(args, ctx), args._module.NAME, ctx)
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")

@@ -44,7 +44,6 @@ from typing import Callable  # noqa: E402
 
 import numpy as np  # noqa: E402
 
-_PROGRESS = re.compile(r"^\[\s*\d+%\] ")
 DEFECTS = ("crash", "memory", "hang", "stderr", "modified-input", "leftover")
 
 
@@ -330,8 +329,8 @@ def _classify(code: int | None, stderr: str, accepted_blocked_bpy: bool) -> str:
         return "hang"
     if code < 0 or "MemoryError" in stderr:
         return "memory" if code in (-signal.SIGKILL, -signal.SIGSEGV) or "MemoryError" in stderr else "crash"
-    lines = [line for line in stderr.splitlines()
-             if line.strip() and not line.startswith("urushi: warning: ") and not _PROGRESS.match(line)]
+    # stderr is a file, not a terminal: no progress line may precede the error line (issue 15)
+    lines = [line for line in stderr.splitlines() if line.strip() and not line.startswith("urushi: warning: ")]
     if code == 1 or "Traceback" in stderr:
         return "crash"
     if code == 0 or accepted_blocked_bpy:

@@ -272,16 +272,24 @@ def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offs
     return normals, valid
 
 
+#: The most neighbours a stencil may have (``roughness --k`` is bounded the same).
+MAX_K = 64
+
+
 def check_k(pitch: tuple[float, float], k: int) -> int:
     """``k`` as an int, or the error for ``k < 3`` or k nearest points on one line."""
     if int(k) != k or k < 3:
         raise UrushiInputError(f"--k {k}: that many neighbours cannot define a plane; use --k 3 or more (default 6)")
     k = int(k)
     if not stencil_is_planar(neighbour_offsets(pitch, k), pitch):
-        need = next(n for n in range(k + 1, 10 * k + 50) if stencil_is_planar(neighbour_offsets(pitch, n), pitch))
+        # Very unequal pitches put ~2·dy/dx points on the dx line before any other: past the
+        # --k bound no k helps (a pitch ratio of 108 needed more than 110), so say that instead.
+        need = next((n for n in range(k + 1, MAX_K + 1) if stencil_is_planar(neighbour_offsets(pitch, n), pitch)),
+                    None)
+        remedy = f"use --k {need} or more, or --normals gradient" if need else "use --normals gradient"
         raise UrushiInputError(
             f"normals: with pitch dx = {pitch[0]:.3g} m, dy = {pitch[1]:.3g} m the {k} nearest points lie on one "
-            f"line, so no plane fits; use --k {need} or more, or --normals gradient")
+            f"line, so no plane fits; {remedy}")
     return k
 
 

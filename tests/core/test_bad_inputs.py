@@ -37,7 +37,6 @@ from urushi.core.synthetic.highlight import flat_highlight
 BPY_COMMANDS = frozenset({"material", "scene", "fit-curved"})
 #: Commands without input files to get wrong.
 NO_INPUT_COMMANDS = frozenset({"version", "doctor"})
-PROGRESS = re.compile(r"^\[\s*\d+%\] ")
 DEG = "0.0246"
 TIMES = (4e-4, 3.2e-3, 2.56e-2)
 
@@ -466,9 +465,9 @@ def snapshot(*folders: Path) -> dict[str, str]:
 
 
 def error_lines(stderr: str) -> list[str]:
-    """stderr without progress and warning lines: for a bad input exactly the error line."""
-    return [line for line in stderr.splitlines()
-            if line.strip() and not PROGRESS.match(line) and not line.startswith("urushi: warning: ")]
+    """stderr without warning lines: for a bad input exactly the error line (no progress line:
+    stderr here is not a terminal, and no ``--progress`` was asked for)."""
+    return [line for line in stderr.splitlines() if line.strip() and not line.startswith("urushi: warning: ")]
 
 
 def assert_refused(code: int, stdout: str, stderr: str, pattern: str, want_json: bool = False) -> str:

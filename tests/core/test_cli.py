@@ -121,14 +121,15 @@ def test_quiet_and_terminal_progress() -> None:
         def isatty(self) -> bool:
             return True
 
-    tty, pipe, quiet = Terminal(), io.StringIO(), io.StringIO()
-    for stream, flags in ((tty, {}), (pipe, {}), (quiet, {"quiet": True})):
+    tty, pipe, log, quiet = Terminal(), io.StringIO(), io.StringIO(), io.StringIO()
+    for stream, flags in ((tty, {}), (pipe, {}), (log, {"progress_lines": True}), (quiet, {"quiet": True})):
         ctx = Context(stderr=stream, **flags)
         ctx.progress(0.1, "reading")
         ctx.progress(0.9, "fitting\nthe lobe")
         ctx.warn("odd")
     assert tty.getvalue().count("\r\x1b[K") == 2 and tty.getvalue().count("\n") == 2  # one redrawn line + warning
-    assert pipe.getvalue().splitlines()[1].startswith("[ 90%] fitting the lobe (")
+    assert pipe.getvalue() == "urushi: warning: odd\n"  # no progress where stderr is not a terminal
+    assert log.getvalue().splitlines()[1].startswith("[ 90%] fitting the lobe (")  # --progress: lines
     assert quiet.getvalue() == "urushi: warning: odd\n"
 
 
@@ -162,16 +163,14 @@ def test_numpy_runtime_warnings_stay_off_stderr(capfd) -> None:
     assert "value: null" in out and err == ""  # inf is not JSON: null
 
 
-def test_progress_redraws_in_place_on_a_real_terminal(tmp_path) -> None:
-    """stderr on a pseudo-terminal: progress lines overwrite each other; on a pipe they are lines."""
+def _on_a_terminal(*args: str) -> tuple[int, str]:
+    """Run ``python -m urushi ARGS`` with stderr on a pseudo-terminal: (exit status, what it showed)."""
     import os
     import pty
 
-    pairs = tmp_path / "pairs.csv"
-    pairs.write_text("name,R,m\na,0.03,0.0022\nb,0.06,0.0028\nc,0.1,0.011\n")
     master, slave = pty.openpty()
     try:
-        done = subprocess.run([sys.executable, "-m", "urushi", "calibrate", str(pairs)], stdout=subprocess.PIPE,
+        done = subprocess.run([sys.executable, "-m", "urushi", *args], stdout=subprocess.PIPE,
                               stderr=slave, timeout=120, cwd="/")
         os.close(slave)
         chunks = []
@@ -185,11 +184,31 @@ def test_progress_redraws_in_place_on_a_real_terminal(tmp_path) -> None:
             chunks.append(chunk)
     finally:
         os.close(master)
-    seen = b"".join(chunks).decode()
-    assert done.returncode == 0
+    return done.returncode, b"".join(chunks).decode()
+
+
+def test_progress_redraws_in_place_on_a_real_terminal(tmp_path) -> None:
+    """stderr on a pseudo-terminal: progress lines overwrite each other; on a pipe only with --progress."""
+    pairs = tmp_path / "pairs.csv"
+    pairs.write_text("name,R,m\na,0.03,0.0022\nb,0.06,0.0028\nc,0.1,0.011\n")
+    code, seen = _on_a_terminal("calibrate", str(pairs))
+    assert code == 0
     assert seen.count("\r\x1b[K[") >= 2 and "[100%]" in seen
-    piped = urushi("calibrate", str(pairs))
+    piped = urushi("calibrate", str(pairs), "--progress")
     assert "\r" not in piped.stderr and piped.stderr.count("%]") >= 2
+    assert "%]" not in urushi("calibrate", str(pairs)).stderr  # a pipe without --progress: none
+
+
+def test_a_failure_on_a_terminal_erases_the_progress_line(tmp_path) -> None:
+    """issue 15: what stays on the screen after a failure is the one error line."""
+    import numpy as np
+
+    grid = tmp_path / "g.csv"
+    np.savetxt(grid, np.random.default_rng(0).normal(0, 1, (40, 40)), delimiter=",")
+    code, seen = _on_a_terminal("roughness", str(grid), "--pitch-um", "1", "200", "--height-unit", "um")
+    assert code == 2 and "[ 10%] normals" in seen  # progress was drawn ...
+    shown = seen.rsplit("\r\x1b[K", 1)[1]        # ... and erased before the error line
+    assert shown.startswith("urushi: error: normals: with pitch dx = 1e-06 m") and shown.count("\n") == 1, seen
 
 
 def test_fit_flat_many_images_in_one_call(tmp_path) -> None:

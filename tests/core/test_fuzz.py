@@ -57,7 +57,8 @@ def test_the_classifier_sees_each_kind_of_defect() -> None:
     assert fuzz._classify(1, "MemoryError\n", False) == "memory"
     assert fuzz._classify(-9, "", False) == "memory"
     assert fuzz._classify(2, "urushi: error: a\nRuntimeWarning: overflow\n", False) == "stderr"
-    assert fuzz._classify(2, "[ 10%] reading (0.0 s)\nurushi: error: bad; fix it\n", False) == "refused"
+    assert fuzz._classify(2, "urushi: warning: odd\nurushi: error: bad; fix it\n", False) == "refused"
+    assert fuzz._classify(2, "[ 10%] reading (0.0 s)\nurushi: error: bad; fix it\n", False) == "stderr"
     assert fuzz._classify(0, "", False) == "accepted"
 
 

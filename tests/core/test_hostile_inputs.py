@@ -13,6 +13,8 @@ from pathlib import Path
 
 import pytest
 
+REAL_HEIGHTMAPS = Path(__file__).resolve().parents[1] / "data" / "realdata" / "heightmaps"
+
 from urushi.core.calibration import library
 from urushi.core.capture.description import preset
 
@@ -48,6 +50,21 @@ def fifo(d: Path) -> Path:
 def loop(d: Path) -> Path:
     (d / "scan.csv").symlink_to(d / "scan.csv")
     return d / "scan.csv"
+
+
+def opd_pitch(d: Path, value: float) -> list[str]:
+    """roughness argv for the real Wyko .opd with its ``Pixel_size`` block (float32, mm) set to ``value``."""
+    import struct
+
+    from urushi.core.heightmap.formats import binary, vendor
+
+    path = d / "scan.opd"
+    path.write_bytes((REAL_HEIGHTMAPS / "surfalize_test_1.opd").read_bytes())
+    _, _, offset = vendor._opd_blocks(binary.Blob.read(path))["Pixel_size"]
+    with path.open("r+b") as fh:
+        fh.seek(offset)
+        fh.write(struct.pack("<f", value))
+    return ["roughness", str(path), "--crop", "0", "0", "24", "24"]
 
 
 def flat(d: Path, k: Kit, *extra: str) -> list[str]:
@@ -104,6 +121,14 @@ HOSTILE: tuple[Row, ...] = (
         r"--detrend gaussian:1e9: the filter reaches .* points from each point, more than the 48 x 48 map"),
     Row("roughness:moving-average-huge", lambda d, k: hm(k.grid(d), "--detrend", "moving-average:100001"),
         r"the filter reaches 5e\+04 points"),
+    Row("roughness:pitch-ratio-200", lambda d, k: ["roughness", str(k.grid(d)), "--pitch-um", "1", "200",
+                                                   "--height-unit", "um"],
+        r"the 6 nearest points lie on one line, so no plane fits; use --normals gradient$"),
+    Row("roughness:pitch-ratio-3-k3", lambda d, k: hm(k.grid(d), "--pitch-um", "1", "3", "--k", "3"),
+        r"the 3 nearest points lie on one line, so no plane fits; use --k 7 or more, or --normals gradient"),
+    Row("roughness:opd-pitch-lie", lambda d, k: opd_pitch(d, 2.0e17),
+        r"scan\.opd: the x pitch 2e\+20 um in its header is not in \(0, 1e\+06\] um; the header is corrupt"),
+    Row("roughness:opd-pitch-nan", lambda d, k: opd_pitch(d, float("nan")), r"scan\.opd: the x pitch nan um"),
     Row("roughness:k-million", lambda d, k: hm(k.grid(d), "--k", "1000000"), r"argument --k: 1000000 is out of range"),
     Row("fit-flat:distance-inf", lambda d, k: flat(d, k, "--distance-mm", "inf"), r"argument --distance-mm: 'inf'"),
     Row("fit-flat:light-position-nan", lambda d, k: flat(d, k, "--light-position-mm", "nan", "0", "0"),

@@ -57,8 +57,8 @@ def _merge(name: str, tmp_path: Path, capfd) -> tuple[int, str, Path, list[Path]
 def test_unusable_file_is_refused_with_one_line(name, tmp_path, capfd) -> None:
     code, err, out, _ = _merge(name, tmp_path, capfd)
     assert code == 2, err
-    # Progress lines ("[  0%] ...") aside, stderr is the one error line: nothing from LibRaw or exifread.
-    lines = [line for line in err.splitlines() if not re.match(r"\[\s*\d+%\]", line)]
+    # stderr is the one error line: no progress (not a terminal), nothing from LibRaw or exifread.
+    lines = err.splitlines()
     assert len(lines) == 1, err
     assert re.match(rf"urushi: error: a_{re.escape(name)}: .*{OUTCOMES[name]}", lines[0]), lines[0]
     assert not out.exists() and sorted(p.name for p in tmp_path.iterdir()) == [f"a_{name}", f"b_{name}"]

@@ -20,16 +20,25 @@ from ..model import HeightMap, make_heightmap
 from .binary import Blob, dimensions
 
 _UM = 1e-6
+#: Largest pitch a header may declare, µm (1 m, as ``roughness --pitch-um``): a lying header is refused
+#: here, naming the file, rather than sizing the normals' stencil (an opd pitch of 2e17 m did).
+MAX_STEP_UM = 1e6
 
 
 def surface_um(blob: Blob, z_um: np.ndarray, step_x_um: float, step_y_um: float, fmt: str,
                extra: Optional[dict[str, Any]] = None) -> HeightMap:
     """Build the :class:`HeightMap` (metres) from heights and steps in micrometres.
 
+    Raises UrushiInputError (naming the file) for a step that is not in (0, :data:`MAX_STEP_UM`].
+
     Examples
     --------
     ``surface_um(blob, z, 0.5, 0.5, "plu")`` has ``pitch == (5e-7, 5e-7)``.
     """
+    for axis, step in (("x", step_x_um), ("y", step_y_um)):
+        if not 0.0 < step <= MAX_STEP_UM:  # NaN fails too
+            raise blob.fail(f"the {axis} pitch {step:.3g} um in its header is not in (0, {MAX_STEP_UM:g}] um; "
+                            "the header is corrupt, or export the scan again (or as .x3p)")
     source = {"file": str(blob.path), "format": fmt, "height_unit": "m", "units_from": "file",
               "heights_um_as": "surfalize 0.19.2", **(extra or {})}
     z = z_um if z_um.flags.writeable else z_um.copy()
