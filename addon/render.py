@@ -144,13 +144,13 @@ def set_border(scene: bpy.types.Scene, border_px: tuple[int, int, int, int] | No
 
 
 def _read_multilayer(path: Path, passes: tuple[str, ...]) -> dict[str, np.ndarray]:
-    from ..core.util.oiio import openimageio
+    from ..core.util.oiio import error_text, openimageio
 
     oiio = openimageio()
     found: dict[str, np.ndarray] = {}
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise RuntimeError(f"cannot read the render {path}: {oiio.geterror()}")
+        raise RuntimeError(f"cannot read the render {path}: {error_text(oiio)}")
     try:
         sub = 0
         # Blender 4.2 writes one part with every channel, 5.x one part per pass.

@@ -22,6 +22,7 @@ import numpy as np
 from ..util.atomic import atomic_path
 from ..util.errors import UrushiInputError
 from ..util.limits import check_memory
+from ..util.oiio import error_text as _error_text
 from ..util.results import ResultMixin, to_jsonable
 
 META_ATTRIBUTE = "urushi:meta"
@@ -113,15 +114,6 @@ def _write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attrib
         out.close()
 
 
-def _error_text(source: Any) -> str:
-    """``source.geterror()`` (an ImageInput, or the module) as text; some OpenImageIO builds raise
-    UnicodeDecodeError on a message that quotes non-UTF-8 bytes of the file."""
-    try:
-        return _clean(source.geterror()) or "no reason given"
-    except Exception:  # noqa: BLE001 (whatever the binding raises, the file is what is wrong)
-        return "its message is not readable text"
-
-
 def _clean(value: object) -> str:
     """Text from OpenImageIO: non-UTF-8 bytes (surrogate escapes) become U+FFFD, so that the value can
     be printed and written to JSON."""
@@ -138,14 +130,28 @@ def text_attribute(spec: Any, name: str) -> str | None:
 
 
 def _read_pixels(path: Path) -> tuple[np.ndarray, list[str], Any]:
+    from ..util.c_stderr import c_stderr_captured
     from ..util.oiio import openimageio
 
     oiio = openimageio()
     if not path.is_file():
         raise UrushiInputError(f"{path}: no such file; check the path")
+    # Blender's OpenImageIO lets OpenEXR print its complaints on stderr: they go into the one error line
+    with c_stderr_captured() as printed:
+        return _decode(oiio, path, printed)
+
+
+def _reason(source: Any, printed: Any, path: Path) -> str:
+    """OpenImageIO's error and what OpenEXR printed, as one text."""
+    quoted = printed.said(path)
+    return _error_text(source) + (f"; OpenEXR: {quoted}" if quoted else "")
+
+
+def _decode(oiio: Any, path: Path, printed: Any) -> tuple[np.ndarray, list[str], Any]:
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise UrushiInputError(f"{path}: not an image OpenImageIO can read ({_error_text(oiio)}); pass an EXR file")
+        raise UrushiInputError(f"{path}: not an image OpenImageIO can read ({_reason(oiio, printed, path)}); "
+                               "pass an EXR file")
     try:
         spec = inp.spec()
         if spec.deep or spec.nchannels < 1 or spec.width < 1 or spec.height < 1:
@@ -154,7 +160,7 @@ def _read_pixels(path: Path) -> tuple[np.ndarray, list[str], Any]:
         check_memory(BYTES_PER_VALUE * spec.width * spec.height * max(spec.nchannels, 4),
                      f"reading {path.name} ({spec.width} x {spec.height} x {spec.nchannels})")
         pixels = inp.read_image(format="float")
-        failure = _error_text(inp) if pixels is None else ""
+        failure = _reason(inp, printed, path) if pixels is None else ""
     finally:
         inp.close()
     if pixels is None:

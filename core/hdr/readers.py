@@ -22,10 +22,7 @@ are all at or below black is refused (no image data).
 from __future__ import annotations
 
 import contextlib
-import os
 import stat
-import sys
-import tempfile
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -33,6 +30,7 @@ from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
+from ..util.c_stderr import c_stderr_captured
 from ..util.errors import UrushiInputError, UrushiWarning
 from ..util.limits import check_memory
 from .metadata import Exposure, read_exposure
@@ -104,28 +102,6 @@ class RawFrame:
         return self.y.transpose(1, 3, 0, 2) if self.header.layout == "cfa" else self.y.transpose(2, 0, 1)
 
 
-@contextlib.contextmanager
-def _c_stderr_captured() -> Iterator[list[str]]:
-    """Collect what LibRaw prints on the C-level stderr ("File format not recognized.", "...: Unexpected
-    end of file") into the yielded list, so that a bad file gives one error line that quotes it."""
-    lines: list[str] = []
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):  # no real file descriptor 2 (embedded interpreter)
-        yield lines
-        return
-    with tempfile.TemporaryFile() as sink:
-        os.dup2(sink.fileno(), 2)
-        try:
-            yield lines
-        finally:
-            os.dup2(saved, 2)
-            os.close(saved)
-            sink.seek(0)
-            lines.extend(line.strip() for line in sink.read().decode(errors="replace").splitlines() if line.strip())
-
-
 def _check_file(path: Path) -> None:
     """A RAW frame must be a regular file: say what it is otherwise (never read an endless stream)."""
     try:
@@ -154,7 +130,7 @@ def _opened(path: Path, unpack: Callable[[object], None]) -> Iterator[object]:
 
     _check_file(path)
     raw = None
-    with _c_stderr_captured() as printed:
+    with c_stderr_captured() as printed:
         try:
             raw = rawpy.RawPy()
             raw.open_file(str(path))
@@ -168,7 +144,7 @@ def _opened(path: Path, unpack: Callable[[object], None]) -> Iterator[object]:
             raise
         else:
             failure = None
-    said = "; ".join(line.replace(str(path), path.name) for line in printed)
+    said = printed.said(path)
     if failure is not None:
         if raw is not None:
             raw.close()

@@ -65,3 +65,26 @@ def openimageio_source() -> str:
     """``"blender-bundled"``, ``"system"`` or ``"wheel"``: which OpenImageIO was loaded."""
     openimageio()
     return _SOURCE or "wheel"
+
+
+def error_text(source: object) -> str:
+    """``source.geterror()`` (an ImageInput/ImageOutput, or the module) as one line of text.
+
+    Some OpenImageIO builds raise ``UnicodeDecodeError`` on a message quoting non-UTF-8 bytes of
+    the file, and messages may span lines; neither may reach the user as a traceback or a second
+    stderr line. Non-UTF-8 bytes become U+FFFD.
+
+    Examples
+    --------
+    >>> class Failing:
+    ...     def geterror(self):
+    ...         raise UnicodeDecodeError("utf-8", b"\\xff", 0, 1, "invalid start byte")
+    >>> error_text(Failing())
+    'its message is not readable text'
+    """
+    try:
+        text = str(source.geterror())  # type: ignore[attr-defined]
+    except Exception:  # noqa: BLE001 (whatever the binding raises, the file is what is wrong)
+        return "its message is not readable text"
+    text = text.encode("utf-8", "surrogateescape").decode("utf-8", "replace")
+    return " ".join(text.split()) or "no reason given"

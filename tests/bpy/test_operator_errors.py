@@ -210,3 +210,15 @@ def test_blender_command_refuses_bad_input(row, kit, tmp_path: Path, capfd, regi
     before = inventory()
     corpus.run_row(row, tmp_path, kit, capfd)
     assert inventory() == before
+
+
+#: Rows whose file OpenImageIO reads: with bpy loaded it is Blender's OpenImageIO (5.x), whose OpenEXR
+#: prints its complaints straight to stderr; they must end up inside the one error line.
+IMAGE_ROWS = [r for r in corpus.CORE_ROWS if "exr" in r.id or "tiff" in r.id]
+
+
+@pytest.mark.parametrize("row", IMAGE_ROWS, ids=[r.id for r in IMAGE_ROWS])
+def test_damaged_images_give_one_line_with_blender_loaded(row, kit, tmp_path: Path, capfd) -> None:
+    assert "bpy" in sys.modules
+    line = corpus.run_row(row, tmp_path, kit, capfd)  # exactly one stderr line, on the C level too
+    assert "\n" not in line

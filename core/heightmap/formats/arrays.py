@@ -66,22 +66,28 @@ def read_npy(path: Path, req: Request) -> HeightMap:
                           source, path.name)
 
 
-def _oiio_error(oiio: Any, inp: Any = None) -> str:
-    """OpenImageIO's last error as one short line (its messages may be multi-line or undecodable)."""
-    try:
-        text = inp.geterror() if inp is not None else oiio.geterror()
-    except Exception:  # noqa: BLE001 - a message that is not UTF-8 raises inside the binding
-        text = ""
-    return " ".join(str(text).split())[:160] or "no details"
+def _oiio_error(source: Any, printed: Any, path: Path) -> str:
+    """OpenImageIO's last error and what OpenEXR printed on stderr, as one short line."""
+    from ...util.oiio import error_text
+
+    quoted = printed.said(path)
+    return error_text(source)[:160] + (f"; OpenEXR: {quoted}" if quoted else "")
 
 
 def _image_pixels(path: Path) -> tuple[np.ndarray, Any]:
+    from ...util.c_stderr import c_stderr_captured
     from ...util.oiio import openimageio
 
     oiio = openimageio()
+    # Blender's OpenImageIO lets OpenEXR print its complaints on stderr: they go into the one error line
+    with c_stderr_captured() as printed:
+        return _read_pixels(oiio, path, printed)
+
+
+def _read_pixels(oiio: Any, path: Path, printed: Any) -> tuple[np.ndarray, Any]:
     inp = oiio.ImageInput.open(str(path))
     if inp is None:
-        raise _fail(path, f"OpenImageIO cannot open it ({_oiio_error(oiio)}); check the file")
+        raise _fail(path, f"OpenImageIO cannot open it ({_oiio_error(oiio, printed, path)}); check the file")
     try:
         spec = inp.spec()
         if spec.format.basetype not in (oiio.FLOAT, oiio.HALF, oiio.DOUBLE):
@@ -94,7 +100,8 @@ def _image_pixels(path: Path) -> tuple[np.ndarray, Any]:
                      f"{path.name}: reading its {spec.width} x {spec.height} image")
         pixels = inp.read_image(0, 0, 0, spec.nchannels, oiio.FLOAT)
         if pixels is None or inp.has_error:
-            raise _fail(path, f"pixel data cannot be read ({_oiio_error(oiio, inp)}); the file is truncated or corrupt")
+            raise _fail(path, f"pixel data cannot be read ({_oiio_error(inp, printed, path)}); the file is truncated "
+                              "or corrupt")
     finally:
         inp.close()
     return np.asarray(pixels, dtype=np.float64).reshape(spec.height, spec.width, spec.nchannels), spec
