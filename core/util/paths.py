@@ -7,7 +7,10 @@ Three promises rest on these checks:
   an endless stream;
 * an output never is an input: paths are compared after resolving symlinks, by device and
   inode (hard links, and case-insensitive file systems, where two spellings open one file),
-  and by resolved name for outputs that do not exist yet;
+  and by resolved name for outputs that do not exist yet — case-folded where the output's
+  folder is on a case-insensitive file system (:func:`case_insensitive` probes it); two outputs
+  of one command are never one file either (``fit-flat x/A.exr y/A.exr --plot P`` would write
+  both images' plots to ``P/A_profile.png``);
 * an existing output of a *different kind* (a sample library where a calibration goes) is
   only replaced with ``--force``.
 """
@@ -18,6 +21,7 @@ import errno
 import json
 import os
 import stat
+import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterable, Optional, Sequence
@@ -89,14 +93,76 @@ def check_input(flag: str, path: Path) -> None:
         raise UrushiInputError(f"{where}: {problem}; {remedy}")
 
 
+def _same_entry(a: Path, b: Path) -> bool:
+    """Both names exist and are one directory entry's file (device and inode, symlinks not followed)."""
+    try:
+        sa, sb = os.lstat(a), os.lstat(b)
+    except OSError:
+        return False
+    return (sa.st_dev, sa.st_ino) == (sb.st_dev, sb.st_ino)
+
+
+def case_insensitive(folder: Path) -> bool:
+    """Whether the file system holding ``folder`` (or its nearest existing ancestor) ignores case.
+
+    Probed, not guessed from the platform (macOS and Windows volumes can be either, a Linux
+    ext4 folder can be casefolded): the first entry of the folder whose name has letters is looked
+    up under its case-swapped name; a folder without one gets a private empty file for the probe,
+    removed at once. A folder that cannot be read or written counts as case-sensitive.
+
+    Examples
+    --------
+    >>> case_insensitive(Path(tempfile.gettempdir()))  # doctest: +SKIP
+    False
+    """
+    folder = Path(os.path.realpath(folder))
+    while not folder.is_dir() and folder != folder.parent:
+        folder = folder.parent
+    try:
+        with os.scandir(folder) as entries:
+            name = next((e.name for e in entries if e.name.swapcase() != e.name), None)
+        if name is not None:
+            return _same_entry(folder / name, folder / name.swapcase())
+        fd, probe = tempfile.mkstemp(prefix=".urushi-case-probe-", dir=folder)
+    except OSError:
+        return False
+    os.close(fd)
+    try:
+        return _same_entry(Path(probe), Path(probe).with_name(Path(probe).name.swapcase()))
+    finally:
+        os.unlink(probe)
+
+
 def _identity(path: Path) -> tuple[Optional[tuple[int, int]], str]:
-    """(device, inode) if the path exists, and the resolved path (what a new file would be)."""
+    """(device, inode) if the path exists, and the resolved path (what a new file would be) —
+    case-folded where its folder's file system ignores case."""
     try:
         st = os.stat(path)
         ident: Optional[tuple[int, int]] = (st.st_dev, st.st_ino)
     except OSError:
         ident = None
-    return ident, os.path.realpath(path)
+    real = os.path.realpath(path)
+    return ident, real.casefold() if case_insensitive(Path(real).parent) else real
+
+
+def _check_distinct(outputs: Sequence[Output]) -> None:
+    """Two output files of one command must not be one file (same resolved name, or same inode)."""
+    seen: dict[object, Output] = {}
+    for out in outputs:
+        if out.folder:
+            continue
+        ident, real = _identity(out.path)
+        for key in (real, ident):
+            if key is None:
+                continue
+            if key in seen:
+                first = seen[key]
+                what = ("is written twice" if str(first.path) == str(out.path)
+                        else f"is also the output {first.path} ({first.flag})")
+                raise UrushiInputError(f"{out.flag} {out.path}: {what}; "
+                                       "two outputs of one command would be one file, give the inputs different "
+                                       "names or the outputs different folders")
+            seen[key] = out
 
 
 def _existing_kind(path: Path, legacy_keys: frozenset, expected: str) -> Optional[str]:
@@ -135,6 +201,7 @@ def check_outputs(inputs: Sequence[tuple[str, Path]], outputs: Iterable[Output],
     """
     ins = [(flag, path, *_identity(path)) for flag, path in inputs]
     outputs = list(outputs)
+    _check_distinct(outputs)
     made = {os.path.realpath(out.path) for out in outputs if out.folder}  # folders the command creates
     for out in outputs:
         ident, real = _identity(out.path)

@@ -196,3 +196,73 @@ def test_a_new_plot_folder_is_created_but_not_its_missing_parent(tmp_path: Path,
     code, stdout, err = _run(["calibrate", str(src), "--plot", str(tmp_path / "no" / "plots")], capfd)
     assert_refused(code, stdout, err, r"--plot .*: folder .*no does not exist; create it first")
     assert snapshot(tmp_path) == before and not (tmp_path / "no").exists()
+
+
+# --------------------------------------------------------------------------- case-insensitive file systems
+# None can be mounted here without root, so the probe is tested on folders where two case-swapped
+# names really are one file (a hard link), which is what a case-insensitive file system shows it.
+
+
+def _casefold_like(folder: Path) -> Path:
+    """``folder`` holding one file under two case-swapped names, as a case-insensitive volume shows it."""
+    folder.mkdir(exist_ok=True)
+    (folder / "Probe").write_text("")
+    os.link(folder / "Probe", folder / "pROBE")
+    return folder
+
+
+def test_the_case_probe_tells_one_file_from_two(tmp_path: Path) -> None:
+    from urushi.core.util.paths import case_insensitive
+
+    assert case_insensitive(_casefold_like(tmp_path / "ci")) is True
+    (tmp_path / "cs").mkdir()
+    (tmp_path / "cs" / "Probe").write_text("a")
+    (tmp_path / "cs" / "pROBE").write_text("b")  # two files: case-sensitive
+    assert case_insensitive(tmp_path / "cs") is False
+    (tmp_path / "empty").mkdir()
+    assert case_insensitive(tmp_path / "empty") is False and list((tmp_path / "empty").iterdir()) == []  # probe gone
+    assert case_insensitive(tmp_path / "empty" / "not" / "yet") is False  # the nearest existing folder is probed
+
+
+def test_outputs_differing_only_in_case_are_one_file_on_a_case_insensitive_folder(tmp_path: Path, capfd) -> None:
+    """fit-flat x/A.exr y/a.exr --plot P: A_profile.png and a_profile.png are one file there."""
+    from urushi.core.synthetic.highlight import flat_highlight
+
+    for sub, name in (("x", "A.exr"), ("y", "a.exr")):
+        (tmp_path / sub).mkdir()
+        flat_highlight(0.00287, width=64, height=64).write(tmp_path / sub / name, variance=False)
+    argv = ["fit-flat", str(tmp_path / "x" / "A.exr"), str(tmp_path / "y" / "a.exr"), "--deg-per-px", "0.0246",
+            "--no-compare", "--quiet", "--plot"]
+    plots = _casefold_like(tmp_path / "P")
+    before = snapshot(plots)
+    code, out, err = _run([*argv, str(plots)], capfd)
+    assert_refused(code, out, err, r"--plot .*a_profile\.png: is also the output .*A_profile\.png \(--plot\); two "
+                                   r"outputs of one command would be one file")
+    assert snapshot(plots) == before
+    assert _run([*argv, str(tmp_path / "sensitive")], capfd)[0] == 0  # a case-sensitive folder: four plots
+    assert len(list((tmp_path / "sensitive").glob("*.png"))) == 4
+
+
+def test_two_outputs_of_one_name_are_refused(tmp_path: Path, capfd) -> None:
+    """Two photos of one name into one plot folder: the second's plots would replace the first's."""
+    from urushi.core.synthetic.highlight import flat_highlight
+
+    for sub in ("x", "y"):
+        (tmp_path / sub).mkdir()
+        flat_highlight(0.00287, width=64, height=64).write(tmp_path / sub / "A.exr", variance=False)
+    code, out, err = _run(["fit-flat", str(tmp_path / "x" / "A.exr"), str(tmp_path / "y" / "A.exr"), "--deg-per-px",
+                           "0.0246", "--no-compare", "--plot", str(tmp_path / "P")], capfd)
+    assert_refused(code, out, err, r"--plot .*A_profile\.png: is written twice; two outputs of one command")
+    assert not (tmp_path / "P").exists()
+
+
+def test_an_input_spelled_in_another_case_is_the_input_on_a_case_insensitive_folder(tmp_path: Path, capfd) -> None:
+    """The resolved-name comparison folds case there (the inode one needs the file to exist)."""
+    from urushi.core.util.paths import Output, check_outputs
+    from urushi.core.util.errors import UrushiInputError
+
+    folder = _casefold_like(tmp_path / "ci")
+    (folder / "pairs.csv").write_text(GOOD_PAIRS)
+    with pytest.raises(UrushiInputError, match=r"-o .*PAIRS\.CSV: is the input .*pairs\.csv"):
+        check_outputs([("PAIRS", folder / "pairs.csv")], [Output("-o", folder / "PAIRS.CSV")])
+    check_outputs([("PAIRS", tmp_path / "pairs.csv")], [Output("-o", tmp_path / "PAIRS.CSV")])  # sensitive: fine
