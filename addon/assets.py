@@ -18,6 +18,7 @@ from the current file afterwards: publishing never changes the user's scene.
 
 from __future__ import annotations
 
+import contextlib
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -28,7 +29,7 @@ from ..core.calibration import regression
 from ..core.calibration.library import Library, Sample
 from ..core.calibration.resolve import resolve_m
 from ..core.export import asset_catalog, provenance
-from ..core.util.atomic import atomic_path, write_text_atomic
+from ..core.util.atomic import Staging
 from ..core.util.errors import UrushiInputError
 from . import materials
 
@@ -86,7 +87,7 @@ def _mark(material: bpy.types.Material, sample: Sample, catalog_id: str) -> None
 def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance",
             calibration: regression.Calibration | None = None, calibration_label: str = "paper",
             previews: bool = True,
-            preview_size: int = PREVIEW_SIZE, progress=None) -> PublishResult:
+            preview_size: int = PREVIEW_SIZE, progress=None, staging: Staging | None = None) -> PublishResult:
     """Publish every sample of ``library`` as a material asset into the .blend ``out``.
 
     Parameters
@@ -94,7 +95,9 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
     library
         The samples; those with neither m nor R are skipped (listed in the result).
     out
-        The .blend to write (atomically); ``blender_assets.cats.txt`` is merged beside it.
+        The .blend to write; ``blender_assets.cats.txt`` is merged beside it. Both are written
+        through ``staging`` (the command line's, moved in when the command succeeds) or, without
+        one, committed together at the end: never one without the other (issue 15).
     builder
         Material builder (:data:`urushi.addon.materials.BUILDERS`).
     calibration, calibration_label
@@ -134,9 +137,10 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
             _mark(material, sample, ids[asset_catalog.catalog_path(sample.kind)])
             if previews:
                 _set_preview(material, preview_size)
-        with atomic_path(out) as tmp:
-            bpy.data.libraries.write(str(tmp), set(made), fake_user=True)
-        write_text_atomic(catalog_file, text)
+        with contextlib.ExitStack() as own:
+            stage = staging if staging is not None else own.enter_context(Staging())
+            bpy.data.libraries.write(str(stage.file(out)), set(made), fake_user=True)
+            stage.file(catalog_file).write_text(text, encoding="utf-8")
         return PublishResult(out, catalog_file, tuple(m.name for m in made), tuple(skipped),
                              {m.name: materials.material_provenance(m)["warnings"] for m in made})
     finally:

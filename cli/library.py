@@ -24,6 +24,16 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-previews", action="store_true", help="skip the rendered previews (about 1 s each)")
 
 
+def files(args: argparse.Namespace):
+    """Inputs (library, calibration) and outputs (the .blend and the catalog file beside it)."""
+    from ..core.export.asset_catalog import CATALOG_FILE
+    from ..core.util.paths import Output
+
+    out = Path(args.out)
+    return ([("LIB.json", args.library), ("--calibration", args.calibration)],
+            [Output("-o", out), Output("-o", out.parent / CATALOG_FILE)])
+
+
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.calibration import library
     from ..core.calibration.load import load_calibration
@@ -32,9 +42,6 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     out = Path(args.out)
     if not args.library and not args.presets:
         raise UrushiInputError("nothing to publish: give LIB.json, --presets or both")
-    inputs = [Path(p) for p in (args.library, args.calibration) if p]
-    if any(p.resolve() == out.resolve() for p in inputs):
-        raise UrushiInputError(f"{out}: -o names an input file; give another output path")
     lib = library.presets() if args.presets else None
     if args.library:
         own = library.read_any(args.library)
@@ -49,7 +56,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
 
     result = assets.publish(lib, out, builder=args.builder, calibration=calibration,
                             calibration_label=args.calibration or "paper",
-                            previews=not args.no_previews, progress=ctx.progress)
+                            previews=not args.no_previews, progress=ctx.progress, staging=ctx.staging)
     for name, reason in result.skipped:
         ctx.warn(f"sample {name!r} skipped: {reason}")
     for name, lines in result.warnings.items():

@@ -7,6 +7,11 @@ timer serves its Blender calls and shows its progress (cursor progress, status b
 ``on_progress`` hook for a panel), Esc cancels, and ``apply`` stores the result on the main thread.
 Called from a script or in background mode (``blender -b``) the same work runs inline, so
 ``bpy.ops`` returns the final status.
+
+Files a job writes go through :attr:`JobOperator.staging` (``staging.file(final)`` in ``prepare``,
+written by the work), the same :class:`~urushi.core.util.atomic.Staging` the command line uses:
+they are moved into place together after the work succeeded and before ``apply`` (which may load
+them), and removed when the work fails or is cancelled — a failed job writes no file (issue 15).
 """
 
 from __future__ import annotations
@@ -16,6 +21,7 @@ from typing import Any, Callable
 import bpy
 
 from ..addon import jobs
+from ..core.util.atomic import Staging
 from ..core.util.progress import Cancelled
 from ._base import UrushiOperator
 
@@ -41,7 +47,10 @@ class JobOperator(UrushiOperator):
         return super().poll(context)
 
     def prepare(self, context: bpy.types.Context) -> jobs.Work:
-        """Read and check the inputs (main thread); return ``work(progress, on_main)``."""
+        """Read and check the inputs (main thread); return ``work(progress, on_main)``.
+
+        Output files: ask ``self.staging.file(final)`` here (not in the worker thread) for the path
+        the work writes to."""
         raise NotImplementedError
 
     def apply(self, context: bpy.types.Context, result: Any) -> set[str] | None:
@@ -55,15 +64,23 @@ class JobOperator(UrushiOperator):
         """Hook: the job ended; ``error`` is None after ``apply``, else "cancelled" or the error."""
 
     def run(self, context: bpy.types.Context) -> set[str]:
-        work = self.prepare(context)
+        self.staging = Staging()
+        try:
+            work = self.prepare(context)
+        except BaseException:
+            self.staging.abort()
+            raise
         if self.options.is_invoke and not bpy.app.background and context.window is not None:
             return self._start(context, work)
         return self._conclude(context, lambda: jobs.run_inline(work, lambda f, m: self.on_progress(context, f, m)))
 
     def _conclude(self, context: bpy.types.Context, result_of: Callable[[], Any]) -> set[str]:
-        """Apply the result, or report why there is none (cancelled, bad input)."""
+        """Commit the staged files and apply the result, or report why there is none (cancelled, bad
+        input); the staged files are removed unless committed."""
         try:
-            status = self.apply(context, result_of())
+            result = result_of()
+            self.staging.commit()  # all files of the job, or (a blocked destination) none
+            status = self.apply(context, result)
         except Cancelled:
             self._ended(context, "cancelled")
             self.report({'WARNING'}, f"{self.bl_label} cancelled")
@@ -72,6 +89,8 @@ class JobOperator(UrushiOperator):
             self._ended(context, f"error: {exc}")
             self.report({'ERROR'}, str(exc))
             return {'CANCELLED'}
+        finally:
+            self.staging.abort()
         self._ended(context, None)
         return {'FINISHED'} if status is None else status
 
@@ -125,5 +144,6 @@ class JobOperator(UrushiOperator):
     def cancel(self, context: bpy.types.Context) -> None:
         """Blender ends the operator (a file is loaded, the window closes): stop the work."""
         self._runner.join(5.0)
+        self.staging.abort()
         self._stop(context)
         self._ended(context, "cancelled")

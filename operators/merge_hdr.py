@@ -97,6 +97,8 @@ class URUSHI_OT_merge_hdr(JobOperator, bpy.types.Operator):
             raise UrushiInputError("No bracket: add the RAW frames first (Add Bracket Files)")
         out = Path(bpy.path.abspath(props.output_path)) if props.output_path else \
             Path(paths[0]).with_name(Path(paths[0]).stem + "_hdr.exr")
+        staged = self.staging.file(out)
+        self.staging.file(hdr.variance_path(out))  # written beside it by image.write
         options = dict(white=white or None, clip_fraction=props.clip_fraction, estimator=props.estimator,
                        exposures=overrides, use_estimated_ratios=props.use_estimated_ratios,
                        white_region=props.white_region if white else None)
@@ -104,7 +106,7 @@ class URUSHI_OT_merge_hdr(JobOperator, bpy.types.Operator):
         def work(progress: ProgressCallback, on_main: jobs.OnMain) -> tuple:
             warnings: list[str] = []  # no bpy in here: the worker reads only the values copied above
             image = hdr.merge(paths, progress=progress, warn=warnings.append, **options)
-            image.write(out)
+            image.write(staged)  # moved onto ``out`` with its variance file once the job succeeded
             return image.meta, out, warnings
 
         return work

@@ -408,7 +408,14 @@ ERRORS: tuple[Row, ...] = (
     Row("library:nothing-to-publish", lambda d, k: ["library", "publish", "-o", str(d / "lib.blend")],
         r"nothing to publish: give LIB\.json, --presets or both"),
     Row("library:output-is-input", lambda d, k: ["library", "publish", str(text(d / "l.json", "{}")), "-o",
-                                                 str(d / "l.json")], r"-o names an input file"),
+                                                 str(d / "l.json")],
+        r"-o .*l\.json: is the input .*l\.json \(LIB\.json\); an output never replaces an input"),
+    Row("library:output-is-a-hard-link-of-the-input", lambda d, k: ["library", "publish", str(text(
+        d / "l.json", "{}")), "-o", str((d / "l.blend").hardlink_to(d / "l.json") or d / "l.blend")],
+        r"-o .*l\.blend: is the input .*l\.json \(LIB\.json\)"),
+    Row("library:catalog-is-the-input", lambda d, k: ["library", "publish", str(text(
+        d / "blender_assets.cats.txt", "{}")), "-o", str(d / "l.blend")],
+        r"-o .*blender_assets\.cats\.txt: is the input .*blender_assets\.cats\.txt \(LIB\.json\)"),
     # ---- Blender commands (rows run in tests/bpy/test_operator_errors.py)
     Row("material:m-above-range", lambda d, k: ["material", "--m", "5", "-o", str(d / "m.blend")],
         r"Beckmann m = 5 is outside 1e-05…1"),
