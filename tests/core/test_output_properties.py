@@ -104,3 +104,80 @@ def test_good_pairs_still_succeed_into_an_existing_folder(tmp_path: Path) -> Non
     assert main(["calibrate", str(tmp_path / "pairs.csv"), "-o", str(tmp_path / "cal.json"), "--plot", str(tmp_path),
                  "--quiet"]) == 0
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json", "calibration.png", "pairs.csv"]
+
+
+#: Commands of cli.COMMANDS without a row in COMMANDS above, and why none is needed.
+NO_OUTPUT_OVER_INPUT = {
+    "version": "no files", "doctor": "no files", "predict": "reads a calibration, writes nothing",
+    "demo": "no input file (its output folder: test_outputs.py::test_demo_with_a_blocked_path_writes_nothing)",
+    "batch": "its output is a folder the campaign owns and resumes (docs/campaign.md); the folder must not be a file",
+}
+COMMANDS.update({
+    "library-publish": (["library", "publish", "{IN}", "-o", "{OUT}"], "lib.blend"),
+    "library-catalog": (["library", "publish", "{IN}", "-o", "{OUTDIR}/assets.blend"], "blender_assets.cats.txt"),
+})
+
+
+def test_every_command_is_in_the_property_table() -> None:
+    from urushi.cli import COMMANDS as CLI_COMMANDS
+
+    covered = {argv[0] for argv, _ in COMMANDS.values()}
+    assert covered | set(NO_OUTPUT_OVER_INPUT) == set(CLI_COMMANDS), "add the command to COMMANDS or say why not"
+    assert not covered & set(NO_OUTPUT_OVER_INPUT)
+
+
+def _kit():
+    from .test_bad_inputs import Kit
+
+    global _KIT
+    if _KIT is None:
+        _KIT = Kit(Path(tempfile.mkdtemp(prefix="urushi-kit-")))
+    return _KIT
+
+
+_KIT = None
+
+
+def _notes(d: Path) -> Path:
+    (d / "notes.dng").write_text("not a photograph")
+    return d / "notes.dng"
+
+
+def _constant(d: Path) -> Path:
+    import numpy as np
+
+    from .test_bad_inputs import write_exr
+
+    return write_exr(d / "flat.exr", np.full((64, 64, 3), 0.5))
+
+
+#: Commands that fail part-way (after reading, during the work) with their outputs in OUT:
+#: (argv builder (input folder, OUT) -> argv, the names the command writes into OUT).
+FAILING = {
+    "merge": (lambda d, out: ["merge", *map(str, _kit().bracket(d)), str(_notes(d)), "-o", str(out / "out.exr")],
+              ("out.exr", "out.variance.exr")),
+    "roughness-plot": (lambda d, out: ["roughness", str(_kit().grid(d)), "--pitch-um", "1", "200", "--height-unit",
+                                       "um", "--plot", str(out)], ("deviation.png", "normals.png", "shaded.png")),
+    "fit-flat-plot": (lambda d, out: ["fit-flat", str(_constant(d)), "--deg-per-px", "0.0246", "--no-compare",
+                                      "--plot", str(out)], ("fit_flat_profile.png", "fit_flat_grid.png")),
+}
+
+
+@settings(max_examples=25, deadline=None)
+@given(command=st.sampled_from(sorted(FAILING)), data=st.data())
+def test_every_failing_command_leaves_its_output_folder_byte_identical(command: str, data) -> None:
+    build, names = FAILING[command]
+    existing = data.draw(st.dictionaries(st.sampled_from([*names, "notes.txt", ".hidden"]), st.binary(max_size=64),
+                                         max_size=3))
+    with tempfile.TemporaryDirectory() as tmp:
+        d = Path(tmp)
+        out = d / "out"
+        out.mkdir()
+        for name, body in existing.items():
+            (out / name).write_bytes(body)
+        argv = build(d, out)
+        before = sorted(out.rglob("*")), snapshot(out)
+        err = io.StringIO()
+        with contextlib.redirect_stderr(err):
+            assert main(["--force", "--quiet", *argv]) == 2, err.getvalue()
+        assert (sorted(out.rglob("*")), snapshot(out)) == before  # no output, no temporary, nothing changed
