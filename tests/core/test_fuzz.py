@@ -76,4 +76,4 @@ def test_mutations_are_seeded_and_change_the_input() -> None:
 def _x3p_bytes() -> bytes:
     import tempfile
 
-    return fuzz._x3p(Path(tempfile.mkdtemp())).read_bytes()
+    return fuzz.inputs._x3p(Path(tempfile.mkdtemp())).read_bytes()
