@@ -24,10 +24,7 @@ _spec.loader.exec_module(fuzz)
 #: Formats whose readers belong to another engineer and still fail on these seeds (issue 15):
 #: the test is expected to fail for them, strictly, so that fixing the reader flips it and the
 #: entry must be removed. Each names the defect the fuzzer found.
-KNOWN_DEFECTS = {
-    "ply-ascii": "mesh_io.read_ply: non-numeric or misplaced tokens in an ASCII body raise ValueError",
-    "ply-binary": "mesh_io.read_ply: a body shorter than the header says raises ValueError/IndexError",
-}
+KNOWN_DEFECTS: dict[str, str] = {}
 PER_FORMAT = 4
 
 
