@@ -41,7 +41,8 @@ import numpy as np
 
 from .description import Capture
 from ..util.errors import UrushiInputError
-from .mesh_io import Mesh, ray_hits
+from .mesh import Mesh
+from .raycast import RayCaster, make_caster
 from ..util.results import ResultMixin
 
 #: Glossy bounces used when the plan finds glossy interreflection (two wall-to-wall hits
@@ -115,7 +116,8 @@ class SimulationPlan(ResultMixin):
         return dataclasses.replace(self, **changes)
 
 
-def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500) -> np.ndarray:
+def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500,
+                     max_hull_points: int = 20_000) -> np.ndarray:
     """Faces whose mirror rays might hit the mesh: off the convex hull, or on it but facing inwards.
 
     A face on the hull whose normal points out of the hull cannot send a ray back onto the
@@ -135,20 +137,27 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     centred = v - v.mean(axis=0)
     if np.linalg.svd(centred, compute_uv=False)[-1] <= rel_tol * size * math.sqrt(len(v)):
         return np.zeros(0, dtype=np.int64)  # (nearly) planar: a flat sample is convex
+    # A scan's hull has as many facets as it has vertices (a 1 M-face cup: 500k): the hull of a seeded
+    # subset (with each axis' extremes) lies inside the true one and decides the same at scanner detail.
+    rng = np.random.default_rng(0)
+    pool = np.arange(len(v)) if len(v) <= max_hull_points else np.unique(np.concatenate(
+        [rng.choice(len(v), max_hull_points, replace=False), np.argmin(v, axis=0), np.argmax(v, axis=0)]))
     try:
-        hull = ConvexHull(v)
+        hull = ConvexHull(v[pool])
     except QhullError:
         return np.zeros(0, dtype=np.int64)
     # Hull vertices are on the hull; test a seeded subset of the others (enough to decide,
     # and the ray test only needs some of the concave faces).
-    others = np.setdiff1d(np.arange(len(v)), hull.vertices)
+    on_hull = pool[hull.vertices]
+    others = np.setdiff1d(np.arange(len(v)), on_hull)
     if others.size > max_vertices:
-        others = np.random.default_rng(0).choice(others, max_vertices, replace=False)
-    depth = -np.max(v[others] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
+        others = rng.choice(others, max_vertices, replace=False)
+    depth = np.concatenate([-np.max(v[k] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
+                            for k in np.array_split(others, max(1, others.size // 128))]) if others.size else others
     inside = np.zeros(len(v), dtype=bool)
     inside[others[depth > rel_tol * size]] = True
     # Facing inwards: the face normal points towards the hull's centre (beyond the tolerance).
-    centre = v[hull.vertices].mean(axis=0)
+    centre = v[on_hull].mean(axis=0)
     inward = np.sum(mesh.face_normals() * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
     return np.flatnonzero(inside[mesh.faces].any(axis=1) | inward)
 
@@ -185,17 +194,20 @@ class MirrorPaths(ResultMixin):
 
 def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: Optional[Capture] = None,
                  border_px: Optional[Sequence[int]] = None, max_faces: int = 512, chunk: int = 64,
-                 seed: int = 0) -> MirrorPaths:
+                 seed: int = 0, caster: Optional[RayCaster] = None) -> MirrorPaths:
     """Ray-test the mirror directions of lit, seen candidate faces (:func:`_candidate_faces`).
 
     Up to ``max_faces`` faces (seeded random order; those whose centre projects inside
     ``border_px`` first, when a capture and a border are given) are tested in chunks, stopping
     after the first chunk with a hit inside the border (or anywhere, without one). A hit means
-    light can reach the camera after two glossy reflections.
+    light can reach the camera after two glossy reflections. ``caster`` answers the ray queries
+    (:mod:`~urushi.core.capture.raycast`; Blender's BVH inside Blender); by default a NumPy BVH
+    is built, only when there are candidate faces.
     """
     candidates = _candidate_faces(mesh)
     if candidates.size == 0:
         return MirrorPaths(0, 0, 0, 0)
+    caster = caster if caster is not None else make_caster(mesh)
     n = mesh.face_normals()[candidates]
     c = mesh.triangles()[candidates].mean(axis=1)
     v = camera[None, :] - c
@@ -218,8 +230,8 @@ def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: 
         k = keep[s:s + chunk]
         mirror_v = 2.0 * nv[k, None] * n[k] - v[k]
         mirror_l = 2.0 * nl[k, None] * n[k] - l[k]
-        hit, _ = ray_hits(mesh, np.vstack([c[k], c[k]]), np.vstack([mirror_v, mirror_l]),
-                          skip_faces=np.concatenate([candidates[k], candidates[k]]), t_min=1e-9 * scale)
+        hit = caster.cast(np.vstack([c[k], c[k]]), np.vstack([mirror_v, mirror_l]),
+                          skip_faces=np.concatenate([candidates[k], candidates[k]]), t_min=1e-9 * scale).hit
         hit = hit[:k.size] | hit[k.size:]
         hits += int(np.count_nonzero(hit))
         tested += k.size
@@ -290,7 +302,7 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
               has_diffuse_floor: bool = False, noise_target: float = 0.01,
               variance: Optional[np.ndarray] = None, peak: Optional[float] = None,
               highlight_sigma_px: float = 3.0, border_px: Optional[Sequence[int]] = None,
-              geometry_passes: bool = False) -> SimulationPlan:
+              geometry_passes: bool = False, caster: Optional[RayCaster] = None) -> SimulationPlan:
     """Decide what Cycles must simulate for this capture and measurement (see module docstring).
 
     Parameters
@@ -312,13 +324,15 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
         ``(x0, y0, x1, y1)`` render region around the highlight, or None for the whole frame.
     geometry_passes
         Also write Normal, Position and Diffuse Direct (the analytic method's geometry render).
+    caster
+        Ray queries against ``mesh`` for the concavity test (:func:`mirror_paths`); default a NumPy BVH.
     """
     reasons: dict[str, str] = {}
     if concave is None:
         if mesh is None:
             raise UrushiInputError("the plan needs the mesh or an explicit `concave` flag to decide on bounces")
         found = mirror_paths(mesh, capture.camera_position_m(), capture.light_position_m(), capture=capture,
-                             border_px=border_px)
+                             border_px=border_px, caster=caster)
         fraction = found.fraction
         how = (f"{found.hits} of {found.tested} lit, visible faces tested ({100 * fraction:.1f} %) reflect the view "
                "or light direction onto the mesh")

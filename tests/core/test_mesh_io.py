@@ -90,13 +90,6 @@ def test_shapes_are_outward_and_have_the_right_size() -> None:
     assert hi[0] == pytest.approx(0.04) and lo[2] == pytest.approx(-0.002)
 
 
-def test_ray_hits_against_a_known_triangle() -> None:
-    tri = mesh_io.make_mesh([[0, 0, 0], [1, 0, 0], [0, 1, 0]], [[0, 1, 2]])
-    hit, t = mesh_io.ray_hits(tri, [[0.2, 0.2, 1.0], [2.0, 2.0, 1.0]], [[0, 0, -2.0], [0, 0, -1.0]])
-    assert hit.tolist() == [True, False]
-    assert t[0] == pytest.approx(0.5)
-
-
 # --------------------------------------------------------------------------- winding and file normals (issue 21)
 
 def _bowl(n: int = 24) -> mesh_io.Mesh:
