@@ -36,6 +36,7 @@ from . import model as fm
 from .flat_lsq import AtBound, M_SEARCH, Problem, WidthProblem, coarse_then_brent, compare_models, integer_grid, \
     minimize_width
 from .flat_result import DataUsed, FitCurves, FitRegion, FitSetup, FlatFit, GridSearch, LinearParameters
+from .light_bias import light_off_bias
 from .profile import Peak, find_peak, radial_profile
 
 AMPLITUDE_MODES = ("free", "paper", "physical")
@@ -234,6 +235,7 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         report(progress, 0.8, "comparing models")
         comparison, comp_fits = compare_models(prof, tables, offset, m_prof)
     prof_pred = problem.solve(p_fit)[4]
+    light_bias = _light_bias(setup, m_prof, r_fit, light_radius_m, warnings)
     report(progress, 1.0, "done")
     return FlatFit(
         m=float(p_fit), m_stderr=p_err, rmse=rmse, grid=grid, model=model, amplitude_mode=amplitude, linear=linear,
@@ -241,7 +243,7 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         region=FitRegion(pk.x, pk.y, pk.source, pk.hwhm_px, r_fit),
         setup=FitSetup(float(deg_per_px), float(distance_m), float(light_radius_m), setup.light_on, bool(footprint),
                        dataclasses.asdict(setup.quad), channel),
-        comparison=tuple(comparison), light_bias_estimate=setup.light_bias, warnings=tuple(warnings),
+        comparison=tuple(comparison), light_bias_estimate=light_bias, warnings=tuple(warnings),
         curves=FitCurves(prof, np.arctan(rho / geo.focal_px_from_deg_per_px(deg_per_px)), prof_pred, comp_fits))
 
 
@@ -288,13 +290,14 @@ def _variance_weights(variance: Optional[np.ndarray], valid: np.ndarray, weights
 @dataclasses.dataclass(frozen=True)
 class _ForwardSetup:
     """The capture the model uses (light radius 0 when the light model is off), the lobe's
-    intrinsic σ [px] with the blurs taken out, the quadrature orders and the light bias."""
+    intrinsic σ [px] with the blurs taken out, the quadrature orders and, when the light model
+    is off under a light of finite size, that light's blur radius [px] (else None)."""
 
     capture: fm.Capture
     light_on: bool
     sigma_int: float
     quad: fm.Quadrature
-    light_bias: Optional[float]
+    off_blur_px: Optional[float]
 
 
 def _forward_setup(pk: Peak, w: int, h: int, deg_per_px: float, distance_m: float, light_radius_m: float,
@@ -309,13 +312,19 @@ def _forward_setup(pk: Peak, w: int, h: int, deg_per_px: float, distance_m: floa
     sigma_obs = pk.hwhm_px / _SQRT_2LN2
     blur_var = (blur_px ** 2 / 4.0 if light_on else 0.0) + (1.0 / 12.0 if footprint else 0.0)
     sigma_int = math.sqrt(max(sigma_obs ** 2 - blur_var, (0.25 * sigma_obs) ** 2))
-    light_bias = None
-    if light_radius_m > 0 and not light_on:
-        light_bias = math.sqrt(1.0 + blur_px ** 2 / 4.0 / sigma_int ** 2) - 1.0
-        warnings.append(f"light model off: m is biased high by about {100 * light_bias:.2g} % "
-                        f"by the {1000 * light_radius_m:g} mm light's blur")
     quad = fm.quadrature_orders(sigma_int, blur_px, footprint, light_on)
-    return _ForwardSetup(capture, light_on, sigma_int, quad, light_bias)
+    return _ForwardSetup(capture, light_on, sigma_int, quad, blur_px if light_radius_m > 0 and not light_on else None)
+
+
+def _light_bias(setup: _ForwardSetup, m_width: float, r_fit: float, light_radius_m: float,
+                warnings: List[str]) -> Optional[float]:
+    """Bias of a light-off fit from the width it found (:func:`core.fit.light_bias.light_off_bias`)."""
+    if setup.off_blur_px is None:
+        return None
+    bias = light_off_bias(m_width / math.sqrt(2.0) / setup.capture.rad_per_px, setup.off_blur_px, r_fit)
+    warnings.append(f"light model off: m is biased high by about {100 * bias:.2g} % "
+                    f"by the {1000 * light_radius_m:g} mm light's blur")
+    return bias
 
 
 def _fit_region(pk: Peak, w: int, h: int, fit_radius_px: Optional[float], bin_px: Optional[float],

@@ -64,9 +64,9 @@ def test_light_model_off_bias_is_what_the_docs_state():
     assert 0.30 < off.m / 0.0015 - 1 < 0.38, off.m / 0.0015 - 1
 
 
-@pytest.mark.xfail(strict=True, reason="core/fit/flat.py estimates the light-off bias from the observed width, "
-                   "which already holds the light's blur: it warns +14 % where the bias is +33 % (issue 23 report)")
 def test_light_off_bias_estimate_is_the_actual_bias():
+    # The estimate inverts the Gaussian-⊗-disc width the fit sees (core/fit/light_bias.py); the
+    # old one, from the observed half width, said +14 % for +33 %.
     off = fit.fit_flat(image(0.0015, LIGHT), DEG, light_radius_m=LIGHT, light_model=False, compare=False)
     assert off.light_bias_estimate == pytest.approx(off.m / 0.0015 - 1, rel=0.25)
 
