@@ -10,9 +10,10 @@ scene renders):
   when the highlight is narrower than the first resolves) → numpy model for any m
   (:class:`urushi.core.fit.curved.SpecularModel`) → fit → one verification render at the final
   m with the simulation plan.
-* ``interreflection``: the analytic fit, then an all-paths render at its m (the plan's bounces);
-  the render minus the analytic model there is held fixed while the analytic part is refitted,
-  re-rendered at a secant step while m moves (:mod:`urushi.core.fit.curved.interreflection`).
+* ``interreflection``: the analytic fit on one 4 × 4 geometry render, then an all-paths render at
+  its m (the plan's bounces); the render minus the analytic model there is held fixed, then linear
+  in ln m through the last two renders, while the analytic part is refitted; re-rendered at the
+  refit m while it moves (:mod:`urushi.core.fit.curved.interreflection`). ≤ 4 renders.
 * ``auto`` (default): ``interreflection`` where the plan found glossy interreflection inside
   the fit region, else ``analytic``.
 * ``render``: one render per search evaluation (specular-only material with the trial m),
@@ -290,27 +291,30 @@ def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, ne
                      ) -> tuple[curved.ProfileFit, float, int]:
     """Analytic direct light + a rendered correction (``core.fit.curved.interreflection``).
 
-    Geometry render and analytic fit (m₀, direct only); one all-paths render at m₀ with the
-    plan's bounces; refit ``S_direct(m) + (render(m₀) − S_direct(m₀))``, the correction held
-    fixed; render again while m moved by more than ``INDIRECT_RERENDER``, at the secant step of the
-    fixed-point map (:func:`urushi.core.fit.curved.next_render_m`). 1–3 renders besides the geometry. Returns (fit, indirect share in the fitted region, s).
+    One 4 × 4 geometry render and its analytic fit (m₀, direct only); an all-paths render at m₀
+    with the plan's bounces; refit ``S_direct(m) + Δ(m)`` with Δ = render − S_direct held fixed,
+    then linear in ln m through the last two renders; render again at the refit m while it
+    moved (:func:`urushi.core.fit.curved.converged`). Returns (fit, indirect share in the fitted
+    region at the last render, s).
     """
-    fit, spec, s, geom = _analytic(renders, meas, ior, need_lambert, bounds, None, opts, progress)
+    fit, spec, s, geom = _analytic(renders, meas, ior, need_lambert, bounds, FIRST_SUPERSAMPLE, opts, progress)
     lambert = geom.lambert() if need_lambert else None
-    total = indirect = None
-    m_render, history = fit.m, []
-    for _ in range(curved.INDIRECT_ROUNDS):
+    plan = renders.plan
+    points: list[tuple[float, np.ndarray, float]] = []
+    m_render = fit.m
+    for k in range(curved.INDIRECT_ROUNDS):
+        report(progress, 0.3 + 0.2 * k, f"all-paths render {k + 1} at m = {m_render:.5g} ({plan.samples} samples)")
         total, indirect = renders.all_paths(m_render, ior)
-        correction = curved.FixedCorrection(total - spec(m_render))
+        # Per-pixel noise of the render: the plan's target, relative to the peak.
+        points.append((m_render, total - spec(m_render), plan.noise_target * float(np.max(total))))
+        correction = curved.Correction(tuple(points[-2:]))
         fit = curved.fit_profile(meas, curved.WithIndirect(spec, correction), lambert=lambert, bounds=bounds,
                                  xatol=ANALYTIC_XATOL, progress=progress, **opts)
-        history.append((m_render, fit.m))
-        if abs(math.log(fit.m / m_render)) <= curved.INDIRECT_RERENDER:
+        if curved.converged(fit.m, fit.m_stderr, [p[0] for p in points]):
             break
-        m_render = curved.next_render_m(history)
-    # σ(m) also counts the correction's Monte-Carlo noise (the plan's target, relative to the peak).
-    noise = renders.plan.noise_target * float(np.max(total))
-    fit = dataclasses.replace(fit, m_stderr=curved.stderr_with_render_noise(fit.m_stderr, fit.rmse, noise))
+        m_render = fit.m
+    fit = dataclasses.replace(fit, m_stderr=curved.stderr_with_render_noise(fit.m_stderr, fit.rmse,
+                                                                            correction.noise(fit.m)))
     return fit, curved.indirect_share(indirect, total - indirect), s
 
 

@@ -124,9 +124,12 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
           f"{auto.seconds:.2f} s); render m = {with_b.m:.5f} ({with_b.renders} renders, {with_b.seconds:.2f} s)")
     assert auto.method == "interreflection" and "glossy reflection" in auto.method_reason
     assert auto.renders <= 4 and "all paths" in [e.kind for e in auto.render_log]
+    # One 4x4 geometry render: the rendered correction absorbs the coarse quadrature (no s = 24 re-render).
+    assert [e.kind for e in auto.render_log][0] == "geometry" and auto.supersample == 4
+    assert all(e.samples == planned.samples for e in auto.render_log if e.kind == "all paths")
     # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
     assert 0.1 < auto.indirect_share < 0.3
-    # Measured −0.85 % (render method −0.4 %, analytic direct only −2.0 %): the rendered correction
+    # Measured −0.45 % (render method −0.4 %, analytic direct only −2.0 %): the rendered correction
     # absorbs the indirect light and the analytic model's error on facets far below a pixel.
     assert err_i < 0.01
 

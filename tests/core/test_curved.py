@@ -206,26 +206,31 @@ def test_supersample_from_the_highlight_width_meets_its_bias() -> None:
 
 
 def test_interreflection_pieces() -> None:
-    """issue 21: auto's choice, the fixed correction and the secant step of the render updates."""
+    """issue 21: auto's choice, the rendered correction (fixed, then linear in ln m) and its noise."""
     assert curved.choose_method("auto", 2, "x: glossy")[0] == "interreflection"
     assert curved.choose_method("auto", 0, "convex")[0] == "analytic"
     assert curved.choose_method("render", 2, "x") == ("render", "--method render given")
     g = shapes.exact_geometry(CAP, "sphere", 0.02, 2, (50, 50, 70, 70))
     spec = g.specular_model()
     extra = 0.1 * spec(0.02)
-    model = curved.WithIndirect(spec, curved.FixedCorrection(extra))
+    one = curved.Correction(((0.02, extra, 0.01),))
+    model = curved.WithIndirect(spec, one)
     keep = np.zeros(spec.shape_px, bool)
     keep[5:10, 5:10] = True
     assert np.allclose(model(0.021), spec(0.021) + extra)
     assert np.allclose(model.restrict(keep)(0.021)[keep], model(0.021)[keep])
     assert curved.indirect_share(extra, spec(0.02)) == pytest.approx(0.1 / 1.1)
-    # A linear fixed-point map fit(m) = m* + 0.7 (m − m*) in ln m: one secant step lands on m*.
-    star = 0.02
-    fmap = lambda m: np.exp(np.log(star) + 0.7 * (np.log(m) - np.log(star)))  # noqa: E731
-    m0 = 0.021
-    m1 = float(fmap(m0))
-    assert curved.next_render_m([(m0, m1)]) == m1
-    assert curved.next_render_m([(m0, m1), (m1, float(fmap(m1)))]) == pytest.approx(star, rel=1e-9)
+    assert one.noise(0.03) == 0.01
+    # Two renders: exact at both, linear in ln m between and beyond; the noise grows when extrapolating.
+    two = curved.Correction(((0.02, extra, 0.01), (0.022, 2 * extra, 0.01)))
+    assert np.allclose(two(0.02), extra) and np.allclose(two(0.022), 2 * extra)
+    assert np.allclose(two(0.02 * (1.1 ** 0.5)), 1.5 * extra)
+    assert two.noise(0.021) < 0.01 < two.noise(0.025)
+    # Renders closer than MIN_SLOPE_SPAN give no slope: the last one holds.
+    close = curved.Correction(((0.02, extra, 0.01), (0.02 * 1.001, 2 * extra, 0.01)))
+    assert np.allclose(close(0.025), 2 * extra)
+    assert curved.converged(0.02004, 1e-6, [0.018, 0.02]) and not curved.converged(0.0201, 1e-6, [0.02])
+    assert curved.converged(0.0201, 2e-4, [0.02])          # moved less than σ(m)
     # σ(m) grows with the rendered correction's noise, not at all without it.
     assert curved.stderr_with_render_noise(1e-4, 0.01, 0.0) == 1e-4
     assert curved.stderr_with_render_noise(1e-4, 0.01, 0.02) == pytest.approx(1e-4 * 5 ** 0.5)

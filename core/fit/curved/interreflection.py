@@ -2,22 +2,34 @@
 
 On a concave object (a cup, a bowl, grooves) light reaches the camera after two or more
 glossy reflections; the analytic :class:`~.specular.SpecularModel` is direct light only and
-biases m there. The photo is modelled as ``A · (S_direct(m) + Δ) + B · L + C`` with
+biases m there. The photo is modelled as ``A · (S_direct(m) + Δ(m)) + B · L + C`` with
 
-* ``S_direct`` the analytic model (any m, ~1 ms per evaluation), and
-* ``Δ = R(m_r) − S_direct(m_r)``: a Cycles render R of the specular material with the plan's
-  bounces at a recent m_r minus the analytic model there, held fixed (:class:`FixedCorrection`).
-  Δ is the indirect light *and* whatever the analytic direct model misses (facets far below a
-  pixel); at m = m_r the model equals the render. m_r is updated by a secant step on the
-  fixed-point map m_r ↦ fitted m (:func:`next_render_m`) until m moves < 0.3 %.
+* ``S_direct`` the analytic model (any m, ~1 ms per evaluation), from *one* 4 × 4-sample
+  geometry render: no re-render at the supersampling a narrow highlight would ask for, because
+* ``Δ(m_r) = R(m_r) − S_direct(m_r)``, a Cycles render R of the specular material with the
+  plan's bounces at m_r minus the analytic model there, holds the indirect light *and*
+  whatever the coarse analytic direct model misses (facets below a pixel, the quadrature).
+  At every rendered m_r the model equals the render, so the fit's fixed point is the render
+  method's answer whatever the analytic part's error.
+* Between renders Δ is linear in ln m (:class:`Correction`); one render: Δ held fixed.
+  Renders share Cycles' seed, so the noise of two renders at nearby m is largely common and
+  the slope is not the difference of two independent noises.
 
-Alternatives tried on the V-grooved plate (0.5 mm pitch, 40² px at 0.12°/px, all-paths photo of
-m = 0.02; ``tests/bpy/test_curved_fit.py``): the indirect light alone (Glossy Indirect × Glossy
-Color, equal to an all-paths minus a direct-only render to 1e-7) held fixed gave −2.9 %, no
-better than direct only (−2.0 %), because the analytic direct part of sub-pixel facets is off by
-up to 14 % RMS at s = 4; linear in ln m between renders at two m it gave −4.7 … −11.6 % (the
-difference of two 64-spp renders over Δln m = 0.1 amplifies their noise 10×). The correction
-gives −0.85 % (render method −0.4 %) with 4 renders.
+The loop (``addon.curved._interreflection``): render at the analytic m₀, refit with Δ fixed
+(m₁), render at m₁, refit with Δ linear through both (m₂), render at m₂ only while m moved by
+more than max(0.3 %, σ(m)). 1 geometry + ≤ 3 all-paths renders.
+
+Alternatives measured on the V-grooved plate (0.5 mm pitch, 40² px at 0.12°/px, all-paths photo
+of m = 0.02; ``tests/bpy/test_curved_fit.py``; docs/capture.md has the table):
+
+* the indirect light alone (Glossy Indirect × Glossy Color) added to an s = 24 analytic model:
+  −2.9 %, no better than direct only (−2.0 %): the analytic direct part of sub-pixel facets is
+  off by up to 14 % RMS;
+* the render itself linear in ln m (no analytic part): −4.7 … −11.6 %;
+* Δ held fixed with a secant update of m_r on an s = 24 model: −0.85 % in 4 renders, but the
+  s = 24 geometry render was 3.7 s of the 5.6 s (the all-paths renders 0.2 s each);
+* Δ held fixed on the s = 4 model: stops at −2 % after 3 renders (the map m_r ↦ fit contracts
+  by only ~0.5 there).
 
 The caller (``addon.curved``) renders; this module only combines: everything here is numpy.
 """
@@ -30,20 +42,49 @@ from typing import Any, Optional
 
 import numpy as np
 
-#: Render again when the refit moved m by more than this in ln m (0.3 %); at most
-#: INDIRECT_ROUNDS all-paths renders.
+#: Render again while the refit moved m by more than this in ln m (0.3 %) and more than σ(m);
+#: at most INDIRECT_ROUNDS all-paths renders.
 INDIRECT_RERENDER = 3e-3
 INDIRECT_ROUNDS = 3
+#: Two renders closer than this in ln m give no slope (their noise would dominate it): Δ is the last one.
+MIN_SLOPE_SPAN = 5e-3
 
 
 @dataclass(frozen=True)
-class FixedCorrection:
-    """A rendered image added to the analytic model, independent of m (``R(m_r) − S_direct(m_r)``)."""
+class Correction:
+    """``Δ(m)``: rendered corrections ``R(m_r) − S_direct(m_r)``, linear in ln m through the last two.
 
-    image: np.ndarray
+    ``points`` holds (m_r, image, noise) triples in render order, noise being the render's
+    per-pixel Monte-Carlo standard deviation (same units as the image); one triple is a constant.
+
+    Examples
+    --------
+    >>> c = Correction(((0.01, np.array([1.0]), 0.1), (0.02, np.array([3.0]), 0.1)))
+    >>> round(float(c(0.01 * 2 ** 0.5)[0]), 9), round(c.weights(0.04)[1], 6), round(c.noise(0.04), 4)
+    (2.0, 2.0, 0.2236)
+    """
+
+    points: tuple[tuple[float, np.ndarray, float], ...]
+
+    def weights(self, m: float) -> tuple[float, float]:
+        """(w_a, w_b): Δ(m) = w_a Δ(m_a) + w_b Δ(m_b) for the last two points (w_a = 0 for one point,
+        or two closer than MIN_SLOPE_SPAN)."""
+        if len(self.points) < 2 or abs(math.log(self.points[-1][0] / self.points[-2][0])) < MIN_SLOPE_SPAN:
+            return 0.0, 1.0
+        ma, mb = self.points[-2][0], self.points[-1][0]
+        t = math.log(m / ma) / math.log(mb / ma)
+        return 1.0 - t, t
+
+    def noise(self, m: float) -> float:
+        """Per-pixel noise of Δ(m): √((w_a σ_a)² + (w_b σ_b)²) (renders taken as independent, the worst
+        case: a shared seed makes their noise partly common)."""
+        wa, wb = self.weights(m)
+        sa = self.points[-2][2] if len(self.points) > 1 else 0.0
+        return math.hypot(wa * sa, wb * self.points[-1][2])
 
     def __call__(self, m: float) -> np.ndarray:
-        return self.image
+        wa, wb = self.weights(m)
+        return self.points[-1][1] if wa == 0.0 else wa * self.points[-2][1] + wb * self.points[-1][1]
 
 
 @dataclass(frozen=True)
@@ -51,7 +92,7 @@ class WithIndirect:
     """``m ↦ S_direct(m) + correction(m)``; restricts like a :class:`~.specular.SpecularModel`."""
 
     direct: Any                     # SpecularModel (or a restricted one)
-    indirect: LinearizedIndirect
+    indirect: Correction
 
     def restrict(self, pixels: np.ndarray) -> "WithIndirect":
         return WithIndirect(self.direct.restrict(pixels), self.indirect)
@@ -60,26 +101,10 @@ class WithIndirect:
         return self.direct(m) + self.indirect(m)
 
 
-def next_render_m(history: list[tuple[float, float]]) -> float:
-    """Where to render next: ``(m rendered, m fitted)`` pairs of the fixed-point map m ↦ fit(m).
-
-    One pair: the fitted m (plain iteration). Two or more: the secant root of fit(m) − m on
-    ln m through the last two (the map contracts by about the indirect share, so plain
-    iteration crawls; the secant step lands near the fixed point at once).
-
-    Examples
-    --------
-    >>> round(next_render_m([(0.0196, 0.0192), (0.0192, 0.0194)]), 5)
-    0.01933
-    """
-    (ma, fa), (mb, fb) = history[-2:] if len(history) >= 2 else (history[-1], history[-1])
-    if len(history) < 2:
-        return fb
-    ua, ub = math.log(ma), math.log(mb)
-    ha, hb = math.log(fa) - ua, math.log(fb) - ub
-    if hb == ha:
-        return fb
-    return math.exp(ub - hb * (ub - ua) / (hb - ha))
+def converged(m_fit: float, m_stderr: float, rendered: list[float]) -> bool:
+    """The refit moved less than max(INDIRECT_RERENDER, σ(m)/m) in ln m from the nearest render."""
+    move = min(abs(math.log(m_fit / m)) for m in rendered)
+    return move <= max(INDIRECT_RERENDER, m_stderr / m_fit if math.isfinite(m_stderr) else 0.0)
 
 
 def stderr_with_render_noise(m_stderr: float, rmse: float, render_noise: float) -> float:
