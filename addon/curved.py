@@ -237,7 +237,7 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     extra: dict[str, Any] = {"warnings": [], "method_reason": why}
     if method == "interreflection":
         fit, extra["indirect_share"], extra["supersample"] = _interreflection(
-            renders, meas, ior, need_lambert, bounds, opts, _scaled(progress, 0.1, 0.95))
+            renders, meas, ior, need_lambert, bounds, opts, extra["warnings"], _scaled(progress, 0.1, 0.95))
     elif method == "analytic":
         if plan.glossy_bounces > 0:
             extra["warnings"].append("the plan found glossy interreflection, which the analytic model (direct light "
@@ -287,8 +287,8 @@ def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lamb
 
 
 def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
-                     bounds: tuple[float, float], opts: dict, progress: Optional[ProgressCallback]
-                     ) -> tuple[curved.ProfileFit, float, int]:
+                     bounds: tuple[float, float], opts: dict, warnings: list[str],
+                     progress: Optional[ProgressCallback]) -> tuple[curved.ProfileFit, float, int]:
     """Analytic direct light + a rendered correction (``core.fit.curved.interreflection``).
 
     One 4 × 4 geometry render and its analytic fit (m₀, direct only); an all-paths render at m₀
@@ -305,16 +305,19 @@ def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, ne
     for k in range(curved.INDIRECT_ROUNDS):
         report(progress, 0.3 + 0.2 * k, f"all-paths render {k + 1} at m = {m_render:.5g} ({plan.samples} samples)")
         total, indirect = renders.all_paths(m_render, ior)
-        # Per-pixel noise of the render: the plan's target, relative to the peak.
-        points.append((m_render, total - spec(m_render), plan.noise_target * float(np.max(total))))
+        points.append((m_render, total - spec(m_render), curved.render_noise(total, renders.capture, plan.samples)))
         correction = curved.Correction(tuple(points[-2:]))
         fit = curved.fit_profile(meas, curved.WithIndirect(spec, correction), lambert=lambert, bounds=bounds,
                                  xatol=ANALYTIC_XATOL, progress=progress, **opts)
         if curved.converged(fit.m, fit.m_stderr, [p[0] for p in points]):
             break
         m_render = fit.m
-    fit = dataclasses.replace(fit, m_stderr=curved.stderr_with_render_noise(fit.m_stderr, fit.rmse,
-                                                                            correction.noise(fit.m)))
+    else:
+        warnings.append(f"interreflection: m still moved {100 * abs(math.log(fit.m / m_render)):.2g} % after "
+                        f"{curved.INDIRECT_ROUNDS} all-paths renders; --method render searches with renders only")
+    # σ(m) also counts the correction's Monte-Carlo noise, in photo units (× the amplitude A).
+    noise = correction.noise(fit.m) * abs(float(fit.coef[0]))
+    fit = dataclasses.replace(fit, m_stderr=curved.stderr_with_render_noise(fit.m_stderr, fit.rmse, noise))
     return fit, curved.indirect_share(indirect, total - indirect), s
 
 

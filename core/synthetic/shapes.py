@@ -10,6 +10,8 @@ All shapes are :class:`~urushi.core.capture.mesh_io.Mesh` objects in metres with
   wall onto the other, so glossy interreflection matters.
 - :func:`sake_cup` is a shallow bowl of revolution about +Z (Fig. 1e, Fig. 17), whose
   inside is concave.
+- :func:`towel_holder` is a curved panel along +Y: a concave grooved front and a convex
+  back (Fig. 1d, Fig. 18a/b).
 
 :func:`write` stores any of them as OBJ or PLY in millimetres (the scanner convention).
 """
@@ -192,6 +194,64 @@ def sake_cup(rim_radius: float = 0.04, height: float = 0.02, foot_radius: float 
     z = np.concatenate([np.full(foot_r.size, -wall), outer_z, rim_z, inner_z])
     # Walked from the underside's centre outward the outside lies to the right: reverse it.
     return revolve(r[::-1], z[::-1], n_around=n_around, name="sake_cup")
+
+
+def _groove_depth(s: np.ndarray, centres: np.ndarray, groove_radius: float, depth: float) -> np.ndarray:
+    """Depth [m] of circular grooves (radius ``groove_radius``, ``depth`` deep) at arc length ``s``."""
+    u = s[:, None] - centres[None, :]
+    cut = np.sqrt(np.maximum(groove_radius ** 2 - u ** 2, 0.0)) - (groove_radius - depth)
+    return np.clip(cut, 0.0, None).max(axis=1)
+
+
+def towel_holder(radius: float = 0.06, arc_deg: float = 60.0, length: float = 0.12, thickness: float = 0.006,
+                 n_grooves: int = 3, groove_radius: float = 0.006, groove_depth: float = 0.002,
+                 groove_pitch: float = 0.014, n_profile: int = 401, n_along: int = 4, side: str = "front") -> Mesh:
+    """A lacquer towel holder's curved panel (Fig. 1d, Fig. 18): a cylindrical shell along +Y [m].
+
+    The front is the concave side of a circle of ``radius`` spanning ``arc_deg``, with
+    ``n_grooves`` circular grooves (``groove_radius``, ``groove_depth`` deep, ``groove_pitch``
+    apart along the arc, one on the centre line when odd) running along the axis: there "gloss
+    appears in the grooves on the concave surface" (§6.2), and light reflected by one groove
+    wall reaches the other. The back, ``thickness`` further out, is convex and smooth. A closed
+    solid with outward faces.
+
+    ``side``: ``"front"`` faces +Z (towards the paper's towel-holder capture, camera 300 mm, light
+    1160 mm, both on the axis), the land on the centre line at z = 0 (a centre groove's bottom at
+    −depth); ``"back"`` turns the panel over (180° about Y), the convex back's crest at z = 0.
+
+    Examples
+    --------
+    >>> m = towel_holder(n_profile=101)
+    >>> sorted({round(float(z), 4) for z in m.vertices[np.abs(m.vertices[:, 0]) < 1e-12, 2]})  # centre line
+    [-0.006, -0.002]
+    """
+    if side not in ("front", "back"):
+        raise UrushiInputError(f"side {side!r}: use 'front' or 'back'")
+    if not 0.0 < groove_depth < groove_radius or not 0.0 < arc_deg < 180.0 or thickness <= groove_depth:
+        raise UrushiInputError("towel_holder: need 0 < groove_depth < groove_radius, groove_depth < thickness "
+                               "and 0 < arc_deg < 180")
+    half = np.radians(arc_deg) / 2.0
+    phi = np.linspace(-half, half, n_profile)
+    centres = groove_pitch * (np.arange(n_grooves) - (n_grooves - 1) / 2.0)
+    # The front circle is centred (0, radius) above the centre line; grooves cut away from the centre.
+    r_front = radius + _groove_depth(radius * phi, centres, groove_radius, groove_depth)
+    front = np.stack([r_front * np.sin(phi), radius - r_front * np.cos(phi)], -1)
+    back = np.stack([(radius + thickness) * np.sin(phi), radius - (radius + thickness) * np.cos(phi)], -1)
+    loop = np.vstack([front, back[::-1]])          # the cross-section, clockwise in (x, z)
+    if side == "back":
+        loop = -loop
+        loop[:, 1] -= loop[:, 1].max()
+    y = np.linspace(-length / 2, length / 2, n_along + 1)
+    n = len(loop)
+    verts = np.concatenate([np.column_stack([loop[:, 0], np.full(n, yj), loop[:, 1]]) for yj in y])
+    body = _grid_faces(n_along + 1, n, wrap_cols=True)
+    # End caps: quads between front point i and the back point of the same angle (index n − 1 − i).
+    i = np.arange(n_profile - 1)
+    quads = np.stack([i, i + 1, n - 2 - i, n - 1 - i], -1)
+    end = n * n_along
+    caps = np.vstack([quads[:, [0, 2, 1]], quads[:, [0, 3, 2]],
+                      end + quads[:, [0, 1, 2]], end + quads[:, [0, 2, 3]]])
+    return make_mesh(verts, np.vstack([body, caps]), name="towel_holder")
 
 
 def write(mesh: Mesh, path: str | os.PathLike, units: str = "mm") -> Path:

@@ -42,6 +42,8 @@ from typing import Any, Optional
 
 import numpy as np
 
+from ...capture.simulation_plan import single_sample_variance
+
 #: Render again while the refit moved m by more than this in ln m (0.3 %) and more than σ(m);
 #: at most INDIRECT_ROUNDS all-paths renders.
 INDIRECT_RERENDER = 3e-3
@@ -107,13 +109,23 @@ def converged(m_fit: float, m_stderr: float, rendered: list[float]) -> bool:
     return move <= max(INDIRECT_RERENDER, m_stderr / m_fit if math.isfinite(m_stderr) else 0.0)
 
 
+def render_noise(image: np.ndarray, capture: Any, samples: int) -> float:
+    """RMS over the region of a render's per-pixel Monte-Carlo noise (image units).
+
+    One sample's variance from the image gradient (:func:`core.capture.simulation_plan.single_sample_variance`,
+    the model the plan chose its samples from), divided by the samples. RMS, not the peak's: the
+    noise sits where the highlight is steep, and σ(m) weighs every fitted pixel.
+    """
+    return float(np.sqrt(np.mean(single_sample_variance(image, capture)) / max(int(samples), 1)))
+
+
 def stderr_with_render_noise(m_stderr: float, rmse: float, render_noise: float) -> float:
     """σ(m) that also counts the Monte-Carlo noise of the rendered correction.
 
-    The correction's pixel noise (standard deviation ``render_noise``, the plan's noise target times
-    the peak) enters the model the way photo noise enters the data, but it is one fixed draw for
-    every m, so the search cannot average it out: the curvature σ (whose scale is the residual
-    ``rmse``) is scaled by ``√(1 + (render_noise/rmse)²)``.
+    The correction's pixel noise (RMS standard deviation ``render_noise`` in photo units,
+    :func:`render_noise` × the amplitude) enters the model the way photo noise enters the data,
+    but it is one fixed draw for every m, so the search cannot average it out: the curvature σ
+    (whose scale is the residual ``rmse``) is scaled by ``√(1 + (render_noise/rmse)²)``.
 
     Examples
     --------
