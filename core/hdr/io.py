@@ -79,7 +79,7 @@ class HDRImage(ResultMixin):
             tmp = stack.enter_context(atomic_path(path))
             if variance:
                 tmp_var = stack.enter_context(atomic_path(variance_path(path)))
-                _write_exr(tmp_var, self.variance.astype(np.float32), ("R", "G", "B"),
+                write_exr(tmp_var, self.variance.astype(np.float32), ("R", "G", "B"),
                            {"Software": self.meta.get("software", ""), "urushi:variance_of": path.name})
             attributes = {"Software": self.meta.get("software", ""),
                           META_ATTRIBUTE: json.dumps(to_jsonable(self.meta)),
@@ -87,13 +87,15 @@ class HDRImage(ResultMixin):
             white = (self.meta.get("white") or {}).get("factor")
             if white:
                 attributes["urushi:white_factor"] = " ".join(f"{v:.9g}" for v in white)
-            _write_exr(tmp, self.rgba(), ("R", "G", "B", "A"), attributes)
+            write_exr(tmp, self.rgba(), ("R", "G", "B", "A"), attributes)
         if not variance:  # a side file of an earlier write would otherwise be read back as this one's
             variance_path(path).unlink(missing_ok=True)
         return path
 
 
-def _write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attributes: dict[str, Any]) -> None:
+def write_exr(path: Path, pixels: np.ndarray, channels: tuple[str, ...], attributes: dict[str, Any]) -> None:
+    """Write float32 ``pixels`` (H, W, C), row 0 at the top, with ``channels`` and header ``attributes``
+    (zip compression) to ``path`` as it is (the caller makes it atomic)."""
     from ..util.oiio import openimageio
 
     oiio = openimageio()

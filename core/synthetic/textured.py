@@ -1,0 +1,124 @@
+"""Synthetic textured surfaces with exact normals, the truths of the texture maps (issue 19, docs/maps.md).
+
+``graded``
+    Roughness that changes across the scan: z = a(x)·h(x, y) + a mesoscale wave, h a periodic
+    Gaussian random surface (:func:`~.surfaces.random_surface`) of R = 1 in the small-slope
+    sense, a(x) running linearly from ``R_left`` to ``R_right``. The spread within a window at
+    column x is a(x) (the term a′·h is below 1e-3 of it for the defaults): the R map must follow it.
+``brushed``
+    Brushed metal: grooves along ``angle_deg`` (from +x towards +y), a random profile across
+    them (many sinusoids, wavelengths 4–40 pitches, random phases), plus a weak isotropic fine
+    texture; the largest spread is across the grooves, at ``angle_deg`` + 90°.
+
+Both return a :class:`~.surfaces.Surface` whose ``normals`` are those of the continuous surface
+(analytic gradient), and whose ``description`` states the truth.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..heightmap.normals import slopes_to_normals
+from ..heightmap.statistics import spread
+from .surfaces import PAPER_PITCH, Surface, coordinates, random_surface
+
+
+def _scale_to(zx: np.ndarray, zy: np.ndarray, target_R: float) -> float:
+    """The factor s for which the normals of slopes s·(zx, zy) have R = ``target_R`` (fixed point)."""
+    s = 1.0
+    for _ in range(100):
+        r = spread(slopes_to_normals(s * zx, s * zy).reshape(-1, 3)).R
+        if abs(r / target_R - 1.0) < 1e-12:
+            break
+        s *= target_R / r
+    return s
+
+
+def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAPER_PITCH,
+           R_left: float = 0.02, R_right: float = 0.08, correlation_length: float = 6e-6,
+           meso_slope: float = 0.0, meso_wavelength: float = 256e-6, seed: int = 0) -> Surface:
+    """Roughness graded along x (module docstring), plus an optional mesoscale wave along x.
+
+    Parameters
+    ----------
+    R_left, R_right
+        Spread of the fine texture at the first and last column.
+    correlation_length
+        Of the fine texture, metres.
+    meso_slope, meso_wavelength
+        Slope amplitude and wavelength (metres) of z += A sin(2πx/Λ), A = slope·Λ/2π.
+
+    Examples
+    --------
+    >>> s = graded((32, 64), R_left=0.02, R_right=0.06)
+    >>> s.description["R_of_column"](np.array([0, 63])).round(3).tolist()
+    [0.02, 0.06]
+    """
+    h = random_surface(shape, pitch, 1e-3, correlation_length, seed)
+    unit = 1e3  # h scaled to R = 1 in the small-slope limit: its slopes times a give R ≈ a
+    z_h = h.z * unit
+    hx, hy = -h.normals[..., 0] / h.normals[..., 2] * unit, -h.normals[..., 1] / h.normals[..., 2] * unit
+    x, _ = coordinates(shape, pitch)
+    width = (shape[1] - 1) * pitch[0]
+    a = R_left + (R_right - R_left) * x / width
+    k = 2.0 * math.pi / meso_wavelength
+    amp = meso_slope / k
+    z = a * z_h + amp * np.sin(k * x)
+    zx = (R_right - R_left) / width * z_h + a * hx + meso_slope * np.cos(k * x)
+    zy = a * hy
+    return Surface(z=z, pitch=(float(pitch[0]), float(pitch[1])), normals=slopes_to_normals(zx, zy),
+                   mask=np.ones(shape, bool),
+                   description={"kind": "graded", "R_left": R_left, "R_right": R_right,
+                                "correlation_length_m": correlation_length, "meso_slope": meso_slope,
+                                "meso_wavelength_m": meso_wavelength, "seed": seed,
+                                "R_of_column": lambda col: R_left + (R_right - R_left) * np.asarray(col) / (shape[1] - 1),
+                                "meso_slope_x": lambda col: meso_slope * np.cos(k * np.asarray(col) * pitch[0])})
+
+
+def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PAPER_PITCH, angle_deg: float = 30.0,
+            target_R: float = 0.06, fine_fraction: float = 0.15, n_waves: int = 48, seed: int = 0) -> Surface:
+    """Brushed-metal-like grooves along ``angle_deg`` (module docstring) with exact normals.
+
+    Parameters
+    ----------
+    angle_deg
+        Direction of the grooves from +x towards +y.
+    target_R
+        R of the whole surface (exact normals).
+    fine_fraction
+        Share of the slope variance in the isotropic fine texture (the rest is across the grooves).
+
+    Examples
+    --------
+    >>> s = brushed((64, 64), angle_deg=0.0)
+    >>> round(s.R_exact, 4), s.description["spread_angle_deg"]
+    (0.06, 90.0)
+    """
+    rng = np.random.default_rng(seed)
+    x, y = coordinates(shape, pitch)
+    b = math.radians(angle_deg)
+    across = -x * math.sin(b) + y * math.cos(b)       # coordinate perpendicular to the grooves
+    lam = np.geomspace(4.0, 40.0, n_waves) * min(pitch)
+    q = 2.0 * math.pi / lam
+    amp = 1.0 / q                                      # equal slope amplitude per wave
+    phase = rng.uniform(0.0, 2.0 * math.pi, n_waves)
+    z_g = np.zeros(shape)
+    s_g = np.zeros(shape)                              # d z_g / d across
+    for a_i, q_i, p_i in zip(amp, q, phase):
+        z_g += a_i * np.sin(q_i * across + p_i)
+        s_g += a_i * q_i * np.cos(q_i * across + p_i)
+    fine = random_surface(shape, pitch, 1e-3, 3.0 * min(pitch), seed + 1)
+    fx, fy = (-fine.normals[..., i] / fine.normals[..., 2] for i in (0, 1))
+    rms_g, rms_f = float(np.sqrt(np.mean(s_g ** 2))), float(np.sqrt(np.mean(fx ** 2 + fy ** 2)))
+    wg, wf = math.sqrt(1.0 - fine_fraction) / rms_g, math.sqrt(fine_fraction) / rms_f
+    zx = wg * s_g * -math.sin(b) + wf * fx
+    zy = wg * s_g * math.cos(b) + wf * fy
+    s = _scale_to(zx, zy, target_R)
+    z = s * (wg * z_g + wf * fine.z)
+    return Surface(z=z, pitch=(float(pitch[0]), float(pitch[1])), normals=slopes_to_normals(s * zx, s * zy),
+                   mask=np.ones(shape, bool),
+                   description={"kind": "brushed", "angle_deg": angle_deg, "target_R": target_R,
+                                "fine_fraction": fine_fraction, "seed": seed,
+                                "spread_angle_deg": (angle_deg + 90.0) % 180.0})
