@@ -30,6 +30,7 @@ COMMANDS: tuple[str, ...] = (
     "calibrate",
     "predict",
     "material",
+    "maps",
     "library",
     "scene",
     "fit-curved",

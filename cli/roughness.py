@@ -14,17 +14,32 @@ HELP = f"roughness R (std-dev of surface normals) of a height map ({formats.exte
 _GIVEN = ", ".join(f.name for f in formats.FORMATS.values() if f.units != formats.UNITS_FROM_FILE)
 
 
-def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("file", metavar="FILE", help=f"height map; instrument files and x3p carry their units, "
-                                                     f"{_GIVEN} need --height-unit and --pitch-um (XYZ lists: "
-                                                     "--xy-unit instead of --pitch-um)")
+def add_scan_arguments(parser: argparse.ArgumentParser, metavar: str = "FILE") -> None:
+    """The height map and its unit options (``roughness``, ``maps``): read by :func:`scan_options`."""
+    parser.add_argument("file", metavar=metavar, help=f"height map; instrument files and x3p carry their units, "
+                                                      f"{_GIVEN} need --height-unit and --pitch-um (XYZ lists: "
+                                                      "--xy-unit instead of --pitch-um)")
     parser.add_argument("--pitch-um", nargs="+", type=number(0.0, 1e6, lo_open=True, what="a pitch in um"),
                         metavar=("DX", "DY"),
                         help="grid pitch in micrometres: DX, or DX DY for anisotropic grids")
-    parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help="unit of the heights in FILE")
+    parser.add_argument("--height-unit", choices=("nm", "um", "mm", "m"), help=f"unit of the heights in {metavar}")
     parser.add_argument("--xy-unit", choices=("nm", "um", "mm", "m"), help="unit of x, y in an XYZ list")
     parser.add_argument("--format", choices=formats.names(),
                         help="file format, instead of the one the extension implies (docs/roughness.md lists them)")
+
+
+def scan_options(args: argparse.Namespace) -> dict[str, Any]:
+    """``heightmap.load`` keyword arguments from the options of :func:`add_scan_arguments`."""
+    from ..core.util.errors import UrushiInputError
+
+    if args.pitch_um is not None and len(args.pitch_um) not in (1, 2):
+        raise UrushiInputError(f"--pitch-um takes DX or DX DY, got {len(args.pitch_um)} values")
+    return dict(height_unit=args.height_unit, pitch=args.pitch_um, pitch_unit="um", xy_unit=args.xy_unit,
+                format=args.format)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    add_scan_arguments(parser)
     parser.add_argument("--detrend",
                         help="none | plane | poly:N | moving-average:W (W points, odd) | gaussian:LC_UM "
                              "(ISO 16610-61 cutoff in um); default plane")
@@ -98,12 +113,8 @@ def check_work(args: argparse.Namespace, hm: Any) -> None:
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     """Load, compute R, optionally plot; the JSON keys are those of ``RoughnessResult.to_dict()``."""
     from ..core import heightmap
-    from ..core.util.errors import UrushiInputError
 
-    if args.pitch_um is not None and len(args.pitch_um) not in (1, 2):
-        raise UrushiInputError(f"--pitch-um takes DX or DX DY, got {len(args.pitch_um)} values")
-    opts = dict(height_unit=args.height_unit, pitch=args.pitch_um, pitch_unit="um", xy_unit=args.xy_unit,
-                format=args.format)
+    opts = scan_options(args)
     ctx.progress(0.0, f"reading {args.file}")
     hm = heightmap.load(args.file, **opts)
     reference = None

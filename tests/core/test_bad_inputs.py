@@ -140,6 +140,11 @@ def hm(path: Path, *extra: str) -> list[str]:
     return ["roughness", str(path), "--pitch-um", "2", "--height-unit", "um", *extra]
 
 
+def _maps(d: Path, kit: "Kit", *extra: str) -> list[str]:
+    """maps argv for the kit's unit-less grid in µm at 2 µm pitch, into ``d/maps``."""
+    return ["maps", str(kit.grid(d)), "--pitch-um", "2", "--height-unit", "um", "-o", str(d / "maps"), *extra]
+
+
 def ff(path: Path, *extra: str) -> list[str]:
     return ["fit-flat", str(path), "--deg-per-px", DEG, "--no-compare", *extra]
 
@@ -291,6 +296,18 @@ ERRORS: tuple[Row, ...] = (
         r"'bindata/data\.bin' is missing from the archive; the file is incomplete"),
     Row("roughness:x3p-wrong-length", lambda d, k: ["roughness", str(_hostile_x3p(
         d, k, replace={"bindata/data.bin": bytes(100)}))], r"holds 100 bytes, the matrix needs \d+; the file is damaged"),
+    # ---- maps: texture maps of a height map
+    Row("maps:no-units", lambda d, k: ["maps", str(k.grid(d)), "-o", str(d / "maps")],
+        r"scan\.csv carries no units; give the height unit"),
+    Row("maps:window-larger-than-scan", lambda d, k: _maps(d, k, "--window-um", "1000"),
+        r"--window-um 1000: 501 x 501 points is larger than the 48 x 48 scan; use a smaller window"),
+    Row("maps:filter-detrend", lambda d, k: _maps(d, k, "--detrend", "moving-average:11"),
+        r"--detrend 'moving-average:11': maps remove only a form .*--window-um separates the scales"),
+    Row("maps:output-is-a-file", lambda d, k: ["maps", str(k.grid(d)), "--pitch-um", "2", "--height-unit", "um",
+                                               "-o", str(text(d / "taken", "x"))],
+        r"-o .*taken: is a file, but an output folder goes there; give -o a folder"),
+    Row("maps:calibration-not-json", lambda d, k: _maps(d, k, "--calibration", str(text(d / "cal.json", "{"))),
+        r"cal\.json: .*JSON"),
     # ---- merge: RAW brackets
     Row("merge:one-frame", lambda d, k: merge(d, k.bracket(d)[0]), r"1 frame\(s\); an HDR merge needs at least 2"),
     Row("merge:empty-file", lambda d, k: merge(d, *k.bracket(d)[:2], text(d / "empty.dng", "")),
