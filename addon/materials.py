@@ -220,7 +220,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
                    base_color: Sequence[float] = DEFAULT_BASE_COLOR,
                    specular_color: Sequence[float] = (1.0, 1.0, 1.0),
                    provenance: Mapping[str, Any] | None = None,
-                   update_existing: bpy.types.Material | None = None) -> bpy.types.Material:
+                   update_existing: bpy.types.Material | None = None,
+                   maps: str | None = None, maps_uv_unit_m: float = 1.0) -> bpy.types.Material:
     """Build a measured material from Beckmann roughness ``m``.
 
     Parameters
@@ -245,6 +246,9 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     update_existing
         A material made by Urushi to rebuild in place (its name is kept). A material that
         Urushi did not make is refused: Urushi never overwrites a user's material.
+    maps, maps_uv_unit_m
+        A folder of ``urushi maps`` and the metres one UV unit covers on the object: normal
+        and m maps at the scan's real size (:func:`urushi.addon.material_maps.apply`).
 
     Returns
     -------
@@ -310,6 +314,10 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         "input_warnings": "\n".join(input_warnings),
         "warnings": "\n".join([*input_warnings, *rough.warnings]),
     }
+    if maps:
+        from . import material_maps
+
+        material_maps.apply(material, maps, maps_uv_unit_m)
     return material
 
 
@@ -320,7 +328,8 @@ def rebuild(material: bpy.types.Material, *, builder: str | None = None) -> bpy.
         raise UrushiInputError(f"material {material.name!r} was not made by Urushi; nothing to rebuild")
     return build_material(material.name, prov["m"], builder=builder or prov["builder"], ior=prov["ior"],
                           base_color=prov["base_color"], specular_color=prov["specular_color"],
-                          update_existing=material)
+                          update_existing=material, maps=prov.get("maps") or None,
+                          maps_uv_unit_m=prov.get("maps_uv_unit_m", 1.0))
 
 
 def assign(material: bpy.types.Material, objects: Sequence[bpy.types.Object]) -> list[str]:

@@ -129,6 +129,9 @@ def _plane_mesh(name: str, half_size_m: float) -> bpy.types.Mesh:
     mesh = bpy.data.meshes.new(name)
     h = half_size_m
     mesh.from_pydata([(-h, -h, 0.0), (h, -h, 0.0), (h, h, 0.0), (-h, h, 0.0)], [], [(0, 1, 2, 3)])
+    uv = mesh.uv_layers.new(name="UVMap")  # u along +X, v along +Y: texture maps (docs/maps.md) lie as scanned
+    for loop, corner in zip(uv.data, ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))):
+        loop.uv = corner
     mesh.update()
     return mesh
 

@@ -8,7 +8,7 @@ shapes are ``_base.UrushiOperator`` (poll reasons, errors → reports) and ``_jo
 from __future__ import annotations
 
 from . import choose_file, doctor
-from . import create_material, material_preview
+from . import create_material, material_from_maps, material_preview
 from . import measure_roughness
 from . import merge_hdr
 from . import fit_flat
@@ -38,6 +38,7 @@ classes: tuple[type, ...] = (
     calibrate.URUSHI_OT_calibrate,
     create_material.URUSHI_OT_create_material,
     create_material.URUSHI_OT_rebuild_material,
+    material_from_maps.URUSHI_OT_material_from_maps,
     material_preview.URUSHI_OT_material_preview,
     build_capture_scene.URUSHI_OT_build_capture_scene,
     fit_curved.URUSHI_OT_fit_curved,

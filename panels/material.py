@@ -119,6 +119,7 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
             col.prop(props, "base_color")
             value_rows(col, (("", triple(props.base_color, 3, "(linear RGB)")),), factor=LABEL_FACTOR)
         layout.operator("urushi.create_material", icon='MATERIAL')
+        layout.operator("urushi.material_from_maps", icon='TEXTURE')
         obj = context.active_object
         if obj is not None and obj.active_material is not None:
             layout.operator("urushi.material_preview", icon='RENDER_STILL')

@@ -21,14 +21,15 @@ WORKFLOW: tuple[str | None, ...] = (
     "urushi.library_add", "urushi.library_remove", "urushi.library_duplicate", "urushi.library_import",
     "urushi.library_export", "urushi.library_load_presets", "urushi.calibrate", None,
     "urushi.library_publish", "urushi.register_asset_library", None,
-    "urushi.create_material", "urushi.library_apply", "urushi.material_preview", "urushi.rebuild_material", None,
+    "urushi.create_material", "urushi.material_from_maps", "urushi.library_apply", "urushi.material_preview",
+    "urushi.rebuild_material", None,
     "urushi.build_capture_scene", "urushi.fit_curved", None,
     "urushi.campaign_open", "urushi.campaign_run", None,
     "urushi.doctor",
 )
 #: Operators of the Material specials menu ▸ Urushi.
-MATERIAL: tuple[str, ...] = ("urushi.create_material", "urushi.library_apply", "urushi.rebuild_material",
-                             "urushi.material_preview")
+MATERIAL: tuple[str, ...] = ("urushi.create_material", "urushi.material_from_maps", "urushi.library_apply",
+                             "urushi.rebuild_material", "urushi.material_preview")
 
 
 def _draw_ops(layout: bpy.types.UILayout, idnames: tuple[str | None, ...]) -> None:

@@ -67,6 +67,10 @@ def write(maps: MapSet, folder: Path, extra: dict[str, Any] | None = None) -> di
     return out
 
 
+#: Numbers of maps.json that a material reads (section, key; a dict value: its ``mean``).
+_NUMBERS = (("separation", "R_micro"), ("statistics", "m"), ("statistics", "m_floored_points"))
+
+
 def read_description(folder: str | Path) -> dict[str, Any]:
     """``maps.json`` of a maps folder, checked: format, size, and every map file present.
 
@@ -78,6 +82,8 @@ def read_description(folder: str | Path) -> dict[str, Any]:
     folder = Path(folder)
     if not folder.is_dir():
         raise UrushiInputError(f"{folder}: not a folder; give the folder `urushi maps -o DIR` wrote")
+    if not (folder / JSON_NAME).is_file():
+        raise UrushiInputError(f"{folder}: holds no {JSON_NAME}; give the folder `urushi maps -o DIR` wrote")
     d = read_json(folder / JSON_NAME, "give the folder `urushi maps -o DIR` wrote")
     if not isinstance(d, dict) or d.get("format") != FORMAT:
         raise UrushiInputError(f"{folder / JSON_NAME}: not a maps description (format {FORMAT!r}); "
@@ -85,6 +91,12 @@ def read_description(folder: str | Path) -> dict[str, Any]:
     size = d.get("size_m")
     if not (isinstance(size, list) and len(size) == 2 and all(isinstance(s, (int, float)) and 0 < s < 10 for s in size)):
         raise UrushiInputError(f"{folder / JSON_NAME}: size_m {size!r} is not two lengths in metres")
+    for section, key in _NUMBERS:
+        value = (d.get(section) or {}).get(key) if isinstance(d.get(section), dict) else None
+        value = value.get("mean") if isinstance(value, dict) else value
+        if not isinstance(value, (int, float)) or isinstance(value, bool):
+            raise UrushiInputError(f"{folder / JSON_NAME}: {section}.{key} is missing or not a number; "
+                                   "run `urushi maps` again into this folder")
     missing = [f for f, *_ in FILES.values() if not (folder / f).is_file()]
     if missing:
         raise UrushiInputError(f"{folder}: missing {', '.join(missing)}; run `urushi maps` again into this folder")

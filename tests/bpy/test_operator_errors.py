@@ -122,6 +122,10 @@ OPERATOR_CASES = [
     ("create_material:bad-spectrum", _set("material", source="M", m=0.01,
                                           spectrum_path=lambda d: str(_text(d, "s.csv", "wavelength_nm,value\n"))),
      lambda d: bpy.ops.urushi.create_material(), r"s\.csv"),
+    ("material_from_maps:folder-without-maps", lambda d: _text(d, "notes.txt", "x"),
+     lambda d: bpy.ops.urushi.material_from_maps(directory=str(d)), r"holds no maps\.json; give the folder"),
+    ("material_from_maps:other-json", lambda d: _text(d, "maps.json", '{"format": "urushi-library"}'),
+     lambda d: bpy.ops.urushi.material_from_maps(directory=str(d)), r"not a maps description"),
     ("build_capture_scene:obj-without-faces", _set("capture", mesh_path=_noface),
      lambda d: bpy.ops.urushi.build_capture_scene(), r"the mesh has no faces"),
     ("fit_curved:text-renamed-exr", _set("capture", hdr_path=lambda d: str(_text(d, "p.exr", "text"))),
@@ -167,7 +171,7 @@ def test_every_data_changing_operator_has_undo() -> None:
 def test_every_file_reading_operator_has_a_bad_input_case() -> None:
     """Operators that read user files or data must appear in OPERATOR_CASES."""
     reading = {"measure_roughness", "merge_hdr", "fit_flat", "library_import", "calibrate", "create_material",
-               "build_capture_scene", "fit_curved"}
+               "material_from_maps", "build_capture_scene", "fit_curved"}
     covered = {c[0].split(":")[0] for c in OPERATOR_CASES}
     assert reading <= covered
     existing = {cls.bl_idname.split(".", 1)[1] for cls in urushi.operators.classes}
