@@ -28,6 +28,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                              "R map's spread (what the relief alone does)")
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON or library for --m-from calibration (default: the paper's eq. 13)")
+    parser.add_argument("--coat-m", type=number(0.0, 1.0, what="a Beckmann m"), default=0.0, metavar="M",
+                        help="roughness below the scan's pitch, added to the m map in quadrature (default 0)")
     parser.add_argument("--builder", choices=("cook-torrance", "principled"), default="cook-torrance",
                         help="material builder whose Roughness input roughness.exr holds (default cook-torrance: √m)")
     parser.add_argument("--detrend", default="plane", metavar="none|plane|poly:N",
@@ -60,7 +62,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     check_work(argparse.Namespace(detrend=None), hm)  # the pitch ratio; maps remove only a form
     maps = make_maps(hm, window_m=args.window_um * 1e-6, tileable=args.tileable, detrend=args.detrend,
                      normals=args.normals, k=args.k, m_from=args.m_from, calibration=args.calibration,
-                     builder=args.builder, progress=ctx.progress)
+                     builder=args.builder, coat_m=args.coat_m, progress=ctx.progress)
     floored = maps.statistics["m_floored_points"]
     if floored:
         ctx.warn(f"{floored} of {maps.R.size} points have R below eq. 13's zero (m < {maps.statistics['m_floor']:g}); "

@@ -73,7 +73,7 @@ def _stats(a: np.ndarray) -> dict[str, float]:
 
 def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, tileable: str = "none",
               detrend: str = "plane", normals: str = "pca", k: int = 6, m_from: str = "calibration",
-              calibration: Optional[str] = None, builder: str = "cook-torrance",
+              calibration: Optional[str] = None, builder: str = "cook-torrance", coat_m: float = 0.0,
               progress: Optional[ProgressCallback] = None) -> MapSet:
     """Normal, height, R, m and roughness maps of a height map (module docstring; docs/maps.md).
 
@@ -95,6 +95,8 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
         Calibration file for ``m_from="calibration"`` (None: the paper's eq. 13).
     builder
         Material builder whose Roughness input the roughness map holds.
+    coat_m
+        Roughness below the scan's pitch, added to the m map in quadrature (default 0).
 
     Examples
     --------
@@ -118,14 +120,15 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
     n_map, ok = _wrapped_normals(z, hm.pitch, normals, k, method.wraps)
     report(progress, 0.6, "separating the scales")
     sep = separation.separate(n_map, ok, hm.pitch, window_m, method.wraps)
-    m, floored = encode.m_map(sep.R_map, m_from, cal)
+    m, floored = encode.m_map(sep.R_map, m_from, cal, coat_m)
     rough = encode.roughness_map(m, builder)
     ny, nx = z.shape
     report(progress, 1.0, f"R_meso = {sep.R_meso:.4g}, R_micro = {sep.R_micro:.4g}")
     return MapSet(
         pitch_m=hm.pitch, shape=(ny, nx), size_m=(nx * hm.pitch[0], ny * hm.pitch[1]), tileable=tileable,
         settings={"detrend": detrend, "normals": normals, "k": k if normals == "pca" else None, "m_from": m_from,
-                  "m_from_about": encode.M_FROM_R[m_from].about, "builder": builder, "tileable_about": method.about,
+                  "m_from_about": encode.M_FROM_R[m_from].about,
+                  "coat_m": coat_m, "builder": builder, "tileable_about": method.about,
                   "calibration": None if cal is None else {"source": calibration or "paper", "c0": cal.c0,
                                                            "c1": cal.c1, "method": cal.method},
                   "source": hm.source},

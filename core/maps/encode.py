@@ -104,10 +104,16 @@ def m_from_method(name: str) -> MFromR:
         raise UrushiInputError(f"--m-from {name!r} unknown; use one of {', '.join(M_FROM_R)}") from None
 
 
-def m_map(R: np.ndarray, method: str, calibration: object = None) -> tuple[np.ndarray, int]:
+def m_map(R: np.ndarray, method: str, calibration: object = None, coat_m: float = 0.0) -> tuple[np.ndarray, int]:
     """The m map of an R map by ``method`` (:data:`M_FROM_R`), floored at :data:`M_FLOOR`; and how many
-    points the floor raised."""
+    points the floor raised.
+
+    ``coat_m``: roughness below the scan's pitch (a coating the scanner cannot resolve), added in
+    quadrature: Beckmann slopes are Gaussian, and independent slopes add their variances, m² = m_R² + m_c².
+    """
     m = np.asarray(m_from_method(method).run(R, calibration), dtype=np.float64)
+    if coat_m:
+        m = np.sqrt(np.maximum(m, 0.0) ** 2 + float(coat_m) ** 2)
     low = ~(m >= M_FLOOR)
     return np.where(low, M_FLOOR, np.minimum(m, 1.0)), int(np.count_nonzero(low))
 

@@ -10,7 +10,11 @@
     them (many sinusoids, wavelengths 4–40 pitches, random phases), plus a weak isotropic fine
     texture; the largest spread is across the grooves, at ``angle_deg`` + 90°.
 
-Both return a :class:`~.surfaces.Surface` whose ``normals`` are those of the continuous surface
+``two_scale``
+    A periodic tile with Gaussian slopes at a fine and a coarse scale: the surface of the check of
+    the maps against the geometry (docs/maps.md).
+
+All return a :class:`~.surfaces.Surface` whose ``normals`` are those of the continuous surface
 (analytic gradient), and whose ``description`` states the truth.
 """
 
@@ -122,3 +126,25 @@ def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PA
                    description={"kind": "brushed", "angle_deg": angle_deg, "target_R": target_R,
                                 "fine_fraction": fine_fraction, "seed": seed,
                                 "spread_angle_deg": (angle_deg + 90.0) % 180.0})
+
+
+def two_scale(shape: tuple[int, int] = (256, 256), pitch: tuple[float, float] = PAPER_PITCH,
+              R_micro: float = 0.025, micro_length: float = 12e-6, R_meso: float = 0.025,
+              meso_length: float = 120e-6, seed: int = 3) -> Surface:
+    """A periodic tile with a fine and a coarse Gaussian texture (:func:`~.surfaces.random_surface` each):
+    the surface of the geometry-vs-maps check, whose normals are Gaussian at both scales, as Beckmann's.
+
+    Examples
+    --------
+    >>> s = two_scale((64, 64), micro_length=8e-6, meso_length=40e-6)
+    >>> 0.03 < s.R_exact < 0.04
+    True
+    """
+    micro = random_surface(shape, pitch, R_micro, micro_length, seed)
+    meso = random_surface(shape, pitch, R_meso, meso_length, seed + 1)
+    zx = sum(-s.normals[..., 0] / s.normals[..., 2] for s in (micro, meso))
+    zy = sum(-s.normals[..., 1] / s.normals[..., 2] for s in (micro, meso))
+    return Surface(z=micro.z + meso.z, pitch=(float(pitch[0]), float(pitch[1])), normals=slopes_to_normals(zx, zy),
+                   mask=np.ones(shape, bool),
+                   description={"kind": "two-scale", "R_micro": R_micro, "micro_length_m": micro_length,
+                                "R_meso": R_meso, "meso_length_m": meso_length, "seed": seed})

@@ -47,8 +47,10 @@ def test_the_paper_calibration_floors_smooth_points_with_a_warning(scan: Path, t
     assert code == 0 and result["statistics"]["m_floored_points"] > 0
     assert any("below eq. 13's zero" in w for w in result["warnings"]) and "urushi: warning:" in stderr
     geometric = tmp_path / "g"
-    assert main(["maps", str(scan), "-o", str(geometric), "--m-from", "geometric", "--window-um", "20"]) == 0
-    assert json.loads((geometric / "maps.json").read_text())["statistics"]["m_floored_points"] == 0
+    assert main(["maps", str(scan), "-o", str(geometric), "--m-from", "geometric", "--window-um", "20",
+                 "--coat-m", "0.01"]) == 0
+    stats = json.loads((geometric / "maps.json").read_text())["statistics"]
+    assert stats["m_floored_points"] == 0 and stats["m"]["min"] >= 0.01
 
 
 def test_a_failed_run_writes_nothing(scan: Path, tmp_path: Path, capfd) -> None:
