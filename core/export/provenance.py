@@ -63,7 +63,7 @@ def asset_metadata(prov: Mapping[str, Any]) -> dict[str, Any]:
     reader then dereferences as a double) and a list of strings (an ``IDP_IDPARRAY``). So an
     unknown number (``None``, NaN) is left out, lists of strings become one text with a line
     per item (the material's own provenance keeps them the same way), and number lists are
-    kept only when every entry is finite (docs/library.md, tests/blender/ab_probe.py).
+    kept only when every entry is finite (docs/library.md has the reproduction).
 
     Parameters
     ----------

@@ -216,12 +216,14 @@ BRACKET_TIMES_S = [4e-4 * 8.0 ** k for k in range(5)]
 def samples(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     """Small inputs with known truth from ``urushi.core.synthetic`` (paths under /tmp, which the
     tree sees at the same place)."""
+    from urushi.core.heightmap import x3p
     from urushi.core.synthetic import highlight, raw_bracket, shapes, surfaces
 
     folder = tmp_path_factory.mktemp("samples")
     surface = surfaces.sinusoids(shape=(101, 101))
     heightmap = folder / "sinusoids_um.npy"
     np.save(heightmap, surface.z * 1e6)  # heights in µm, 2 µm pitch
+    scan = x3p.write(folder / "sinusoids.x3p", surface.z, surface.pitch)  # the same surface; units in the file
     radiance = raw_bracket.highlight_radiance((48, 48), peak=1.0e4, width_px=3.0)
     bracket = raw_bracket.write_bracket(radiance, folder / "bracket", BRACKET_TIMES_S, gain_dn_per_unit=1000.0,
                                         seed=2)
@@ -242,7 +244,7 @@ def samples(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
         f'[[sample]]\nname = "sinusoids"\nscans = ["{heightmap.name}"]\n'
         f'bracket = {json.dumps([str(p.relative_to(folder)) for p in bracket])}\n'
         f'white = {json.dumps([str(p.relative_to(folder)) for p in white])}\n', encoding="utf-8")
-    return {"heightmap": heightmap, "R_exact": surface.R_exact, "bracket": bracket, "white": white,
+    return {"heightmap": heightmap, "x3p": scan, "R_exact": surface.R_exact, "bracket": bracket, "white": white,
             "pairs": pairs, "mesh": mesh, "flat_exr": flat, "curved_hdr": curved_hdr, "folder": folder,
             "campaign": campaign}
 

@@ -203,6 +203,81 @@ def open_plot():
     return True
 
 
+#: The preset the Asset Browser step drops onto the Cube (a red asset, unlike the Cube's grey).
+DROP_ASSET = "Urushi sake cup"
+#: Longest wait for the Asset Browser's parameters (they exist once the area has been drawn).
+ASSET_BROWSER_TIMEOUT_S = 30.0
+
+
+def _split_off_asset_browser(window: bpy.types.Window) -> bpy.types.Area:
+    """Split the viewport; the new lower part becomes an Asset Browser."""
+    view = context_for()["area"]
+    before = {a.as_pointer() for a in window.screen.areas}
+    with bpy.context.temp_override(**context_for()):
+        bpy.ops.screen.area_split(direction='HORIZONTAL', factor=0.4)
+    area = next(a for a in window.screen.areas if a.as_pointer() not in before)
+    area.ui_type = "ASSETS"
+    say(f"asset browser split off the viewport ({view.width} px wide)")
+    return area
+
+
+def _mouse_over(obj: bpy.types.Object) -> None:
+    """Move the X pointer over ``obj``'s origin in the viewport (the drop reads the pointer)."""
+    from bpy_extras import view3d_utils
+
+    ctx = context_for()
+    region = ctx["region"]
+    x, y = view3d_utils.location_3d_to_region_2d(region, ctx["area"].spaces.active.region_3d,
+                                                 obj.matrix_world.translation)
+    screen_y = ctx["window"].height - (region.y + int(y))   # X11 counts rows from the top
+    subprocess.run(["xdotool", "mousemove", str(region.x + int(x)), str(screen_y)], check=True)
+
+
+def asset_browser():
+    """Publish the library as assets (Publish as Assets registers the folder as "Urushi Measured"),
+    show it in an Asset Browser with its previews, and drop the sake cup onto the Cube.
+
+    The drop is the operator a drop from the Asset Browser runs (``object.drop_named_material``,
+    invoked with the pointer over the Cube, after the asset is appended as the browser's "Append"
+    does): an xdotool drag from a tile does not start Blender's drag under Xvfb (tried with slow,
+    small and batched moves), so the drag gesture itself is not checked."""
+    if not has_op("library_publish"):
+        return False
+    window = bpy.context.window_manager.windows[0]
+    window.scene = user_scene()   # the capture steps left the window on their scene
+    yield from no_preview_rendering()
+    out = OUT / "assets" / "Urushi Measured.blend"
+    out.parent.mkdir(exist_ok=True)
+    call("library_publish", filepath=str(out))
+    area = _split_off_asset_browser(window)
+    t0 = time.monotonic()
+    while area.spaces.active.params is None:
+        if time.monotonic() - t0 > ASSET_BROWSER_TIMEOUT_S:
+            raise RuntimeError(f"the Asset Browser did not initialise within {ASSET_BROWSER_TIMEOUT_S:.0f} s")
+        redraw()
+        yield 0.5
+    area.spaces.active.params.asset_library_reference = "Urushi Measured"
+    for _ in range(6):   # listed and indexed in a worker thread (Blender 5.2.2 crashed there on NaN metadata)
+        redraw()
+        yield 1.0
+    cube = user_scene().objects["Cube"]
+    _mouse_over(cube)
+    yield 0.5
+    with bpy.data.libraries.load(str(out), link=False, assets_only=True) as (src, dst):
+        dst.materials = [DROP_ASSET]
+    material = dst.materials[0]
+    with bpy.context.temp_override(**context_for()):
+        result = bpy.ops.object.drop_named_material("INVOKE_DEFAULT", session_uid=material.session_uid)
+    say(f"bpy.ops.object.drop_named_material -> {sorted(result)}")
+    LOG["assets"] = {"library": area.spaces.active.params.asset_library_reference, "drop": sorted(result),
+                     "browser_s": round(time.monotonic() - t0, 1), "material": material.name,
+                     "slots": [slot.material.name if slot.material else None for slot in cube.material_slots],
+                     "m": material["urushi"]["m"], "R": material["urushi"]["R"],   # the provenance came along
+                     "c0": user_scene().urushi.calibration.c0, "c1": user_scene().urushi.calibration.c1}
+    say(f"asset browser: {LOG['assets']}")
+    return True
+
+
 def library_material() -> bool:
     if not has_op("library_apply"):
         return False
@@ -274,6 +349,7 @@ WORKFLOW = (
     ("library_material", library_material),
     ("capture_scene", capture_scene),
     ("fit_curved", fit_curved),
+    ("asset_browser", asset_browser),
     ("open_plot", open_plot),
 )
 
@@ -524,6 +600,70 @@ def esc_cancels():
     say(f"Esc check: {esc}")
 
 
+# ------------------------------------------------------------------------ drop and menu-search checks
+#: Longest wait for the dropped height map's Measure Roughness and for the menu search's operator.
+DROP_TIMEOUT_S = SEARCH_TIMEOUT_S = 60.0
+
+
+def _pointer_to_viewport() -> None:
+    window, area = bpy.context.window_manager.windows[0], context_for()["area"]
+    x, y = area.x + area.width // 2, window.height - (area.y + area.height // 2)
+    subprocess.run(["xdotool", "mousemove", str(x), str(y)], check=True)
+
+
+def drop_height_map():
+    """A .x3p dropped onto the viewport, as Blender handles a file dropped from the desktop:
+    ``wm.drop_import_file`` (the operator Blender runs for an OS drop) picks the FileHandler whose
+    extensions and ``poll_drop`` match (panels/menus.URUSHI_FH_height_map) and invokes Measure
+    Roughness with the file filled in; it runs as a modal job. The X drag itself (XDND) is not
+    simulated: xdotool has no XDND drag source."""
+    if not has_op("measure_roughness"):
+        return
+    path = Path(SAMPLES["x3p"])
+    props = user_scene().urushi.roughness
+    props.sample_name = "dropped scan"
+    with bpy.context.temp_override(**context_for()):
+        result = bpy.ops.wm.drop_import_file("INVOKE_DEFAULT", directory=str(path.parent),
+                                             files=[{"name": path.name}])
+    t0 = time.monotonic()
+    while True:
+        with bpy.context.temp_override(**context_for()):
+            if bpy.ops.urushi.measure_roughness.poll():   # greyed while its job runs
+                break
+        if time.monotonic() - t0 > DROP_TIMEOUT_S:
+            raise RuntimeError(f"Measure Roughness of the dropped file still runs after {DROP_TIMEOUT_S:.0f} s")
+        yield 0.2
+    item = next((i for i in user_scene().urushi.library if i.name == props.sample_name), None)
+    LOG["drop"] = {"result": sorted(result), "filepath": props.filepath, "R": props.R,
+                   "library_R": item.R if item is not None else None,
+                   "end": bpy.types.URUSHI_OT_measure_roughness.last_end}
+    say(f"drop check: {LOG['drop']}")
+
+
+def menu_search():
+    """Menu search (what F3 runs: ``wm.search_menu``) over the viewport, the operator's label typed and
+    Enter through the X server, as a user finds an operator. Load Paper Presets (Object ▸ Urushi)
+    must run: the emptied library is refilled. The F3 key itself is not sent: xdotool's F3 does not
+    reach Blender under Xvfb (Esc and typed letters do)."""
+    if not has_op("library_load_presets"):
+        return
+    user_scene().urushi.library.clear()
+    _pointer_to_viewport()
+    yield 0.3
+    with bpy.context.temp_override(**context_for()):
+        opened = bpy.ops.wm.search_menu("INVOKE_DEFAULT")
+    yield 1.0
+    subprocess.run(["xdotool", "type", "--delay", "50", "Load Paper Presets"], check=True)
+    yield 1.5
+    screenshot("menu_search")
+    subprocess.run(["xdotool", "key", "Return"], check=True)
+    t0 = time.monotonic()
+    while not library_state() and time.monotonic() - t0 < SEARCH_TIMEOUT_S:
+        yield 0.5
+    LOG["search"] = {"opened": sorted(opened), "typed": "Load Paper Presets", "library": library_state()}
+    say(f"menu search check: {LOG['search']}")
+
+
 def session():
     """Generator of the session: yields seconds to wait before it is resumed."""
     t0 = time.monotonic()
@@ -548,6 +688,8 @@ def session():
     # Esc first, while the main window is the only one: a later step opens an Image Editor window,
     # which can lie over the viewport and take the key press.
     yield from esc_cancels()
+    yield from drop_height_map()
+    yield from menu_search()
     for name, step in WORKFLOW:
         try:
             ran = step()

@@ -20,7 +20,9 @@ from .conftest import CURVED_M, ROOT, RealBlender, bad_log_lines
 SCREEN = (1280, 2800)
 SHOTS = ROOT / "out" / "screenshots"
 #: Steps of gui_session.WORKFLOW (each leaves one screenshot).
-WORKFLOW_STEPS = 10
+WORKFLOW_STEPS = 11
+#: Screenshots of the checks before the workflow (gui_session.menu_search: the search popup).
+CHECK_SHOTS = 1
 #: Operators of gui_session.UNDO_CHECKS: each run once more, then Edit > Undo and Redo.
 UNDO_OPS = ("measure_roughness", "create_material", "build_capture_scene", "library_load_presets", "library_add",
             "fit_flat", "calibrate", "merge_hdr", "library_apply", "library_duplicate", "library_remove")
@@ -69,7 +71,7 @@ def test_every_workflow_step_that_exists_ran(session: dict) -> None:
     result = session["result"]
     # Operators that exist today must have run (the skipped ones are listed in the log).
     assert {"measure_roughness", "merge_hdr", "fit_flat", "calibrate", "create_material", "library_apply",
-            "build_capture_scene", "fit_curved", "open_image"} <= {s["op"] for s in result["steps"]}
+            "build_capture_scene", "fit_curved", "library_publish", "open_image"} <= {s["op"] for s in result["steps"]}
     assert all(s["result"] == ["FINISHED"] for s in result["steps"]), result["steps"]
     (curved,) = [s for s in result["steps"] if s["op"] == "fit_curved"]
     assert curved["m"] == pytest.approx(CURVED_M, rel=0.03), curved
@@ -79,7 +81,7 @@ def test_a_screenshot_of_each_panel_state(session: dict) -> None:
     from PIL import Image
 
     names = session["result"]["screenshots"]
-    assert names[0] == "01_urushi_tab.png" and len(names) == 1 + WORKFLOW_STEPS - len(session["result"]["skipped"])
+    assert names[0] == "01_urushi_tab.png" and len(names) == 1 + CHECK_SHOTS + WORKFLOW_STEPS - len(session["result"]["skipped"])
     previous = None
     for name in names:
         with Image.open(SHOTS / name) as im:
@@ -88,6 +90,37 @@ def test_a_screenshot_of_each_panel_state(session: dict) -> None:
         assert len(set(pixels[::997])) > 8, f"{name} is (nearly) uniform"
         assert pixels != previous, f"{name} shows no change from the screenshot before it"
         previous = pixels
+
+
+def test_asset_browser_shows_the_published_library_and_a_drop_assigns_the_asset(session: dict) -> None:
+    """Publish as Assets, the Asset Browser on "Urushi Measured" for 6 s (Blender 5.2.2's indexer
+    segfaulted here on NaN metadata), then the Asset Browser's drop operator with the pointer over
+    the Cube: the Cube gets the sake cup, provenance included (gui_session.asset_browser)."""
+    assets = session["result"].get("assets")
+    assert assets is not None, session["log"][-4000:]
+    assert assets["library"] == "Urushi Measured" and assets["drop"] == ["FINISHED"], assets
+    assert assets["material"] in assets["slots"], assets
+    # The sake cup has R only (0.256): m by eq. 13 through the calibration step's fit.
+    assert assets["R"] == pytest.approx(0.256) and assets["m"] == pytest.approx(
+        assets["c0"] + assets["c1"] * assets["R"], rel=1e-5), assets
+
+
+def test_a_height_map_dropped_on_the_viewport_is_measured(session: dict, samples: dict) -> None:
+    """wm.drop_import_file (Blender's handler of a file dropped from the desktop) with a .x3p over the
+    viewport starts Measure Roughness with that file; its pitch and units come from the file
+    (gui_session.drop_height_map; the XDND drag itself is not simulated)."""
+    drop = session["result"].get("drop")
+    assert drop is not None, session["log"][-4000:]
+    assert drop["filepath"] == str(samples["x3p"]) and drop["end"] == "finished", drop
+    assert drop["R"] == pytest.approx(samples["R_exact"], rel=0.01) and drop["library_R"] == pytest.approx(drop["R"])
+
+
+def test_menu_search_finds_and_runs_an_operator(session: dict) -> None:
+    """Menu search (F3's wm.search_menu), "Load Paper Presets" typed, Enter (xdotool): the emptied
+    library holds the paper's samples (gui_session.menu_search; the F3 key itself is not sent)."""
+    search = session["result"].get("search")
+    assert search is not None, session["log"][-4000:]
+    assert "sake cup" in search["library"] and len(search["library"]) == 8, search
 
 
 def test_esc_cancels_a_running_measure_roughness(session: dict) -> None:
