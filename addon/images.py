@@ -94,18 +94,44 @@ class DrawnPlots:
     error: str | None = None
 
 
+#: matplotlib settings of the plots drawn for a panel: the sidebar shows a 600 px plot at
+#: 300–450 px, where matplotlib's 10 pt (15 px at 110 dpi) text would be 8–10 px; at 14 pt the
+#: tick labels are about 14 px there. The plots' own sizes are relative ("small", …), so they
+#: scale with it; the CLI's plots keep matplotlib's default.
+PANEL_PLOT_STYLE = {"font.size": 14.0, "lines.linewidth": 2.0, "lines.markersize": 8.0}
+#: Largest side (px) of a plot's preview: the panel draws the preview, not the image.
+PREVIEW_MAX_PX = 1024
+
+
 def draw_plots(draw: Callable[[Path], Mapping[str, Path]]) -> DrawnPlots:
-    """Run ``draw(folder)`` in a new temporary folder; no bpy, so a job's worker thread may call it.
+    """Run ``draw(folder)`` in a new temporary folder, in :data:`PANEL_PLOT_STYLE`; no bpy, so a job's
+    worker thread may call it.
 
     ``draw`` returns field name → PNG path. A missing matplotlib or a plot error is kept as
     :attr:`DrawnPlots.error`: the result the plots illustrate still stands.
     """
     folder = Path(tempfile.mkdtemp(prefix="urushi-plot-"))
     try:
-        return DrawnPlots(dict(draw(folder)), folder)
+        import matplotlib
+
+        with matplotlib.rc_context(PANEL_PLOT_STYLE):
+            return DrawnPlots(dict(draw(folder)), folder)
     except (ImportError, UrushiError, OSError) as exc:
         shutil.rmtree(folder, ignore_errors=True)
         return DrawnPlots({}, None, str(exc))
+
+
+def _sharp_preview(image: bpy.types.Image) -> None:
+    """The image's preview at its own size (up to :data:`PREVIEW_MAX_PX`): Blender's own preview is
+    256 px, which the panel then enlarges to the sidebar's width and blurs the axis labels."""
+    w, h = image.size
+    step = max(1, -(-max(w, h) // PREVIEW_MAX_PX))   # ceil: every step-th pixel
+    pixels = np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(pixels)
+    pixels = np.ascontiguousarray(pixels.reshape(h, w, 4)[::step, ::step])
+    preview = image.preview_ensure()
+    preview.image_size = (pixels.shape[1], pixels.shape[0])
+    preview.image_pixels_float.foreach_set(pixels.ravel())
 
 
 def show_plots(owner: bpy.types.bpy_struct, names: Mapping[str, str], drawn: DrawnPlots) -> str | None:
@@ -143,7 +169,7 @@ def show_plots(owner: bpy.types.bpy_struct, names: Mapping[str, str], drawn: Dra
             image = bpy.data.images.load(str(drawn.files[attr]), check_existing=False)
             image.name = name
             image.pack()  # the plot travels with the .blend; the temporary file goes away
-            image.preview_ensure()
+            _sharp_preview(image)
             setattr(owner, attr, image)
     finally:
         shutil.rmtree(drawn.folder, ignore_errors=True)

@@ -60,24 +60,24 @@ def plot_calibration(cal: Calibration, path: str | os.PathLike, *, level: float 
     if R.size:
         ax.plot(R, m, "o", color="black", ms=5, label=f"samples (n = {cal.n})")
         for label, x, y in zip(cal.labels, R, m):
-            ax.annotate(label, (x, y), xytext=(4, 4), textcoords="offset points", fontsize=7)
+            ax.annotate(label, (x, y), xytext=(4, 4), textcoords="offset points", fontsize="x-small")
     for label, x, y in extra_points:
         ax.plot([x], [y], "o", mfc="none", color="tab:red", ms=7)
-        ax.annotate(label, (x, y), xytext=(4, -10), textcoords="offset points", fontsize=7, color="tab:red")
+        ax.annotate(label, (x, y), xytext=(4, -10), textcoords="offset points", fontsize="x-small", color="tab:red")
     if not cal.intervals_available:
         reason = ("paper's data not published: no bands" if cal.source == "paper"
                   else "n < 3: no bands")
-        ax.text(0.02, 0.97, reason, transform=ax.transAxes, va="top", fontsize=8, color="0.3")
+        ax.text(0.02, 0.97, reason, transform=ax.transAxes, va="top", fontsize="small", color="0.3")
     ax.axhline(0.0, color="0.6", lw=0.6)
     # m < 0 is not a roughness: cut the line and bands at a sliver below 0 (predictions clamp there).
     top = ax.get_ylim()[1]
     ax.set_ylim(-0.03 * top, top)
     ax.set_xlabel("R (laser roughness: std. dev. of surface normals, eq. 7)")
     ax.set_ylabel("m (Beckmann roughness, eq. 10)")
-    ax.set_title(title or f"R–m calibration (eq. 13), source: {cal.source}", fontsize=10)
+    ax.set_title(title or f"R–m calibration (eq. 13), source: {cal.source}", fontsize="medium")
     ax.grid(True, alpha=0.3)
     # Outside the axes, so that it never hides a sample.
-    ax.legend(fontsize=7, loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
+    ax.legend(fontsize="x-small", loc="upper center", bbox_to_anchor=(0.5, -0.16), ncol=2, frameon=False)
     fig.tight_layout()
     path = Path(path)
     with atomic_path(path, suffix=".png") as tmp:

@@ -54,8 +54,8 @@ def plot_profile(res: FlatFit, path: str | os.PathLike) -> Path:
     opts = [f"{res.amplitude_mode} amplitude", "offset" if res.linear.offset else "no offset",
             "light model" if res.setup.light_model else "point light",
             "pixel footprint" if res.setup.footprint else "point pixels"]
-    ax.set_title(f"Flat fit, {res.method}: RMSE {res.rmse:.3g} ({', '.join(opts)})", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title(f"Flat fit, {res.method}: RMSE {res.rmse:.3g} ({', '.join(opts)})", fontsize="medium")
+    ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, Path(path))
@@ -71,8 +71,8 @@ def plot_grid(res: FlatFit, path: str | os.PathLike) -> Path:
     ax.set_xlabel("i  (m = 1/i)")
     ax.set_ylabel("E = Σ w (I − f)²")
     ax.set_yscale("log" if res.grid.curve_E.max() > 30 * max(res.grid.E_min, 1e-300) else "linear")
-    ax.set_title("Grid search of eq. 12", fontsize=9)
-    ax.legend(fontsize=8)
+    ax.set_title("Grid search of eq. 12", fontsize="medium")
+    ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     fig.tight_layout()
     return _save(fig, Path(path))

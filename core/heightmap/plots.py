@@ -91,7 +91,7 @@ def plot_normals(res: RoughnessResult, path: Path) -> Path:
     t = np.linspace(0, 2 * math.pi, 200)
     ring = 2 * math.sin(math.asin(min(res.R, 1.0)) / 2) * scale
     ax.plot(ring * np.cos(t), ring * np.sin(t), color="cyan", lw=1, label=f"θ = asin R = {res.asin_R_deg:.2f}°")
-    ax.legend(loc="upper right", fontsize=8)
+    ax.legend(loc="upper right", fontsize="small")
     ax.set_xlabel("equal-area x about n0 (≈ degrees)")
     ax.set_ylabel("equal-area y about n0 (≈ degrees)")
     ax.set_title(f"Normals ({res.settings['estimator']}), R = {res.R:.4g}, N = {res.n_valid}")

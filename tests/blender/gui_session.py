@@ -654,7 +654,7 @@ def menu_search():
         opened = bpy.ops.wm.search_menu("INVOKE_DEFAULT")
     yield 1.0
     subprocess.run(["xdotool", "type", "--delay", "50", "Load Paper Presets"], check=True)
-    yield 1.5
+    yield 3.0   # under load the popup takes the typed letters a second or two later
     screenshot("menu_search")
     subprocess.run(["xdotool", "key", "Return"], check=True)
     t0 = time.monotonic()

@@ -3,6 +3,7 @@ a new window is only possible in the real-Blender GUI session)."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
@@ -31,3 +32,31 @@ def test_previews_fill_the_region_but_never_shrink_below_the_minimum(registered)
     assert bpy.context.region is None                       # headless: no region to fill
     assert _widgets.fill_scale() == _widgets.PLOT_SCALE
     assert _widgets.fill_scale(3.0) == 3.0
+
+
+def test_plots_for_panels_are_drawn_in_the_panel_style_and_previewed_at_their_own_size(registered):
+    """addon/images: the plot callback runs with PANEL_PLOT_STYLE (matplotlib's default again after),
+    and the calibration plot's preview has the image's own pixels, not Blender's 256 px preview."""
+    import matplotlib
+
+    from urushi.addon import images
+
+    seen = {}
+
+    def draw(folder):
+        seen["size"] = matplotlib.rcParams["font.size"]
+        return {}
+
+    drawn = images.draw_plots(draw)
+    assert seen["size"] == images.PANEL_PLOT_STYLE["font.size"] != matplotlib.rcParams["font.size"]
+    assert drawn.error is None
+
+    assert bpy.ops.urushi.library_load_presets() == {'FINISHED'}
+    assert bpy.ops.urushi.calibrate() == {'FINISHED'}
+    image = bpy.context.scene.urushi.calibration.plot
+    w, h = image.size
+    assert max(w, h) > 256 and tuple(image.preview.image_size) == (w, h)
+    px, pv = np.empty(w * h * 4, np.float32), np.empty(w * h * 4, np.float32)
+    image.pixels.foreach_get(px)
+    image.preview.image_pixels_float.foreach_get(pv)
+    assert np.array_equal(px, pv)
