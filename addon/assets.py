@@ -85,6 +85,18 @@ def _mark(material: bpy.types.Material, sample: Sample, catalog_id: str) -> None
     data["urushi"] = provenance.asset_metadata(prov)
 
 
+def _take_name(material: bpy.types.Material, name: str, lent: list) -> None:
+    """Give ``material`` the ``name`` that a material of the open file already has (Blender made it
+    ``name.001``), so the asset is not published as "Urushi PVC.001": the file's material gets a
+    temporary name, kept in ``lent`` as (material, name) to be given back."""
+    if material.name == name or name not in bpy.data.materials:
+        return
+    other = bpy.data.materials[name]
+    other.name = f"{name} (Urushi publishing)"
+    lent.append((other, name))
+    material.name = name
+
+
 def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance",
             calibration: regression.Calibration | None = None, calibration_label: str = "paper",
             previews: bool = True,
@@ -116,6 +128,7 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
     catalog_file = out.parent / asset_catalog.CATALOG_FILE
     existing = catalog_file.read_text(encoding="utf-8") if catalog_file.is_file() else ""
     made: list[bpy.types.Material] = []
+    lent: list[tuple[bpy.types.Material, str]] = []
     skipped: list[tuple[str, str]] = []
     try:
         planned = []
@@ -135,6 +148,7 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
             material = materials.build_material(inputs.name, inputs.m, builder=builder, ior=inputs.ior,
                                                 base_color=inputs.base_color, provenance=inputs.provenance())
             made.append(material)
+            _take_name(material, inputs.name, lent)
             _mark(material, sample, ids[asset_catalog.catalog_path(sample.kind)])
             if previews:
                 _set_preview(material, preview_size)
@@ -147,6 +161,8 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
     finally:
         for material in made:
             bpy.data.materials.remove(material)
+        for material, name in lent:
+            material.name = name
 
 
 def register_library(directory: str | Path, name: str = asset_catalog.CATALOG_ROOT) -> str:

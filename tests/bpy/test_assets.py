@@ -82,6 +82,18 @@ def test_published_blend_has_assets_with_catalog_tags_description_preview(empty_
     assert black[centre][..., :3].mean() < red[centre][..., 0].mean()
 
 
+def test_assets_keep_their_names_when_the_open_file_has_materials_of_those_names(empty_scene, tmp_path):
+    """A scene where a sample was applied already holds "Urushi PVC": the asset is still "Urushi PVC"
+    (not "Urushi PVC.001"), and the scene's material keeps its name and its users."""
+    mine = bpy.data.materials.new("Urushi PVC")
+    mine.use_fake_user = True
+    out = tmp_path / "lib.blend"
+    result = assets.publish(core_library.presets(), out, previews=False)
+    assert "Urushi PVC" in result.assets and not any(name.endswith(".001") for name in result.assets)
+    assert [m.name for m in bpy.data.materials] == ["Urushi PVC"] and bpy.data.materials[0] == mine
+    assert "Urushi PVC" in _load_assets(out)
+
+
 def test_republishing_keeps_catalog_ids(empty_scene, tmp_path):
     first = assets.publish(core_library.presets(), tmp_path / "a.blend", previews=False)
     text = first.catalog_file.read_text(encoding="utf-8")
