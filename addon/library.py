@@ -18,6 +18,7 @@ import math
 from typing import Any
 
 import bpy
+import numpy as np
 
 from ..core.calibration import library as core_library
 from ..core.calibration import regression
@@ -140,8 +141,22 @@ def library_from_scene(scene: bpy.types.Scene) -> core_library.Library:
         for i, item in enumerate(scene.urushi.library)))
 
 
+def _as_stored(sample: core_library.Sample) -> core_library.Sample:
+    """``sample`` with the numbers the scene keeps in float32 properties rounded as it keeps them,
+    so that merging a sample again finds the stored one identical (Load Paper Presets twice made
+    a "(2)" copy of every preset: 0.0554 is stored as 0.05539999902)."""
+    rec = sample.to_dict()
+    for key in (*_OPTIONAL, *_STDERR):
+        if rec.get(key) is not None:
+            rec[key] = float(np.float32(rec[key]))
+    if rec.get("color") and "rgb" in rec["color"]:
+        rec["color"] = {**rec["color"], "rgb": [float(np.float32(c)) for c in rec["color"]["rgb"]]}
+    return core_library.sample_from_dict(rec, "record")
+
+
 def merge_into_scene(scene: bpy.types.Scene, other: core_library.Library) -> core_library.MergeResult:
     """Merge ``other`` into the scene's library (core.calibration.library.merge: nothing is lost)."""
+    other = core_library.Library(samples=tuple(_as_stored(s) for s in other.samples))
     result = core_library.merge(library_from_scene(scene), other)
     existing = {item.name for item in scene.urushi.library}
     for sample in result.library.samples:

@@ -122,6 +122,16 @@ def test_export_then_import_merges_without_losing_entries(registered, empty_scen
     assert len(_lib(empty_scene)) == 9
 
 
+def test_loading_the_presets_twice_adds_no_copies(registered, empty_scene) -> None:
+    """The scene keeps R, m and colours in float32: the second load finds every preset identical."""
+    from urushi.addon import library
+
+    assert bpy.ops.urushi.library_load_presets() == {'FINISHED'}
+    again = library.merge_into_scene(empty_scene, core_library.presets())
+    assert set(again.identical) == set(core_library.presets().names()) and not again.renamed
+    assert [i.name for i in _lib(empty_scene)] == core_library.presets().names()
+
+
 def test_calibrate_operator_reports_errors_and_stores_result(registered, empty_scene) -> None:
     from urushi.addon import library
 
