@@ -29,6 +29,7 @@ COMMANDS = {
     "scene-capture": (["scene", "--capture", "{IN}", "--capture-out", "{OUT}", "-o", "{OUTDIR}/s.blend"], "c.json"),
     "scene-blend": (["scene", "--mesh", "{IN}", "-o", "{OUT}"], "cup.blend"),
     "material": (["material", "--m", "0.01", "--calibration", "{IN}", "-o", "{OUT}"], "m.blend"),
+    "maps-plot": (["maps", "{IN}", "-o", "{OUTDIR}"], "height.exr"),  # a folder of maps: the -plot rule
     "fit-curved-plot": (["fit-curved", "--hdr", "{IN2}", "--mesh", "{IN}", "--plot", "{OUTDIR}"],
                         "second_fit_curved_auto.png"),  # the plot is named after the photo and --method
 }
