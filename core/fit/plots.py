@@ -54,7 +54,7 @@ def plot_profile(res: FlatFit, path: str | os.PathLike) -> Path:
     opts = [f"{res.amplitude_mode} amplitude", "offset" if res.linear.offset else "no offset",
             "light model" if res.setup.light_model else "point light",
             "pixel footprint" if res.setup.footprint else "point pixels"]
-    ax.set_title(f"Flat fit, {res.method}: RMSE {res.rmse:.3g} ({', '.join(opts)})", fontsize="medium")
+    ax.set_title(f"Flat fit, {res.method}: RMSE {res.rmse:.3g}\n{', '.join(opts)}", fontsize="medium")
     ax.legend(fontsize="small")
     ax.grid(alpha=0.3)
     fig.tight_layout()
