@@ -14,7 +14,14 @@ import re
 import bpy
 
 #: CLI flag → property identifier where the two differ (a flag of two numbers, a shortened name).
-FIELD_OF_FLAG = {"pitch-um": "pitch_x_um", "crop": "use_crop", "region": "use_region"}
+FIELD_OF_FLAG = {"pitch-um": "pitch_x_um", "crop": "use_crop", "region": "use_region",
+                 # lengths and angles are scene-unit fields without the unit in their name
+                 "distance-mm": "distance", "light-radius-mm": "light_radius",
+                 "camera-distance-mm": "camera_distance", "camera-tilt-deg": "camera_tilt",
+                 "light-distance-mm": "light_distance", "light-tilt-deg": "light_tilt",
+                 # file fields are named for what the file holds
+                 "white": "white_frames", "library": "library_path", "calibration": "calibration_path",
+                 "mesh": "mesh_path", "hdr": "hdr_path"}
 
 _FLAG = re.compile(r"--([a-z][a-z0-9]*(?:-[a-z0-9]+)*)")
 

@@ -155,6 +155,22 @@ def test_panel_field_property_and_cli_flag_say_the_same(urushi_registered, group
         assert items == set(action.choices), (prop, flag)
 
 
+#: Flags a message keeps as they are: the field means the opposite (--no-…), the regex of
+#: addon/messages takes lower-case flags only (--R), one flag sets two fields (--pitch-um → X, Y).
+KEPT_IN_MESSAGES = {"--no-light-model", "--no-footprint", "--R"}
+
+
+MESSAGE_ROWS = [r for r in TABLE if r[3] not in KEPT_IN_MESSAGES and r[1] != "pitch_y_um"]
+
+
+@pytest.mark.parametrize("group, prop, module, flag", MESSAGE_ROWS, ids=[f"{r[1]}:{r[3]}" for r in MESSAGE_ROWS])
+def test_an_error_naming_the_flag_names_the_field_in_blender(urushi_registered, group, prop, module, flag) -> None:
+    """addon/messages.in_blender_words turns the flag of a core error into the field's label."""
+    from urushi.addon import messages
+
+    assert messages.in_blender_words(f"give {flag} 2") == f"give {group.bl_rna.properties[prop].name} 2"
+
+
 def test_the_table_covers_every_flag_of_a_settings_property(urushi_registered) -> None:
     """A property named like a flag of its command is in the table (a new setting cannot drift)."""
     listed = {(group, prop) for group, prop, _, _ in TABLE}
