@@ -26,7 +26,12 @@ from .estimators import NoiseModel
 WELL_EXPOSED_LOW = 0.02
 WELL_EXPOSED_HIGH = 0.8
 MIN_RATIO_SAMPLES = 100
+#: Residuals the noise fit samples per pair: one photosite in NOISE_DECIMATION (what a 24 MP frame's
+#: 500 000 are), at least MIN_NOISE_SAMPLES (the bins' medians stay within ~1 % at that count), at most
+#: MAX_NOISE_SAMPLES. A fixed 500 000 made the noise model a fixed ~0.2 s per pair, most of a 1.5 MP merge.
 MAX_NOISE_SAMPLES = 500_000
+MIN_NOISE_SAMPLES = 60_000
+NOISE_DECIMATION = 24
 NOISE_BINS = 24
 MIN_BIN_SAMPLES = 64
 
@@ -96,14 +101,16 @@ def exact_sum(values: np.ndarray) -> float:
 
 def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[[np.ndarray], np.ndarray],
                shape: tuple[int, int, int], bounds: PairBounds, nominal: float,
-               rho: float) -> tuple[np.ndarray, np.ndarray]:
+               rho: float, samples: int | None = None) -> tuple[np.ndarray, np.ndarray]:
     """This pair's rows of the noise least-squares problem (module docstring), from a subsample of rows.
 
     ``planes_i(rows)``/``planes_j(rows)`` give (planes, len(rows), w) float32 DN above black of those
-    plane rows, ``shape`` is (planes, h, w), ``bounds`` per plane as (planes, 1, 1).
+    plane rows, ``shape`` is (planes, h, w), ``bounds`` per plane as (planes, 1, 1). ``samples``: about
+    how many photosites to look at (default :func:`noise_samples`).
     """
     # Interior rows only (the 4-neighbourhood), a subsample of rows to bound the cost on large frames.
-    step = max(1, int(np.ceil(shape[0] * shape[1] * shape[2] / MAX_NOISE_SAMPLES)))
+    total = shape[0] * shape[1] * shape[2]
+    step = max(1, int(np.ceil(total / (noise_samples(total) if samples is None else samples))))
     centre = np.arange(1, shape[1] - 1, step)
     if centre.size == 0 or shape[2] < 3:
         return np.zeros((0, 2)), np.zeros(0)
@@ -118,6 +125,18 @@ def noise_rows(planes_i: Callable[[np.ndarray], np.ndarray], planes_j: Callable[
     inside = use_mid[..., 1:-1] & use_up[..., 1:-1] & use_down[..., 1:-1] & use_mid[..., :-2] & use_mid[..., 2:]
     residual = (y_j[:, n:2 * n, 1:-1].astype(np.float64) - rho * y_i[:, n:2 * n, 1:-1])[inside]
     return _bins(residual, neighbours[inside], rho)
+
+
+def noise_samples(photosites: int) -> int:
+    """Photosites the noise fit of one pair samples: ``photosites / NOISE_DECIMATION`` within
+    [``MIN_NOISE_SAMPLES``, ``MAX_NOISE_SAMPLES``], so its cost grows with the frame like the rest.
+
+    Examples
+    --------
+    >>> [noise_samples(n) for n in (500_000, 1_500_000, 6_000_000, 24_000_000)]
+    [60000, 62500, 250000, 500000]
+    """
+    return int(min(MAX_NOISE_SAMPLES, max(MIN_NOISE_SAMPLES, photosites // NOISE_DECIMATION)))
 
 
 def _bins(residual: np.ndarray, level: np.ndarray, rho: float) -> tuple[np.ndarray, np.ndarray]:
