@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+import peers
+
 ROOT = Path(__file__).resolve().parents[1]
 
 GAIN = 1000.0
@@ -117,7 +119,17 @@ def _fresh(code: str, *args: str) -> dict:
     return json.loads(done.stdout.strip().splitlines()[-1])
 
 
-def _one_size(folder: Path, shape: tuple[int, int], baseline: float) -> dict:
+def _peer_rows(paths: list[str], times: list[float], ours: np.ndarray) -> list[dict]:
+    """colour-hdri and HDRutils on the same bracket, once each (they take seconds to tens of seconds)."""
+    rows = []
+    for module, fn in (("colour_hdri", peers.colour_hdri_merge), ("HDRutils", peers.hdrutils_merge)):
+        seconds, image, label = peers.timed_or_reason(module, fn, paths, times)
+        rows.append({"label": label, "seconds": seconds,
+                     "difference": None if image is None else peers.scaled_difference(image, ours)})
+    return rows
+
+
+def _one_size(folder: Path, shape: tuple[int, int], baseline: float, with_peers: bool = False) -> dict:
     """Floor and merge of a 7-frame bracket of ``shape``, interleaved; medians, peaks and agreement."""
     from urushi.core.synthetic import raw_bracket as rb
 
@@ -133,11 +145,12 @@ def _one_size(folder: Path, shape: tuple[int, int], baseline: float) -> dict:
         merge.append(_fresh(_MEASURE, str(folder / "merge.npy"), *paths))
     ours, low = np.load(folder / "merge.npy"), np.load(folder / "floor.npy")
     usable = np.isfinite(ours) & (low > 0)
-    for path in folder.iterdir():
-        path.unlink()
     sites = shape[0] * shape[1]
     result = {"sites": sites, "generation": generation,
-              "difference": float(np.max(np.abs(ours[usable] / low[usable] - 1.0)))}
+              "difference": float(np.max(np.abs(ours[usable] / low[usable] - 1.0))),
+              "peers": _peer_rows(paths, times, ours) if with_peers else []}
+    for path in folder.iterdir():
+        path.unlink()
     for name, runs in (("floor", floor), ("merge", merge)):
         result[name] = float(np.median([r["seconds"] for r in runs]))
         result[name + "_peak"] = max(r["peak_rss_mib"] for r in runs)
@@ -147,7 +160,7 @@ def _one_size(folder: Path, shape: tuple[int, int], baseline: float) -> dict:
 
 def _large_run(folder: Path) -> str:
     baseline = _fresh(_BASELINE)["peak_rss_mib"]
-    sizes = [_one_size(folder / f"large{k}", shape, baseline) for k, shape in enumerate(LARGE_SIZES)]
+    sizes = [_one_size(folder / f"large{k}", shape, baseline, with_peers=k == 0) for k, shape in enumerate(LARGE_SIZES)]
     n = np.log([r["sites"] for r in sizes])
     growth = {name: float(np.polyfit(n, np.log([r[name] for r in sizes]), 1)[0]) for name in ("floor", "merge")}
     lines = ["| size | floor (s) | `hdr.merge` (s) | × floor (target ≤ 2) | peak RSS floor / merge (MiB) | "
@@ -163,7 +176,23 @@ def _large_run(folder: Path) -> str:
             f"rounds; B/photosite = (peak − {baseline:.0f} MiB of Python and libraries) / photosites of one frame "
             f"(generating the brackets took {sum(r['generation'] for r in sizes):.0f} s, not counted). Time grows "
             f"as photosites^{growth['merge']:.2f} for the merge, ^{growth['floor']:.2f} for the floor (fitted over the "
-            f"three sizes). Merge and floor differ by float32 rounding only.\n\n" + "\n".join(lines) + "\n")
+            f"three sizes). Merge and floor differ by float32 rounding only.\n\n" + "\n".join(lines) + "\n"
+            + _peer_lines(sizes[0]))
+
+
+def _peer_lines(size: dict) -> str:
+    """The peers' rows on the smallest bracket: time, × our merge, and their median difference from it."""
+    lines = [f"\nPeers on the {size['sites'] / 1e6:.1f} MP bracket (one run each, raw files read by rawpy; "
+             "difference = median |peer · s / merge − 1| with the one scale s their units leave free, half "
+             "resolution; peers demosaic, Urushi bins the CFA 2 × 2):\n",
+             "| peer | time (s) | × `hdr.merge` | × floor | median difference from the merge |", "|---|---:|---:|---:|---:|"]
+    for p in size["peers"]:
+        if p["seconds"] is None:
+            lines.append(f"| {p['label']} | — | — | — | — |")
+        else:
+            lines.append(f"| {p['label']} | {p['seconds']:.2f} | {p['seconds'] / size['merge']:.1f} | "
+                         f"{p['seconds'] / size['floor']:.1f} | {100 * p['difference']:.2f} % |")
+    return "\n".join(lines) + "\n"
 
 
 def _plot(rows: list[dict], plot_dir: Path) -> Path:

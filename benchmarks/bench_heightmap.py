@@ -22,6 +22,8 @@ from urushi.core.heightmap import normals as N
 from urushi.core.synthetic import surfaces as S
 
 import floors_heightmap as F
+import peers as P
+from urushi.core.heightmap import statistics as N_stats
 
 #: Grids of the floor comparison (issue 17: the targets are stated at 2001²).
 FLOOR_SIZES = (501, 1001, 2001)
@@ -97,7 +99,20 @@ def floor_rows(repeats: int) -> list[dict]:
             rows.append({"label": "pca k=6" if est == "pca" else est, "n": size, "t_floor": statistics.median(t_floor),
                          "t_full": statistics.median(t_full), "angle": angle, "bytes_per_point": peak / size ** 2,
                          "rounds": len(t_full)})
+            if est == "pca":
+                rows[-1]["peer"] = _open3d_row(surf, res)
     return rows
+
+
+def _open3d_row(surf: S.Surface, res) -> dict:
+    """Open3D's KNN = 6 normals on the same heights, once: time, R and the RMS angle to Urushi's normals."""
+    seconds, normals, label = P.timed_or_reason("open3d", P.open3d_normals, res.deviation, surf.pitch, 6)
+    if normals is None:
+        return {"label": label}
+    inner = (slice(1, -1), slice(1, -1))
+    ok = np.ones(res.deviation.shape, bool)
+    return {"label": label, "seconds": seconds, "R": N_stats.spread(normals, ok, unit=True).R,
+            "angle_deg": _angle_rms_deg(normals[inner], res.normals[inner], ok[inner])}
 
 
 def _exponent(rows: list[dict], key: str) -> float:
@@ -120,6 +135,15 @@ def floor_section(repeats: int) -> list[str]:
     for r in rows:
         lines.append(f"| {r['label']} | {r['n']}² | {r['t_floor']:.3f} | {r['t_full']:.3f} | "
                      f"{r['t_full'] / r['t_floor']:.2f} | {r['angle']:.1e} | {r['bytes_per_point']:.0f} | {r['rounds']} |")
+    lines += ["", "Peer: Open3D `estimate_normals` (KNN = 6, the same k) on the detrended heights as a point cloud, "
+              "one run per grid; R from its normals with Urushi's statistics, RMS angle to Urushi's pca normals "
+              "(interior):", "", "| peer | grid | time (s) | × floor | × roughness() | R | RMS angle to Urushi (°) |",
+              "|---|---|---:|---:|---:|---:|---:|"]
+    for r in (r for r in rows if "peer" in r):
+        p = r["peer"]
+        lines.append(f"| {p['label']} | {r['n']}² | — | — | — | — | — |" if "seconds" not in p else
+                     f"| {p['label']} | {r['n']}² | {p['seconds']:.3f} | {p['seconds'] / r['t_floor']:.1f} | "
+                     f"{p['seconds'] / r['t_full']:.1f} | {p['R']:.5f} | {p['angle_deg']:.3f} |")
     lines += ["", "Growth with size (time ∝ points^e, fitted over the three grids): " + ", ".join(
         f"{label}: floor e = {_exponent(sel, 't_floor'):.2f}, roughness() e = {_exponent(sel, 't_full'):.2f}"
         for label in ("pca k=6", "gradient") for sel in [[r for r in rows if r["label"] == label]]) + "."]
