@@ -1,6 +1,6 @@
 """Peers of the height-map and HDR stages (issue 17), run beside Urushi where installed.
 
-The peers are bench-only (``pip install -r requirements/bench.txt``; Open3D also needs the system's
+The peers are bench-only (``pip install -r requirements/bench.txt -c requirements/pins.txt``; Open3D also needs the system's
 ``libusb-1.0-0``); none is a dependency of Urushi. A peer that does not import is reported as such
 in the bench output, with the reason, instead of a time. Mitsuba 3 (the curved fit's peer) is
 installable from the same file; its row belongs to ``bench_curved``.
@@ -24,7 +24,7 @@ def status(module: str) -> tuple[Optional[object], str]:
         mod = importlib.import_module(module)
     except Exception as exc:  # an ImportError, or a missing system library behind one
         return None, f"{PEERS[module]} not available here ({type(exc).__name__}: {str(exc)[:80]}); " \
-                     "pip install -r requirements/bench.txt"
+                     "pip install -r requirements/bench.txt -c requirements/pins.txt"
     from importlib.metadata import version
 
     return mod, f"{PEERS[module]} {version(PEERS[module])}"
