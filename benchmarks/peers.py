@@ -1,7 +1,7 @@
 """Peers of the height-map and HDR stages (issue 17), run beside Urushi where installed.
 
-The peers are bench-only (``pip install -r requirements/bench.txt -c requirements/pins.txt``; Open3D also needs the system's
-``libusb-1.0-0``); none is a dependency of Urushi. A peer that does not import is reported as such
+The peers are bench-only (``pip install -r requirements/bench.txt -c requirements/pins.txt``;
+Open3D also needs the system's ``libusb-1.0-0``); none is a dependency of Urushi. A peer that does not import is reported as such
 in the bench output, with the reason, instead of a time. Mitsuba 3 (the curved fit's peer) is
 installable from the same file; its row belongs to ``bench_curved``.
 """
