@@ -158,6 +158,67 @@ def summary_plot(stages: list[tuple[str, list[dict]]], path: Path) -> Path | Non
     return path
 
 
+def _size(cell: str) -> float | None:
+    """Points or photosites of a size cell: ``2001²`` → 2001², ``1.5 MP`` → 1.5e6."""
+    square = re.fullmatch(r"(\d+)²", cell.strip())
+    if square:
+        return float(square.group(1)) ** 2
+    mp = re.fullmatch(r"([\d.]+) MP", cell.strip())
+    return float(mp.group(1)) * 1e6 if mp else None
+
+
+def floor_points(markdown: str) -> list[dict]:
+    """(series, size, seconds) of every table with a ``floor (s)`` column: the floor and the stage beside it."""
+    points = []
+    lines = markdown.splitlines()
+    for k in range(len(lines) - 1):
+        head = _cells(lines[k]) if lines[k].lstrip().startswith("|") else []
+        if "floor (s)" not in head or not re.match(r"^\s*\|[\s:|-]+\|\s*$", lines[k + 1]):
+            continue
+        f_col = head.index("floor (s)")
+        ours = f_col + 1  # the stage's own time follows its floor (roughness() (s), `hdr.merge` (s))
+        for row in lines[k + 2:]:
+            if not row.lstrip().startswith("|"):
+                break
+            cells = _cells(row)
+            size_col = next((i for i, c in enumerate(cells) if _size(c) is not None), None)
+            if len(cells) != len(head) or size_col is None:
+                continue
+            name = cells[0] if size_col > 0 else head[ours].replace(" (s)", "").strip("`")
+            ours_name = head[ours].replace(" (s)", "").strip("`")
+            for series, col in ((f"{name}: floor", f_col), (name if name == ours_name else f"{name}: {ours_name}", ours)):
+                points.append({"series": series, "size": _size(cells[size_col]), "seconds": float(cells[col])})
+    return points
+
+
+def floor_plot(points: list[dict], path: Path) -> Path | None:
+    """Time against size, log–log, each stage beside its floor: the vertical gap is the ratio, the slope the growth."""
+    if not points:
+        return None
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from matplotlib.figure import Figure
+
+    fig = Figure(figsize=(6.4, 4.4), dpi=100)
+    ax = fig.add_subplot(1, 1, 1)
+    stages = list(dict.fromkeys(p["series"].split(":")[0] for p in points))  # a stage and its floor: one colour
+    for series in dict.fromkeys(p["series"] for p in points):
+        sel = sorted((p for p in points if p["series"] == series), key=lambda p: p["size"])
+        ax.loglog([p["size"] for p in sel], [p["seconds"] for p in sel], "--o" if "floor" in series else "-o",
+                  ms=4, label=series, color=f"C{stages.index(series.split(':')[0]) % 10}")
+    ax.set_xlabel("grid points / photosites per frame")
+    ax.set_ylabel("time (s)")
+    ax.set_title("Each stage beside its floor (dashed): gap = ratio, slope = growth", fontsize=9)
+    ax.grid(True, which="both", alpha=0.25)
+    ax.legend(fontsize=7)
+    fig.tight_layout()
+    tmp = path.with_name(f".{path.name}.tmp")
+    fig.savefig(tmp, format="png")
+    os.replace(tmp, path)
+    return path
+
+
 def _title(markdown: str, name: str) -> str:
     match = re.search(r"^##\s+(.+)$", markdown, re.M)
     return (match.group(1) if match else name).split("(")[0].strip()
@@ -214,6 +275,11 @@ def main(argv: list[str] | None = None) -> int:
                  "log–log: the settings at the lower left are both accurate and fast; moving right buys accuracy "
                  "with time. Errors printed as 0.00 % are drawn at 1e-4 %.\n\n"
                  f"![what accuracy costs in time]({plot_dir.name}/{summary.name})\n\n")
+    floors = floor_plot([p for _, md in sections for p in floor_points(md)], plot_dir / "floors.png")
+    if floors is not None:
+        head += ("## Against the floors\n\nEvery stage with a floor (the same arithmetic once, plain numpy, "
+                 "in `benchmarks/`), its time and its floor's against the size, log–log, from the tables below.\n\n"
+                 f"![time against size]({plot_dir.name}/{floors.name})\n\n")
     text = head + "\n\n".join(md for _, md in sections) + "\n"
     tmp = args.out.with_suffix(".md.tmp")
     tmp.write_text(text, encoding="utf-8")
