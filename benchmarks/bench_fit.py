@@ -70,8 +70,11 @@ def run(plot_dir: Path, repeats: int) -> str:
         "Speed target (issue 5): peak + profile + refined fit, 512², point light, default options (footprint on):", "",
         "| true m | error (%) | time (ms) |", "|---|---|---|", *target_rows, "",
         f"Model comparison (4 models, light model on, m = 0.00287) adds: total {1000 * tc:.0f} ms.", "",
-        "Light-model path / light-off path (issue 17 target ≤ 2×), same image, interleaved rounds, medians:", "",
-        "| true m | light off (ms) | light model (ms) | ratio | light points × footprint |", "|---|---|---|---|---|",
+        "Light-model path / light-off path (issue 17 target ≤ 2×), same image, interleaved rounds, medians. The",
+        "light-off fit includes its bias estimate (`core.fit.light_bias`); the point-light fit (radius 0) is the same",
+        "fit without it, the light model's own baseline:", "",
+        "| true m | light off (ms) | point light (ms) | light model (ms) | ÷ light off | ÷ point light | "
+        "light points × footprint |", "|---|---|---|---|---|---|---|",
         *ratio_rows, "",
         "![error vs time](benchmarks/fit_error_vs_time.png)", "",
     ]
@@ -79,20 +82,24 @@ def run(plot_dir: Path, repeats: int) -> str:
 
 
 def _light_model_ratio(images, rounds: int) -> list:
-    """Time of the light-model fit over the light-off fit on the same image, rounds interleaved."""
+    """Time of the light-model fit over the light-off fit on the same image, rounds interleaved.
+
+    The light-off fit also estimates the bias it leaves (``core.fit.light_bias``, a profile fit of its
+    own); the point-light fit (radius 0) is the same arithmetic without it, the model's own baseline.
+    """
     rows = []
     for m in (0.0015, 0.00287):
-        off_t, on_t = [], []
+        t_all = {"off": [], "point": [], "on": []}
+        calls = {"off": dict(light_radius_m=LIGHT, light_model=False), "point": dict(light_radius_m=0.0),
+                 "on": dict(light_radius_m=LIGHT)}
         for _ in range(rounds):
-            t_off, _ = _time(lambda: fit.fit_flat(images[m], DEG, light_radius_m=LIGHT, light_model=False,
-                                                  compare=False), 1)
-            t_on, res = _time(lambda: fit.fit_flat(images[m], DEG, light_radius_m=LIGHT, compare=False), 1)
-            off_t.append(t_off)
-            on_t.append(t_on)
+            for key, kw in calls.items():
+                t, res = _time(lambda: fit.fit_flat(images[m], DEG, compare=False, **kw), 1)
+                t_all[key].append(t)
         q = res.setup.quadrature
-        off, on = statistics.median(off_t), statistics.median(on_t)
-        rows.append(f"| {m:g} | {1000 * off:.0f} | {1000 * on:.0f} | {on / off:.2f} | "
-                    f"{q['light_rings'] * q['light_angles']} × {q['footprint']}² |")
+        off, point, on = (statistics.median(t_all[k]) for k in ("off", "point", "on"))
+        rows.append(f"| {m:g} | {1000 * off:.0f} | {1000 * point:.0f} | {1000 * on:.0f} | {on / off:.2f} | "
+                    f"{on / point:.2f} | {q['light_rings'] * q['light_angles']} × {q['footprint']}² |")
     return rows
 
 

@@ -116,7 +116,10 @@ def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
     lu = legendre.legvander(u, degree)  # (nx, degree+1)
     lv = legendre.legvander(v, degree)
     pairs_u = (lu[:, :, None] * lu[:, None, :]).reshape(nx, -1)  # P_i P_i' for every (i, i')
-    weight_rows = mask.astype(np.float64) @ pairs_u  # (ny, (d+1)²): Σ_c M[r, c] P_i P_i'(u_c)
+    if mask.all():  # a full map: every row weighs the same (no float copy of the mask, no product)
+        weight_rows = np.broadcast_to(pairs_u.sum(axis=0), (ny, pairs_u.shape[1]))
+    else:
+        weight_rows = mask.astype(np.float64) @ pairs_u  # (ny, (d+1)²): Σ_c M[r, c] P_i P_i'(u_c)
     d1 = degree + 1
     ata = np.empty((len(terms), len(terms)))
     for a, (i, j) in enumerate(terms):

@@ -75,11 +75,17 @@ def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
 
     n = z.shape[axis]
     out = np.empty(z.shape)
-    both = cut(mask, 2, n) & cut(mask, 0, n - 2) & cut(mask, 1, n - 1)
     # Interior points with both neighbours valid: central difference over 2h (the common case).
     inner = cut(out, 1, n - 1)
     np.subtract(cut(z, 2, n), cut(z, 0, n - 2), out=inner)
     inner *= 0.5 / h
+    if mask.all() and n > 1:  # a full map (most scans): one-sided differences on the two border lines only
+        np.subtract(cut(z, 1, 2), cut(z, 0, 1), out=cut(out, 0, 1))
+        np.subtract(cut(z, n - 1, n), cut(z, n - 2, n - 1), out=cut(out, n - 1, n))
+        cut(out, 0, 1)[...] /= h
+        cut(out, n - 1, n)[...] /= h
+        return out
+    both = cut(mask, 2, n) & cut(mask, 0, n - 2) & cut(mask, 1, n - 1)
     inner[~both] = np.nan
     cut(out, 0, 1)[...] = np.nan
     cut(out, n - 1, n)[...] = np.nan
@@ -105,7 +111,8 @@ def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]
     zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
     valid = mask & np.isfinite(zx) & np.isfinite(zy)
     normals = slopes_to_normals(zx, zy)
-    normals[~valid] = np.nan
+    if not valid.all():
+        normals[~valid] = np.nan
     return normals, valid
 
 
