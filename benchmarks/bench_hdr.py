@@ -122,8 +122,8 @@ def _fresh(code: str, *args: str) -> dict:
 def _peer_rows(paths: list[str], times: list[float], ours: np.ndarray) -> list[dict]:
     """colour-hdri and HDRutils on the same bracket, once each (they take seconds to tens of seconds)."""
     rows = []
-    for module, fn in (("colour_hdri", peers.colour_hdri_merge), ("HDRutils", peers.hdrutils_merge)):
-        seconds, image, label = peers.timed_or_reason(module, fn, paths, times)
+    for runner in ("colour_hdri_merge", "hdrutils_merge"):
+        seconds, image, label = peers.timed_or_reason(runner, list(paths), list(times))
         rows.append({"label": label, "seconds": seconds,
                      "difference": None if image is None else peers.scaled_difference(image, ours)})
     return rows

@@ -106,7 +106,7 @@ def floor_rows(repeats: int) -> list[dict]:
 
 def _open3d_row(surf: S.Surface, res) -> dict:
     """Open3D's KNN = 6 normals on the same heights, once: time, R and the RMS angle to Urushi's normals."""
-    seconds, normals, label = P.timed_or_reason("open3d", P.open3d_normals, res.deviation, surf.pitch, 6)
+    seconds, normals, label = P.timed_or_reason("open3d_normals", res.deviation, list(surf.pitch), 6)
     if normals is None:
         return {"label": label}
     inner = (slice(1, -1), slice(1, -1))

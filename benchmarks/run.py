@@ -250,7 +250,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     plot_dir = args.out.parent / "benchmarks"
     plot_dir.mkdir(parents=True, exist_ok=True)
-    machine = _machine()  # first: bpy does not import after a peer's libraries (Open3D) are loaded
+    machine = _machine()  # first, before any module loads libraries of its own (bpy is version-checked here)
     sections, timing = [], []
     for name in modules():
         if args.only and name not in args.only:
