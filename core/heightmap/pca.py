@@ -233,6 +233,27 @@ def solve_tls(cov: np.ndarray, n: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.where(normals[:, 2:3] < 0, -normals, normals), ok
 
 
+def _padded(z: np.ndarray, mask: np.ndarray, hy: int, hx: int, rows: Optional[np.ndarray]
+            ) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+    """Heights (0 where invalid) and mask padded by ``hy`` rows and ``hx`` columns, and the rows to fit.
+
+    For a subsample of rows (the tie range's) only each row's window of 2·hy + 1 rows is copied, one
+    window after another: row j of the subsample is then row j·(2hy + 1) + hy of the compact map, whose
+    neighbours within ±hy are those of the map (zero-padded past its edges), without a copy of the
+    whole map per call.
+    """
+    if rows is None or len(rows) * (2 * hy + 1) >= z.shape[0]:
+        zp = np.pad(np.where(mask, z, 0.0), ((hy, hy), (hx, hx)))
+        return zp, np.pad(mask, ((hy, hy), (hx, hx))), rows
+    src = np.asarray(rows)[:, None] + np.arange(-hy, hy + 1)[None, :]
+    inside = (src >= 0) & (src < z.shape[0])
+    src = np.clip(src, 0, z.shape[0] - 1).ravel()
+    keep = mask[src] & inside.reshape(-1, 1)
+    zc = np.where(keep, z[src], 0.0)
+    compact = np.arange(len(rows)) * (2 * hy + 1) + hy  # each window's centre row
+    return np.pad(zc, ((hy, hy), (hx, hx))), np.pad(keep, ((hy, hy), (hx, hx))), compact
+
+
 def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offsets: np.ndarray, k: Optional[int],
                solve: Callable, fast: Optional[Callable[..., np.ndarray]] = None, rows: Optional[np.ndarray] = None,
                progress: Optional[ProgressCallback] = None, label: str = "") -> tuple[np.ndarray, np.ndarray]:
@@ -245,8 +266,7 @@ def local_fits(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], offs
     """
     ny, nx = z.shape
     hx, hy = int(np.abs(offsets[:, 0]).max()), int(np.abs(offsets[:, 1]).max())
-    zp = np.pad(np.where(mask, z, 0.0), ((hy, hy), (hx, hx)))
-    mp = np.pad(mask, ((hy, hy), (hx, hx)))
+    zp, mp, rows = _padded(z, mask, hy, hx, rows)
     m = ny if rows is None else len(rows)
     normals = np.empty((m, nx, 3))  # every point is written below (NaN where no normal)
     valid = np.zeros((m, nx), dtype=bool)
