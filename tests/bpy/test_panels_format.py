@@ -36,6 +36,8 @@ def test_sidebar_sections_follow_the_workflow(registered) -> None:
     sections = [c for c in panels.classes if getattr(c, "bl_parent_id", "") == "URUSHI_PT_main"]
     assert [c.bl_order for c in sections] == sorted(c.bl_order for c in sections) == [1, 2, 3, 4, 5, 6, 7]
     labels = [c.bl_label for c in operators.classes if hasattr(c, "bl_idname")]
-    # Blender's Title Case on every operator label (words of 4+ letters capitalised).
-    lower = [label for label in labels if any(w[0].islower() for w in label.split() if len(w) > 3)]
+    # Blender's Title Case on every operator label: words of 4+ letters capitalised, short
+    # prepositions as Blender writes them ("Set Origin to Geometry", "Copy Attributes from Active").
+    small = {"from", "with", "into", "onto", "over"}
+    lower = [label for label in labels if any(w[0].islower() for w in label.split() if len(w) > 3 and w not in small)]
     assert not lower, lower
