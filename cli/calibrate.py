@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 from typing import Any
 
-from ..core.util.numbers import integer, number
+from ..core.calibration.regression import METHODS
+from ..core.util.numbers import number
 
 NAME = "calibrate"
 HELP = "fit the R–m calibration line m = c0 + c1·R (paper eq. 13) to a PAIRS.csv or LIBRARY.json"
@@ -17,7 +18,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="CSV with a header row and columns R and m (optional: name, R_stderr, m_stderr, "
                              "…), or an Urushi sample library (docs/library.md)")
     parser.add_argument("-o", "--out", metavar="OUT.json", help="write the calibration JSON file here")
-    parser.add_argument("--method", choices=("ols", "weighted", "deming"), default="ols",
+    parser.add_argument("--method", choices=METHODS, default="ols",
                         help="ols (default, the paper's), weighted (1/m_stderr²), deming (errors in R and m)")
     parser.add_argument("--ratio", type=number(what="a variance ratio"), default=None,
                         help="deming: var(m error)/var(R error); default from the R_stderr and m_stderr columns")

@@ -27,7 +27,7 @@ from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
 from ..util.jsonfile import read_json
 from ..util.results import ResultMixin
-from . import finishes
+from . import finishes, regression
 from .library_csv import CSV_COLUMNS, from_csv, from_csv_text, to_csv, to_csv_text
 from .library_records import (FORMAT, KINDS, SOURCES, VERSION, Library, Sample, check_unique_names,
                               make_sample, now_iso, sample_from_dict)
@@ -150,14 +150,13 @@ def calibration_samples(library: Library) -> list[Sample]:
 
 
 def calibrate(library: Library, *, method: str = "ols", ratio: float | None = None,
-              require_intervals: bool = False):
+              require_intervals: bool = False) -> regression.Calibration:
     """Fit eq. 13 to the library's samples (:func:`urushi.core.calibration.regression.fit`).
 
     ``weighted`` uses each sample's ``m_stderr``; ``deming`` uses ``ratio`` or the samples'
     ``R_stderr`` and ``m_stderr``. A sample lacking a needed standard error is an error.
     """
-    from . import regression
-
+    how = regression.regression_method(method)
     used = calibration_samples(library)
     if len(used) < 2:
         raise UrushiInputError(f"the library has {len(used)} sample(s) with both R and m (and use_in_calibration); "
@@ -166,13 +165,13 @@ def calibrate(library: Library, *, method: str = "ols", ratio: float | None = No
     def sigmas(key: str) -> list[float] | None:
         values = [getattr(s, key) for s in used]
         missing = [s.name for s, v in zip(used, values) if v is None]
-        if missing and (method == "weighted" and key == "m_stderr" or method == "deming" and ratio is None):
+        if missing and (how.weighted_by_sigma_m and key == "m_stderr" or how.errors_in_R and ratio is None):
             raise UrushiInputError(f"samples {', '.join(map(repr, missing))} have no {key}; method {method!r} "
                                    "needs it for every sample (or use method 'ols')")
         return None if missing else values  # type: ignore[return-value]
 
-    sR = sigmas("R_stderr") if method == "deming" else None
-    sm = sigmas("m_stderr") if method != "ols" else None
+    sR = sigmas("R_stderr") if how.errors_in_R else None
+    sm = sigmas("m_stderr") if how.weighted_by_sigma_m or how.errors_in_R else None
     return regression.fit([s.R for s in used], [s.m for s in used], method=method, sigma_R=sR,
                           sigma_m=sm, ratio=ratio, labels=[s.name for s in used],
                           require_intervals=require_intervals)

@@ -23,7 +23,7 @@ data, large offsets and values spanning many decades keep their precision.
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from typing import Callable, NamedTuple, Sequence
 
 import numpy as np
 
@@ -32,11 +32,8 @@ from ..util.errors import UrushiInputError
 from .line import (FILE_FORMAT, FILE_VERSION, M_FLOOR, NEGATIVE_POLICIES, R_FLOOR, Calibration,
                    Prediction)
 
-__all__ = ["METHODS", "PAPER", "fit", "Calibration", "Prediction", "M_FLOOR", "R_FLOOR",
+__all__ = ["METHODS", "REGRESSION_METHODS", "RegressionMethod", "regression_method", "PAPER", "fit", "Calibration", "Prediction", "M_FLOOR", "R_FLOOR",
            "NEGATIVE_POLICIES", "FILE_FORMAT", "FILE_VERSION"]
-
-#: Regression methods of :func:`fit`.
-METHODS: tuple[str, ...] = ("ols", "weighted", "deming")
 
 # Two R that differ by less than this fraction of their magnitude are equal as far as the
 # data can tell (a few hundred float64 ulps): fitting a slope to them is fitting noise.
@@ -131,16 +128,6 @@ def _frame(R: np.ndarray, m: np.ndarray, w: np.ndarray) -> _Frame:
     return _Frame((dx - ex) / kx, (dy - ey) / ky, w, W, R_bar, m_bar, ex, ey, kx, ky)
 
 
-def _weights(method: str, sm: np.ndarray | None, n: int) -> np.ndarray:
-    if method != "weighted":
-        return np.ones(n)
-    if sm is None:
-        raise UrushiInputError("method 'weighted' needs sigma_m (each sample's m standard error); "
-                               "give it or use method 'ols'")
-    w = 1.0 / sm ** 2
-    return w / np.max(w)  # only relative weights matter; this keeps sums in range
-
-
 def _deming_ratio(ratio: float | None, sR: np.ndarray | None, sm: np.ndarray | None) -> float:
     """Deming's λ = var(error of m) / var(error of R): given, or mean(σ_m²) / mean(σ_R²)."""
     if ratio is None:
@@ -181,22 +168,87 @@ def _jackknife(f: _Frame, lam: float) -> tuple[float, float, float]:
     return cov[0, 0], cov[1, 1], cov[0, 1]
 
 
-def _spread(method: str, f: _Frame, b: float, sxx: float, lam: float) -> _Spread:
+def _unit_weights(sm: np.ndarray | None, n: int) -> np.ndarray:
+    return np.ones(n)
+
+
+def _inverse_variance_weights(sm: np.ndarray | None, n: int) -> np.ndarray:
+    if sm is None:
+        raise UrushiInputError("method 'weighted' needs sigma_m (each sample's m standard error); "
+                               "give it or use method 'ols'")
+    w = 1.0 / sm ** 2
+    return w / np.max(w)  # only relative weights matter; this keeps sums in range
+
+
+def _least_squares_slope(f: _Frame, lam: float) -> float:
+    return _ols(f.x, f.y, f.w)[0]
+
+
+def _deming_frame_slope(f: _Frame, lam: float) -> float:
+    return _deming_slope(f.x, f.y, lam)
+
+
+def _least_squares_covariance(f: _Frame, resid: np.ndarray, sxx: float, lam: float,
+                              dof: int) -> tuple[float, float, float, float]:
+    s2 = float(np.sum(f.w * resid * resid)) / dof  # scaled units, weighted
+    # At the (weighted) mean, a and b are uncorrelated. A new sample: OLS → s² (mean(1/w) = 1);
+    # weighted → the calibration samples' mean variance, scaled by χ²_red.
+    return s2 / f.W, s2 / sxx, 0.0, s2 * f.ky ** 2 * float(np.mean(1.0 / f.w))
+
+
+def _jackknife_covariance(f: _Frame, resid: np.ndarray, sxx: float, lam: float,
+                          dof: int) -> tuple[float, float, float, float]:
+    v_a, v_b, c_ab = _jackknife(f, lam)
+    return v_a, v_b, c_ab, float(np.dot(resid, resid)) * f.ky ** 2 / dof
+
+
+class RegressionMethod(NamedTuple):
+    """One way of fitting eq. 13's line: an entry of :data:`REGRESSION_METHODS`.
+
+    ``weights(sigma_m, n)`` gives the relative weights, ``slope(frame, lam)`` the slope of the
+    centred, scaled pairs, ``covariance(frame, residuals, Sxx, lam, dof)`` the variances of the
+    line at the weighted mean and of its slope, their covariance (scaled units) and the
+    variance of one new sample about the line (m²).
+    """
+
+    title: str
+    weighted_by_sigma_m: bool       #: reads each sample's σ_m as weights 1/σ_m²
+    errors_in_R: bool               #: errors in R too (Deming): needs λ, from ``ratio`` or σ_R and σ_m
+    weights: Callable[[np.ndarray | None, int], np.ndarray]
+    slope: Callable[[_Frame, float], float]
+    covariance: Callable[[_Frame, np.ndarray, float, float, int], tuple[float, float, float, float]]
+
+
+#: The regression methods of :func:`fit`, by name (the CLI's ``calibrate --method``).
+REGRESSION_METHODS: dict[str, RegressionMethod] = {
+    "ols": RegressionMethod("ordinary least squares (the paper's)", False, False, _unit_weights,
+                            _least_squares_slope, _least_squares_covariance),
+    "weighted": RegressionMethod("weighted least squares, weights 1/σ_m² (covariance scaled by χ²_red)",
+                                 True, False, _inverse_variance_weights, _least_squares_slope,
+                                 _least_squares_covariance),
+    "deming": RegressionMethod("Deming regression, errors in R and m (jackknife standard errors)", False,
+                               True, _unit_weights, _deming_frame_slope, _jackknife_covariance),
+}
+#: Names of :data:`REGRESSION_METHODS`.
+METHODS: tuple[str, ...] = tuple(REGRESSION_METHODS)
+
+
+def regression_method(name: str) -> RegressionMethod:
+    """The entry of :data:`REGRESSION_METHODS` called ``name`` (UrushiInputError naming the others)."""
+    if name not in REGRESSION_METHODS:
+        raise UrushiInputError(f"regression method {name!r} unknown; use one of {', '.join(METHODS)}")
+    return REGRESSION_METHODS[name]
+
+
+def _spread(method: RegressionMethod, f: _Frame, b: float, sxx: float, lam: float) -> _Spread:
     n = f.x.size
     dof = n - 2
     if dof <= 0:
         return _Spread(math.nan, f.R_bar + f.ex, math.nan, math.nan, math.nan, False,
                        f"n = {n} < 3: no degrees of freedom left for standard errors or intervals")
     resid = f.y - b * f.x
+    v_a, v_b, c_ab, new_var = method.covariance(f, resid, sxx, lam, dof)
     sse_plain = float(np.dot(resid, resid)) * f.ky ** 2
-    if method == "deming":
-        v_a, v_b, c_ab = _jackknife(f, lam)
-        new_var = sse_plain / dof
-    else:
-        s2 = float(np.sum(f.w * resid * resid)) / dof  # scaled units, weighted
-        v_b, v_a, c_ab = s2 / sxx, s2 / f.W, 0.0  # at the (weighted) mean, a and b are uncorrelated
-        # A new sample: OLS → s²; weighted → the calibration samples' mean variance, scaled by χ²_red.
-        new_var = s2 * f.ky ** 2 * (float(np.mean(1.0 / f.w)) if method == "weighted" else 1.0)
     # Move the centre to where the line's variance is smallest (a and b uncorrelated there).
     shift = -c_ab / v_b if v_b > 0 else 0.0
     var_center = (v_a - c_ab ** 2 / v_b if v_b > 0 else v_a) * f.ky ** 2
@@ -240,8 +292,7 @@ def fit(R: Sequence[float], m: Sequence[float], *, method: str = "ols",
     >>> round(cal.c1, 4), cal.n, cal.intervals_available
     (0.0865, 3, True)
     """
-    if method not in METHODS:
-        raise UrushiInputError(f"regression method {method!r} unknown; use one of {', '.join(METHODS)}")
+    how = regression_method(method)
     R, m = _clean_pairs(R, m)
     n = R.size
     if require_intervals and n < 3:
@@ -251,15 +302,14 @@ def fit(R: Sequence[float], m: Sequence[float], *, method: str = "ols",
     labels_t = tuple(str(v) for v in labels) if labels is not None else ()
     if labels_t and len(labels_t) != n:
         raise UrushiInputError(f"{len(labels_t)} labels for {n} samples; give one label per sample")
-    f = _frame(R, m, _weights(method, sm, n))
-    deming_ratio = _deming_ratio(ratio, sR, sm) if method == "deming" else None
+    f = _frame(R, m, how.weights(sm, n))
+    deming_ratio = _deming_ratio(ratio, sR, sm) if how.errors_in_R else None
     lam = deming_ratio * f.kx ** 2 / f.ky ** 2 if deming_ratio is not None else math.nan  # λ, scaled
-    b, sxx, syy, sxy = _ols(f.x, f.y, f.w)
-    if deming_ratio is not None:
-        b = _deming_slope(f.x, f.y, lam)
+    _, sxx, syy, sxy = _ols(f.x, f.y, f.w)
+    b = how.slope(f, lam)
     r = float(np.clip(sxy / math.sqrt(sxx * syy), -1.0, 1.0))
     c1 = b * f.ky / f.kx
-    s = _spread(method, f, b, sxx, lam)
+    s = _spread(how, f, b, sxx, lam)
     # The line passes through the true means (R_bar + ex, m_bar + ey).
     m_center = f.m_bar + (f.ey + c1 * (s.R_center - f.R_bar - f.ex))
     ok = s.intervals_available
