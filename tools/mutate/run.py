@@ -31,7 +31,7 @@ ROOT = Path(__file__).resolve().parents[2]
 #: name → (files to mutate, tests that guard them). Tests are the fast, independent ones.
 MODULES: dict[str, tuple[list[str], list[str]]] = {
     "microfacet": (["core/optics/microfacet.py"], ["tests/core/test_microfacet.py", "tests/core/test_truth_microfacet.py"]),
-    "regression": (["core/calibration/regression.py"],
+    "regression": (["core/calibration/regression.py", "core/calibration/line.py"],
                    ["tests/core/test_regression.py", "tests/core/test_truth_regression.py", "tests/core/test_truth_paper.py"]),
     "quadrature": (["core/capture/geometry.py"], ["tests/core/test_truth_parts.py", "tests/core/test_geometry.py"]),
     "fit-model": (["core/fit/model.py"], ["tests/core/test_truth_parts.py", "tests/core/test_truth_fit.py"]),
