@@ -13,7 +13,8 @@ is looked up in the folder of the last path named before it on that line. Paths 
 writes (``build/``, ``dist/``, ``out/``) and paths outside the repository (``~/...``) are not
 checked; neither is Blender's own ``blender_ext.py``. The other way round, every module of the
 repository but the tests and the ``__init__.py`` files must be on the map: a row of its own, a
-pattern, or the row of a folder below a layer (``| `core/fit/curved/` | ...``).
+the row of a pattern (``| `operators/library_*.py` | ...``), or the row of a folder below a layer
+(``| `core/fit/curved/` | ...``); a pattern in a recipe (``cli/<name>.py``) names no module.
 """
 
 from __future__ import annotations
@@ -96,11 +97,12 @@ def _is_named(rel: str, named: list[tuple[str, Path | None, bool]]) -> bool:
         if "/" not in token:
             if (folder or REPO) / token == REPO / rel:
                 return True
-        elif token.endswith("/"):
-            if row_head and token.count("/") >= 2 and rel.startswith(token):
-                return True  # a row for core/fit/curved/ stands for its modules; core/ does not
-        elif rel == token or ("*" in pattern and Path(rel).match(pattern)):
+        elif rel == token:
             return True
+        elif row_head and token.endswith("/") and token.count("/") >= 2 and rel.startswith(token):
+            return True  # a row for core/fit/curved/ stands for its modules; core/ does not
+        elif row_head and "*" in pattern and Path(rel).match(pattern):
+            return True  # a row for operators/library_*.py; a recipe's cli/<name>.py names none
     return False
 
 
@@ -147,8 +149,9 @@ def test_the_check_sees_paths_names_and_patterns() -> None:
     assert problem("tests/core/test_<area>_nothing_like_this*.py", None) is not None
     assert problem("text.py", REPO / "core" / "heightmap" / "formats") is None
     assert problem("text.py", REPO / "core") is not None
-    named = [("core/fit/curved/", None, True), ("operators/library_*.py", None, False), ("text.py", REPO / "core", False)]
+    named = [("core/fit/curved/", None, True), ("operators/library_*.py", None, True), ("text.py", REPO / "core", False)]
     assert _is_named("core/fit/curved/search.py", named) and _is_named("operators/library_import.py", named)
     assert _is_named("core/text.py", named) and not _is_named("core/fit/flat.py", named)
     assert not _is_named("core/fit/flat.py", [("core/", None, True)])  # a layer's folder names no module
     assert not _is_named("core/fit/curved/search.py", [("core/fit/curved/", None, False)])  # only a row's own folder
+    assert not _is_named("cli/maps.py", [("cli/<name>.py", None, False)])  # a recipe's pattern names no module
