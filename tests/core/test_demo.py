@@ -16,7 +16,7 @@ import pytest
 def demo_run(tmp_path_factory) -> tuple[Path, subprocess.CompletedProcess]:
     out = tmp_path_factory.mktemp("demo")
     done = subprocess.run([sys.executable, "-m", "urushi", "demo", "--out", str(out), "--quick", "--no-blender",
-                           "--json"], capture_output=True, text=True, cwd=str(out), timeout=120)
+                           "--json", "--progress"], capture_output=True, text=True, cwd=str(out), timeout=120)
     assert done.returncode == 0, done.stderr[-3000:]
     return out, done
 
