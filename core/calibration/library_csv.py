@@ -30,7 +30,11 @@ CSV_COLUMNS: tuple[str, ...] = (
 
 
 def to_csv_text(library: Library) -> str:
-    """The library as CSV text (header :data:`CSV_COLUMNS`); see :func:`from_csv`."""
+    """The library as CSV text (header :data:`CSV_COLUMNS`); see :func:`from_csv`.
+
+    >>> to_csv_text(Library()).split(",")[:4]
+    ['name', 'kind', 'source', 'R']
+    """
     buf = io.StringIO()
     writer = csv.DictWriter(buf, fieldnames=CSV_COLUMNS, lineterminator="\n")
     writer.writeheader()
@@ -66,6 +70,10 @@ def from_csv_text(text: str, origin: str = "CSV") -> Library:
     Only the columns ``R`` and ``m`` are required (a plain PAIRS.csv); every other column
     of :data:`CSV_COLUMNS` is optional and unknown columns are ignored. Rows without a
     ``name`` are called ``"row N"`` (N = line number). Empty cells mean "not measured".
+
+    >>> lib = from_csv_text("R,m\\n0.05,0.004\\n0.10,\\n")
+    >>> [(s.name, s.R, s.m) for s in lib.samples]
+    [('row 2', 0.05, 0.004), ('row 3', 0.1, None)]
     """
     try:
         dialect = csv.Sniffer().sniff(text[:4096], delimiters=",;\t")

@@ -89,7 +89,11 @@ def field_error(origin: str, where: str, what: str) -> UrushiInputError:
 
 
 def number(origin: str, where: str, value: Any) -> float | None:
-    """A finite float from a number or numeric text; None for None or ``""`` (not measured)."""
+    """A finite float from a number or numeric text; None for None or ``""`` (not measured).
+
+    >>> number("lib.csv", "line 2 column R", "0.05"), number("lib.csv", "line 2 column m", "")
+    (0.05, None)
+    """
     if value is None or value == "":
         return None
     if isinstance(value, bool):
@@ -132,6 +136,15 @@ def sample_from_dict(d: Any, origin: str = "library", where: str = "sample") -> 
     """Check one record (a JSON object) and return it as a :class:`Sample`.
 
     Raises :class:`UrushiInputError` naming the file, the record and the field.
+
+    Example
+    -------
+    >>> sample_from_dict({"name": "acrylic", "R": 0.031, "m": 0.002288}).m
+    0.002288
+    >>> sample_from_dict({"name": "x", "R": 5}, "lib.json", "samples[0]")
+    Traceback (most recent call last):
+    ...
+    urushi.core.util.errors.UrushiInputError: lib.json: samples[0] 'x'.R: 5 exceeds 1 (R is dimensionless, not in % or degrees)
     """
     if not isinstance(d, Mapping):
         raise field_error(origin, where, "must be a JSON object")

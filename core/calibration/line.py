@@ -148,6 +148,11 @@ class Calibration(ResultMixin):
 
         Returns ``m``, ``confidence_low/high`` and ``prediction_low/high`` arrays (NaN when
         intervals are unavailable).
+
+        >>> from urushi.core.calibration.regression import PAPER
+        >>> b = PAPER.band([0.1, 0.3])
+        >>> b["m"].round(5).tolist(), bool(np.isnan(b["prediction_low"]).all())
+        ([0.00601, 0.02263], True)
         """
         R = np.asarray(R, dtype=np.float64)
         level = _check_level(level)

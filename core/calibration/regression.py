@@ -234,7 +234,11 @@ METHODS: tuple[str, ...] = tuple(REGRESSION_METHODS)
 
 
 def regression_method(name: str) -> RegressionMethod:
-    """The entry of :data:`REGRESSION_METHODS` called ``name`` (UrushiInputError naming the others)."""
+    """The entry of :data:`REGRESSION_METHODS` called ``name`` (UrushiInputError naming the others).
+
+    >>> regression_method("deming").errors_in_R
+    True
+    """
     if name not in REGRESSION_METHODS:
         raise UrushiInputError(f"regression method {name!r} unknown; use one of {', '.join(METHODS)}")
     return REGRESSION_METHODS[name]
