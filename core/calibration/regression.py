@@ -8,7 +8,8 @@ paper leaves out:
 
 * :func:`fit` — ordinary least squares (``"ols"``, the paper's method), weighted least
   squares with the per-sample standard error of m (``"weighted"``), or Deming regression
-  with errors in both R and m (``"deming"``). The result, :class:`Calibration`
+  with errors in both R and m (``"deming"``), each an entry of :data:`REGRESSION_METHODS`
+  (weights, slope, covariance of the line). The result, :class:`Calibration`
   (:mod:`~urushi.core.calibration.line`, re-exported here), carries c0 and c1 with
   standard errors, r = corr(R, m), r², the residual standard deviation, n, the method and
   the calibrated range of R, and predicts both ways (``predict_m``, ``predict_R``, with
@@ -32,8 +33,8 @@ from ..util.errors import UrushiInputError
 from .line import (FILE_FORMAT, FILE_VERSION, M_FLOOR, NEGATIVE_POLICIES, R_FLOOR, Calibration,
                    Prediction)
 
-__all__ = ["METHODS", "REGRESSION_METHODS", "RegressionMethod", "regression_method", "PAPER", "fit", "Calibration", "Prediction", "M_FLOOR", "R_FLOOR",
-           "NEGATIVE_POLICIES", "FILE_FORMAT", "FILE_VERSION"]
+__all__ = ["METHODS", "REGRESSION_METHODS", "RegressionMethod", "regression_method", "PAPER", "fit",
+           "Calibration", "Prediction", "M_FLOOR", "R_FLOOR", "NEGATIVE_POLICIES", "FILE_FORMAT", "FILE_VERSION"]
 
 # Two R that differ by less than this fraction of their magnitude are equal as far as the
 # data can tell (a few hundred float64 ulps): fitting a slope to them is fitting noise.
