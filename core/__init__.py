@@ -3,8 +3,9 @@
 The folders tell the story (docs/ARCHITECTURE.md): ``heightmap`` (scan → R), ``hdr``
 (RAW bracket → HDR), ``fit`` (HDR → m, flat and curved), ``calibration`` (R ↔ m, the sample
 library), ``optics`` (microfacet models, GGX match, spectra), ``capture`` (capture
-description, geometry, simulation plan, meshes), ``synthetic`` (test data with known truth),
-``demo``, and ``util`` (errors, limits, atomic output, progress, ...).
+description, geometry, simulation plan, meshes), ``export`` (MaterialX, asset catalogs),
+``maps`` (texture maps from a scan), ``synthetic`` (test data with known truth), ``demo`` and
+``campaign`` (the stages put together), and ``util`` (errors, limits, atomic output, progress, ...).
 
 Modules are imported on demand (``from urushi.core import heightmap``) so that importing
 ``urushi.core`` stays cheap inside Blender.
