@@ -74,6 +74,21 @@ def _check_given(name: str, value: float, level: float, negative: str) -> tuple[
     return value, level
 
 
+def _float_or_nan(value: Any) -> float:
+    return math.nan if value is None else float(value)  # JSON has no NaN: unknown numbers are null
+
+
+def _optional_range(value: Any) -> tuple[float, float] | None:
+    return None if value is None else (float(value[0]), float(value[1]))
+
+
+#: How :meth:`Calibration.from_dict` reads each field that is not a number (null → NaN).
+_FROM_JSON: dict[str, Any] = {
+    "n": int, "dof": int, "method": str, "source": str, "note": str, "intervals_available": bool,
+    "calibrated_R_range": _optional_range, "deming_ratio": lambda v: None if v is None else float(v),
+}
+
+
 @dataclass(frozen=True)
 class Prediction(ResultMixin):
     """One prediction of m from R (:meth:`Calibration.predict_m`) or of R from m (:meth:`Calibration.predict_R`).
@@ -326,22 +341,10 @@ class Calibration(ResultMixin):
         kwargs: dict[str, Any] = {}
         try:
             for f in dataclasses.fields(cls):
-                if not f.metadata.get("json", True):
-                    continue
-                value = d[f.name] if f.name != "deming_ratio" else d.get(f.name)
-                if f.name in ("n", "dof"):
-                    value = int(value)
-                elif f.name == "calibrated_R_range":
-                    value = None if value is None else (float(value[0]), float(value[1]))
-                elif f.name in ("method", "source", "note"):
-                    value = str(value)
-                elif f.name == "intervals_available":
-                    value = bool(value)
-                elif f.name == "deming_ratio":
-                    value = None if value is None else float(value)
-                else:
-                    value = math.nan if value is None else float(value)
-                kwargs[f.name] = value
+                if f.metadata.get("json", True):
+                    # deming_ratio came later (files without it are Deming-free); every other key is required.
+                    value = d[f.name] if f.name != "deming_ratio" else d.get(f.name)
+                    kwargs[f.name] = _FROM_JSON.get(f.name, _float_or_nan)(value)
         except (KeyError, TypeError, ValueError, IndexError) as exc:
             raise UrushiInputError(f"{origin}: calibration field missing or malformed ({exc}); "
                                    "recreate it with `urushi calibrate`") from None
