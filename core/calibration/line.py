@@ -78,6 +78,10 @@ def _float_or_nan(value: Any) -> float:
     return math.nan if value is None else float(value)  # JSON has no NaN: unknown numbers are null
 
 
+def _optional_float(value: Any) -> float | None:
+    return None if value is None else float(value)
+
+
 def _optional_range(value: Any) -> tuple[float, float] | None:
     return None if value is None else (float(value[0]), float(value[1]))
 
@@ -85,7 +89,7 @@ def _optional_range(value: Any) -> tuple[float, float] | None:
 #: How :meth:`Calibration.from_dict` reads each field that is not a number (null → NaN).
 _FROM_JSON: dict[str, Any] = {
     "n": int, "dof": int, "method": str, "source": str, "note": str, "intervals_available": bool,
-    "calibrated_R_range": _optional_range, "deming_ratio": lambda v: None if v is None else float(v),
+    "calibrated_R_range": _optional_range, "deming_ratio": _optional_float,
 }
 
 
