@@ -111,3 +111,19 @@ def test_imports_run_only_down_the_layers() -> None:
             if dst == "root" or (dst != src and LAYER_RANK[dst] >= LAYER_RANK[src]):
                 offenders.append(f"{rel}:{line} ({src}) imports {target or 'urushi'} ({dst})")
     assert offenders == []
+
+
+def test_only_demo_and_campaign_put_the_stages_together() -> None:
+    """Inside core, the stages (heightmap, hdr, fit, calibration, ...) never import the demo or
+    the campaign runner, which are built from them (docs/ARCHITECTURE.md, "Core, by stage")."""
+    top = ("core.demo", "core.campaign")
+    offenders = []
+    for p in (REPO / "core").rglob("*.py"):
+        rel = p.relative_to(REPO)
+        if ".".join(rel.parts[:2]) in top:
+            continue
+        offenders += [f"{rel}:{line} imports {target}" for line, target in _imports_of(p)
+                      if target.startswith(top)]
+    assert offenders == []
+    # the check sees such an import: the demo's own modules import core.demo
+    assert any(t.startswith("core.demo") for _, t in _imports_of(REPO / "core" / "demo" / "pipeline.py"))
