@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import inspect
 import re
 from pathlib import Path
 
@@ -71,6 +72,11 @@ def test_the_public_api_names_resolve() -> None:
     core = importlib.import_module("urushi.core")
     for module, name in calls:
         assert hasattr(getattr(core, module), name), f"{module}.{name}"
+    # keyword arguments the block shows (white=None, method="ols") are the functions' own
+    for module, name, args in re.findall(r"^(\w+)\.(\w+)\(([^)]*)\)", block, re.M):
+        params = inspect.signature(getattr(getattr(core, module), name)).parameters
+        for keyword in re.findall(r"(\w+)=", args):
+            assert keyword in params, f"{module}.{name}({keyword}=...)"
 
 
 def test_the_checks_can_fail() -> None:
