@@ -318,3 +318,23 @@ def test_calibration_plot_is_a_png(tmp_path) -> None:
         data = out.read_bytes()
         assert data[:8] == b"\x89PNG\r\n\x1a\n" and len(data) > 10_000
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fit.png", "paper.png"]  # no temp files left
+
+
+@pytest.mark.parametrize("name", list(regression.REGRESSION_METHODS))
+def test_every_registered_method_recovers_a_line_and_inverts_it(name: str) -> None:
+    """A method added to REGRESSION_METHODS is fitted here with what it needs (σ_R, σ_m)."""
+    rng = np.random.default_rng(7)
+    R = np.linspace(0.03, 0.35, 9)
+    m = -0.0023 + 0.0831 * R + rng.normal(0.0, 2e-4, R.size)
+    cal = regression.fit(R, m, method=name, sigma_R=np.full(R.size, 0.002), sigma_m=np.full(R.size, 2e-4))
+    assert cal.method == name and cal.intervals_available
+    assert cal.c1 == pytest.approx(0.0831, rel=0.02) and cal.c0 == pytest.approx(-0.0023, abs=5e-4)
+    forward = cal.predict_m(0.2)
+    assert forward.interval[0] < forward.m < forward.interval[1]
+    assert cal.predict_R(forward.m).R == pytest.approx(0.2, rel=1e-12)  # the inverse of the same line
+
+
+def test_an_unknown_method_names_the_registry() -> None:
+    with pytest.raises(UrushiInputError, match="ols, weighted, deming"):
+        regression.regression_method("lasso")
+    assert regression.METHODS == tuple(regression.REGRESSION_METHODS)
