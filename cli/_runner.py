@@ -9,6 +9,7 @@ import logging
 import os
 import signal
 import sys
+import tempfile
 import traceback
 import warnings
 from pathlib import Path
@@ -72,27 +73,54 @@ def build_parser(prog: str, commands: list[ModuleType]) -> argparse.ArgumentPars
     return parser
 
 
+class _Held:
+    """What C code printed on stdout during a command (Blender's "Info: Saved copy as …", Cycles'
+    log): shown on stderr after a command that succeeded or crashed, dropped after a refusal, whose
+    stderr is its one error line (issue 15)."""
+
+    show = True
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)``: C's buffered stdout reaches the held file before descriptor 1 is restored."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to ask (some embedded builds)
+        pass
+
+
 @contextlib.contextmanager
-def _stdout_reserved() -> Iterator[TextIO]:
-    """Send everything written to stdout (Python *and* C level, e.g. Blender's own logging)
-    to stderr while a command runs, and yield a stream to the real stdout for the result."""
+def _stdout_reserved() -> Iterator[tuple[TextIO, _Held]]:
+    """While a command runs, Python's stdout goes to stderr and C-level stdout (file descriptor 1)
+    to a private file (see :class:`_Held`); yield a stream to the real stdout for the result."""
+    held = _Held()
     sys.stdout.flush()
     try:
         saved_fd = os.dup(1)
     except OSError:  # no real file descriptor (embedded interpreter without stdout)
-        yield sys.stdout
+        yield sys.stdout, held
         return
     real = os.fdopen(saved_fd, "w", encoding="utf-8", closefd=True)
     py_stdout = sys.stdout
-    os.dup2(2, 1)
+    sink = tempfile.TemporaryFile()
+    os.dup2(sink.fileno(), 1)
     sys.stdout = sys.stderr
     try:
-        yield real
+        yield real, held
     finally:
+        _flush_c_stdio()
         sys.stdout.flush()
         sys.stderr.flush()
         os.dup2(saved_fd, 1)
         sys.stdout = py_stdout
+        sink.seek(0)
+        printed = sink.read().decode(errors="replace")
+        sink.close()
+        if held.show and printed.strip():
+            sys.stderr.write(printed if printed.endswith("\n") else printed + "\n")
+            sys.stderr.flush()
         real.flush()
         real.close()
 
@@ -210,7 +238,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
     """Parse ``argv``, run the command, print the result; return the exit status."""
     want_json = "--json" in argv
     parser = build_parser(prog, commands)
-    with _stdout_reserved() as out, _signals_unwind():
+    with _stdout_reserved() as (out, held), _signals_unwind():
         try:
             if not argv or argv in (["-h"], ["--help"]):
                 out.write(parser.format_help())
@@ -231,14 +259,17 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
             return ctx.exit_status
         except (UsageError, UrushiInputError, UrushiDependencyError, *INPUT_OS_ERRORS) as exc:
             message = _error_message(exc)
+            held.show = False  # the error line is all of stderr
             sys.stderr.write(f"{prog}: error: {message}\n")
             if want_json:
                 out.write(json.dumps({"error": message, "status": 2}) + "\n")
             return 2
         except Terminated as exc:
+            held.show = False
             sys.stderr.write(f"{prog}: terminated by {exc}\n")
             return 128 + exc.signum
         except KeyboardInterrupt:
+            held.show = False
             sys.stderr.write(f"{prog}: interrupted\n")
             return 130
         except Exception as exc:  # an internal error: show everything, ask for a report

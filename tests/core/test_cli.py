@@ -230,3 +230,33 @@ def test_fit_flat_many_images_in_one_call(tmp_path) -> None:
     assert single["m"] == payload["results"][1]["m"] and "results" not in single
     bad = urushi("fit-flat", paths[0], str(tmp_path / "gone.exr"), "--deg-per-px", "0.1", "--json")
     assert bad.returncode == 2 and "gone.exr: no such file" in json.loads(bad.stdout)["error"]
+
+
+def _probe(run):
+    import types
+
+    return types.SimpleNamespace(NAME="probe", HELP="test", add_arguments=lambda p: None, run=run)
+
+
+def test_c_level_stdout_is_held_and_dropped_when_the_command_is_refused(capfd) -> None:
+    """issue 15: Blender's "Info: Saved copy as …" (C code writing to descriptor 1) before an error
+    would be a second stderr line; after a success it still shows on stderr, never on stdout."""
+    import os
+
+    from urushi.cli._runner import run_command
+    from urushi.core.util.errors import UrushiInputError
+
+    def refused(args, ctx):
+        os.write(1, b"Info: Saved copy as \"s.blend\"\n")
+        raise UrushiInputError("late; fix it")
+
+    def succeeded(args, ctx):
+        os.write(1, b"Info: Saved copy as \"s.blend\"\n")
+        return {"value": 1}
+
+    assert run_command(["probe"], "urushi", [_probe(refused)]) == 2
+    out, err = capfd.readouterr()
+    assert out == "" and err == "urushi: error: late; fix it\n"
+    assert run_command(["probe"], "urushi", [_probe(succeeded)]) == 0
+    out, err = capfd.readouterr()
+    assert "value: 1\n" in out and "Info" not in out and err == "Info: Saved copy as \"s.blend\"\n"
