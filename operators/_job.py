@@ -21,6 +21,7 @@ from typing import Any, Callable
 import bpy
 
 from ..addon import jobs
+from ..addon.messages import in_blender_words
 from ..core.util.atomic import Staging
 from ..core.util.progress import Cancelled
 from ._base import UrushiOperator
@@ -87,7 +88,7 @@ class JobOperator(UrushiOperator):
             return {'CANCELLED'}
         except self.handled as exc:
             self._ended(context, f"error: {exc}")
-            self.report({'ERROR'}, str(exc))
+            self.report({'ERROR'}, in_blender_words(str(exc)))
             return {'CANCELLED'}
         finally:
             self.staging.abort()
