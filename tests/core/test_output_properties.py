@@ -59,10 +59,11 @@ def test_an_output_never_coincides_with_an_input(command: str, alias: str) -> No
         src.write_bytes(b"precious input bytes\n")
         (d / "second.exr").write_bytes(b"another input\n")
         out = _alias(alias, d, src)
-        outdir = str(Path(out).parent) if command.endswith("-plot") or command == "merge-variance" else str(d)
+        into_folder = command.endswith("-plot") or command in FOLDER_COMMANDS
+        outdir = str(Path(out).parent) if into_folder or command == "merge-variance" else str(d)
         filled = [a.replace("{IN}", str(src)).replace("{IN2}", str(d / "second.exr")).replace("{OUTDIR}", outdir)
                   .replace("{OUT}", out) for a in argv]
-        if command.endswith("-plot") and alias in ("symlink", "hardlink"):
+        if into_folder and alias in ("symlink", "hardlink"):
             return  # a plot folder's file is named by the command; only spellings of the folder apply
         before = snapshot(d)
         err = io.StringIO()
@@ -106,6 +107,8 @@ def test_good_pairs_still_succeed_into_an_existing_folder(tmp_path: Path) -> Non
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json", "calibration.png", "pairs.csv"]
 
 
+#: Rows whose output is a folder the command writes named files into (like ``--plot DIR``).
+FOLDER_COMMANDS = frozenset({"maps"})
 #: Commands of cli.COMMANDS without a row in COMMANDS above, and why none is needed.
 NO_OUTPUT_OVER_INPUT = {
     "version": "no files", "doctor": "no files", "predict": "reads a calibration, writes nothing",
@@ -113,6 +116,7 @@ NO_OUTPUT_OVER_INPUT = {
     "batch": "its output is a folder the campaign owns and resumes (docs/campaign.md); the folder must not be a file",
 }
 COMMANDS.update({
+    "maps": (["maps", "{IN}", "-o", "{OUTDIR}"], "maps.json"),
     "library-publish": (["library", "publish", "{IN}", "-o", "{OUT}"], "lib.blend"),
     "library-catalog": (["library", "publish", "{IN}", "-o", "{OUTDIR}/assets.blend"], "blender_assets.cats.txt"),
 })
@@ -158,6 +162,8 @@ FAILING = {
               ("out.exr", "out.variance.exr")),
     "roughness-plot": (lambda d, out: ["roughness", str(_kit().grid(d)), "--pitch-um", "1", "200", "--height-unit",
                                        "um", "--plot", str(out)], ("deviation.png", "normals.png", "shaded.png")),
+    "maps": (lambda d, out: ["maps", str(_kit().grid(d)), "--pitch-um", "1", "200", "--height-unit", "um", "-o",
+                             str(out)], ("normal.exr", "height.exr", "m.exr", "maps.json")),
     "fit-flat-plot": (lambda d, out: ["fit-flat", str(_constant(d)), "--deg-per-px", "0.0246", "--no-compare",
                                       "--plot", str(out)], ("fit_flat_profile.png", "fit_flat_grid.png")),
 }
