@@ -76,10 +76,48 @@ VENDOR_SEEDS = {"sdf": "surfalize_test_ascii.sdf", "tmd": "surfalize_test_1.tmd"
                 "dat": "surfalize_test_1.dat"}
 
 
-def _real(name: str) -> Callable[[Path], Path]:
+def _real(name: str, folder: Path = REAL_HEIGHTMAPS) -> Callable[[Path], Path]:
     def make(d: Path) -> Path:
-        return Path(shutil.copy(REAL_HEIGHTMAPS / name, d / name))
+        return Path(shutil.copy(folder / name, d / name))
     return make
+
+
+def _fixtures():
+    """The VK4 and Gwyddion writers of tests/core/test_heightmap_formats.py (the readers' own fixtures,
+    checked there against surfalize), loaded from the file rather than copied."""
+    import importlib.util
+    import sys
+
+    name = "urushi_fuzz_vendor_fixtures"
+    if name not in sys.modules:
+        path = Path(__file__).resolve().parents[1] / "tests" / "core" / "test_heightmap_formats.py"
+        spec = importlib.util.spec_from_file_location(name, path)
+        sys.modules[name] = module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+    return sys.modules[name]
+
+
+def _vk4_bytes() -> bytes:
+    codes = np.random.default_rng(15).integers(0, 60000, (32, 32))
+    return _fixtures()._vk4(codes, (2_000_000, 2_000_000), 1_000)  # 2 µm pitch, 1 nm per code
+
+
+def _vk4(d: Path) -> Path:
+    (d / "scan.vk4").write_bytes(_vk4_bytes())
+    return d / "scan.vk4"
+
+
+def _vk6(d: Path) -> Path:
+    with zipfile.ZipFile(d / "scan.vk6", "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("Vk4File", _vk4_bytes())
+    return d / "scan.vk6"
+
+
+def _gwy(d: Path) -> Path:
+    fx = _fixtures()
+    z = _surface().z
+    (d / "scan.gwy").write_bytes(fx._gwy([("Height", fx._gwy_field(z, z.shape[1] * 2e-6, z.shape[0] * 2e-6))]))
+    return d / "scan.gwy"
 
 
 def _hdr(d: Path) -> Path:
@@ -166,6 +204,10 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("tiff-height", _height_image(".tif"), _hm),
     Format("exr-height", _height_image(".exr"), _hm),
     *(Format(f"vendor-{ext}", _real(name), _vendor) for ext, name in VENDOR_SEEDS.items()),
+    Format("vendor-datx", _real("mx_layout.datx", REAL_HEIGHTMAPS.parents[1] / "datx"), _vendor),  # HDF5 (h5py)
+    Format("vendor-vk4", _vk4, _vendor),
+    Format("vendor-vk6", _vk6, _vendor),
+    Format("vendor-gwy", _gwy, _vendor),
     Format("hdr-exr", _hdr, lambda p, d: ["fit-flat", str(p), "--deg-per-px", "0.0246", "--no-compare"]),
     Format("raw-dng", _raw, lambda p, d: ["merge", *sorted(map(str, d.glob("*.dng"))), "-o", str(d / "out.exr")],
            ("out.exr", "out.variance.exr")),
@@ -247,7 +289,7 @@ def _zip_edit(data: bytes, rng: random.Random) -> tuple[bytes, str]:
 
 def mutate(fmt: str, data: bytes, rng: random.Random) -> tuple[bytes, str]:
     """A seeded mutation of ``data`` and its name."""
-    if fmt == "x3p" and rng.random() < 0.5:
+    if fmt in ("x3p", "vendor-vk6") and rng.random() < 0.5:
         return _zip_edit(data, rng)
     name, fn = rng.choice(sorted(BYTE_MUTATIONS.items()))
     return fn(data, rng), name
