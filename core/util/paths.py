@@ -160,8 +160,8 @@ def _check_distinct(outputs: Sequence[Output]) -> None:
                 what = ("is written twice" if str(first.path) == str(out.path)
                         else f"is also the output {first.path} ({first.flag})")
                 raise UrushiInputError(f"{out.flag} {out.path}: {what}; "
-                                       "two outputs of one command would be one file, give the inputs different "
-                                       "names or the outputs different folders")
+                                       "two outputs of one command would be one file; name them apart (outputs "
+                                       "named after inputs, such as plots: rename an input)")
             seen[key] = out
 
 
