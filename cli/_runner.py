@@ -97,6 +97,7 @@ def _stdout_reserved() -> Iterator[tuple[TextIO, _Held]]:
     to a private file (see :class:`_Held`); yield a stream to the real stdout for the result."""
     held = _Held()
     sys.stdout.flush()
+    _flush_c_stdio()  # what C printed before the command (Blender's version line) stays on stdout
     try:
         saved_fd = os.dup(1)
     except OSError:  # no real file descriptor (embedded interpreter without stdout)

@@ -148,7 +148,7 @@ def test_doctor_says_debians_openimageio_is_the_system_one(blender: RealBlender)
 
 def test_blender_prints_its_version_line_unless_quiet_comes_first(blender: RealBlender) -> None:
     """Blender prints "Blender X.Y.Z LTS" on stdout while it handles ``-b`` (at start; C stdio,
-    so on a pipe it shows after the JSON, when the buffer is flushed at exit); ``-q`` before
+    flushed by the runner before the command, so before the JSON); ``-q`` before
     ``-b`` suppresses it, ``-q`` after ``-b`` does not (docs/testing.md, README)."""
     expected = parse_json_stdout(blender.cli("version", "--json").stdout)
     for flags in (("-b",), ("-b", "-q")):
