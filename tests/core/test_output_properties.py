@@ -60,7 +60,7 @@ def test_an_output_never_coincides_with_an_input(command: str, alias: str) -> No
         src.write_bytes(b"precious input bytes\n")
         (d / "second.exr").write_bytes(b"another input\n")
         out = _alias(alias, d, src)
-        into_folder = command.endswith("-plot") or command in FOLDER_COMMANDS
+        into_folder = command.endswith("-plot")
         outdir = str(Path(out).parent) if into_folder or command == "merge-variance" else str(d)
         filled = [a.replace("{IN}", str(src)).replace("{IN2}", str(d / "second.exr")).replace("{OUTDIR}", outdir)
                   .replace("{OUT}", out) for a in argv]
@@ -108,8 +108,6 @@ def test_good_pairs_still_succeed_into_an_existing_folder(tmp_path: Path) -> Non
     assert sorted(p.name for p in tmp_path.iterdir()) == ["cal.json", "calibration.png", "pairs.csv"]
 
 
-#: Rows whose output is a folder the command writes named files into (like ``--plot DIR``).
-FOLDER_COMMANDS = frozenset({"maps"})
 #: Commands of cli.COMMANDS without a row in COMMANDS above, and why none is needed.
 NO_OUTPUT_OVER_INPUT = {
     "version": "no files", "doctor": "no files", "predict": "reads a calibration, writes nothing",
@@ -117,7 +115,6 @@ NO_OUTPUT_OVER_INPUT = {
     "batch": "its output is a folder the campaign owns and resumes (docs/campaign.md); the folder must not be a file",
 }
 COMMANDS.update({
-    "maps": (["maps", "{IN}", "-o", "{OUTDIR}"], "maps.json"),
     "library-publish": (["library", "publish", "{IN}", "-o", "{OUT}"], "lib.blend"),
     "library-catalog": (["library", "publish", "{IN}", "-o", "{OUTDIR}/assets.blend"], "blender_assets.cats.txt"),
 })
