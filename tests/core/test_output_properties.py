@@ -60,10 +60,11 @@ def test_an_output_never_coincides_with_an_input(command: str, alias: str) -> No
         src.write_bytes(b"precious input bytes\n")
         (d / "second.exr").write_bytes(b"another input\n")
         out = _alias(alias, d, src)
-        outdir = str(Path(out).parent) if command.endswith("-plot") or command == "merge-variance" else str(d)
+        into_folder = command.endswith("-plot")
+        outdir = str(Path(out).parent) if into_folder or command == "merge-variance" else str(d)
         filled = [a.replace("{IN}", str(src)).replace("{IN2}", str(d / "second.exr")).replace("{OUTDIR}", outdir)
                   .replace("{OUT}", out) for a in argv]
-        if command.endswith("-plot") and alias in ("symlink", "hardlink"):
+        if into_folder and alias in ("symlink", "hardlink"):
             return  # a plot folder's file is named by the command; only spellings of the folder apply
         before = snapshot(d)
         err = io.StringIO()
@@ -159,6 +160,8 @@ FAILING = {
               ("out.exr", "out.variance.exr")),
     "roughness-plot": (lambda d, out: ["roughness", str(_kit().grid(d)), "--pitch-um", "1", "200", "--height-unit",
                                        "um", "--plot", str(out)], ("deviation.png", "normals.png", "shaded.png")),
+    "maps": (lambda d, out: ["maps", str(_kit().grid(d)), "--pitch-um", "1", "200", "--height-unit", "um", "-o",
+                             str(out)], ("normal.exr", "height.exr", "m.exr", "maps.json")),
     "fit-flat-plot": (lambda d, out: ["fit-flat", str(_constant(d)), "--deg-per-px", "0.0246", "--no-compare",
                                       "--plot", str(out)], ("fit_flat_profile.png", "fit_flat_grid.png")),
 }
