@@ -240,10 +240,10 @@ def look_at_matrix(position, target=(0.0, 0.0, 0.0)):
 
 def mesh_object(name: str, mesh) -> bpy.types.Object:
     """A smooth-shaded Blender object from a :class:`urushi.core.capture.mesh_io.Mesh` (metres)."""
+    from .meshes import fill_mesh_data
+
     data = bpy.data.meshes.new(name)
-    data.from_pydata(mesh.vertices.tolist(), [], mesh.faces.tolist())
-    data.update()
-    data.shade_smooth()  # the scanner's surface is smooth; Cycles interpolates the normals
+    fill_mesh_data(data, mesh)
     return bpy.data.objects.new(name, data)
 
 

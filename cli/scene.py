@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -78,6 +79,15 @@ def capture_from_args(args: argparse.Namespace, image_size: tuple[int, int] | No
 RENDER_BYTES_PER_PIXEL = 64
 
 
+def bpy_available() -> bool:
+    """Whether the bpy module can be imported here (without importing it)."""
+    import importlib.util
+
+    if "bpy" in sys.modules:
+        return sys.modules["bpy"] is not None  # None: blocked (the fuzzer does)
+    return importlib.util.find_spec("bpy") is not None
+
+
 def require_bpy(command: str):
     from ..core.util.errors import UrushiDependencyError
 
@@ -122,22 +132,28 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if out.suffix.lower() != ".blend":
         raise UrushiInputError(f"{out}: the output must be a .blend file; use -o NAME.blend")
     capture = capture_from_args(args)
-    mesh = mesh_io.read_mesh(args.mesh, args.mesh_units) if args.mesh else None
-    ctx.progress(0.2, "simulation plan")
-    plan = simulation_plan.make_plan(capture, mesh, concave=False if mesh is None else None,
-                                     noise_target=args.noise_target)
+    if args.mesh and not bpy_available():
+        mesh_io.read_mesh(args.mesh, args.mesh_units)  # a damaged mesh is named even where Blender is missing
     bpy = require_bpy(NAME)
-    from ..addon import render, scenes
+    from ..addon import meshes, render, scenes
 
     # A new file whose only scene is the capture scene (no factory Cube/Light/Camera in the renders).
     scene = scenes.fresh_capture_file()
+    obj = mesh = None
+    if args.mesh:
+        ctx.progress(0.1, f"importing {args.mesh}")
+        obj, mesh = meshes.import_mesh(args.mesh, args.mesh_units, name=f"{scenes.PREFIX} {Path(args.mesh).stem}")
+    ctx.progress(0.3, "simulation plan")
+    plan = simulation_plan.make_plan(capture, mesh, concave=False if mesh is None else None,
+                                     noise_target=args.noise_target,
+                                     caster=None if mesh is None else meshes.caster_for(obj, mesh))
     material = None
     if args.m is not None:
         from ..addon import materials
 
         material = materials.build_material(f"Urushi m={args.m:g}", args.m, ior=args.ior)
     ctx.progress(0.5, "building the capture scene")
-    built = scenes.build_capture_scene(scene, capture, mesh=mesh, material=material)
+    built = scenes.build_capture_scene(scene, capture, obj=obj, material=material)
     render.apply_plan(scene, plan)
     ctx.progress(0.8, f"writing {out}")
     if args.capture_out:
@@ -147,4 +163,5 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     ctx.progress(1.0, "done")
     return {"out": str(out), "scene": scene.name, "capture": capture.to_dict(), "plan": plan.to_dict(),
             "objects": {"camera": built.camera.name, "light": built.light.name, "object": built.object.name},
-            "mesh": None if mesh is None else {"file": args.mesh, "faces": mesh.n_faces, "units": args.mesh_units}}
+            "mesh": None if mesh is None else {"file": args.mesh, "faces": mesh.n_faces, "units": args.mesh_units,
+                                               "notes": list(mesh.notes)}}

@@ -27,8 +27,40 @@ _PARSE_BYTES_PER_FACE = 80
 MAX_LINE_BYTES = 1 << 20
 
 
-def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
-    """(vertex records, face records) of an OBJ, counted in blocks of bytes (nothing is parsed).
+def _allowed(chars: bytes) -> np.ndarray:
+    table = np.zeros(256, dtype=bool)
+    table[np.frombuffer(chars, dtype=np.uint8)] = True
+    return table
+
+
+#: Bytes of a plain ``v``/``vn`` record (its keyword, decimal numbers) and of a plain ``f`` record.
+_NUMBER_BYTES = _allowed(b"vn0123456789+-.eE \t\r\n")
+_FACE_BYTES = _allowed(b"f0123456789-/ \t\r\n")
+
+
+def _block(block: bytes) -> tuple[int, int, bool]:
+    """(``v`` records, ``f`` records, plain) of whole lines that follow a newline: plain when every ``v``,
+    ``vn`` and ``f`` line holds only the bytes of decimal numbers and indices (what any OBJ reader reads
+    the same way). Vectorized: the newlines, and the lines of the few bytes outside each set."""
+    b = np.frombuffer(block + b"\n\n", dtype=np.uint8)
+    nl = np.flatnonzero(b == 10)[:-2]  # the two guards only keep nl + 2 inside the array
+    head, after = b[nl + 1], b[nl + 2]
+    spaced = (after == 32) | (after == 9)
+    vertex = (head == ord("v")) & spaced
+    number_line = vertex | ((head == ord("v")) & (after == ord("n")))
+    face_line = (head == ord("f")) & spaced
+    plain = True
+    for table, lines in ((_NUMBER_BYTES, number_line), (_FACE_BYTES, face_line)):
+        odd = np.flatnonzero(~table[b[:len(block)]])
+        plain = plain and not np.any(lines[np.searchsorted(nl, odd, side="right") - 1])
+    return int(np.count_nonzero(vertex)), int(np.count_nonzero(face_line)), plain
+
+
+def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
+    """(vertex records, face records, plain) of an OBJ, in blocks of bytes (nothing is parsed).
+
+    ``plain``: every ``v``/``vn``/``f`` record holds only the characters of numbers (:func:`_block`), so
+    another reader (Blender's) reads what this one would; otherwise this one should say what is wrong.
 
     Raises
     ------
@@ -36,7 +68,8 @@ def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
         A line longer than :data:`MAX_LINE_BYTES` (not a text file).
     """
     n_v = n_f = 0
-    rest = b"\n"  # each block is counted up to its last newline; the remainder starts the next one
+    plain = True
+    rest = b"\n"  # each block is read up to its last newline; the remainder starts the next one
     with open(path, "rb") as fh:
         while chunk := fh.read(block):
             text = rest + chunk
@@ -44,11 +77,11 @@ def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
             whole, rest = text[:cut], text[cut:]
             if len(rest) > MAX_LINE_BYTES:
                 raise UrushiInputError(f"{path}: a line longer than {MAX_LINE_BYTES} bytes; this is not an OBJ text file")
-            n_v += whole.count(b"\nv ") + whole.count(b"\nv\t")
-            n_f += whole.count(b"\nf ") + whole.count(b"\nf\t")
-    n_v += rest.count(b"\nv ") + rest.count(b"\nv\t")
-    n_f += rest.count(b"\nf ") + rest.count(b"\nf\t")
-    return n_v, n_f
+            if whole:
+                v, f, ok = _block(whole)
+                n_v, n_f, plain = n_v + v, n_f + f, plain and ok
+    v, f, ok = _block(rest)
+    return n_v + v, n_f + f, plain and ok
 
 
 def _corner(token: bytes, field: int) -> int:
@@ -123,7 +156,7 @@ def read_obj(path: str | os.PathLike, units: str = "mm") -> Mesh:
     """
     path = Path(path)
     scale = unit_scale(units, str(path))
-    n_v, n_f = count_records(path)
+    n_v, n_f, _ = scan(path)
     check_mesh_memory(n_v, n_f, str(path), extra_bytes=_PARSE_BYTES_PER_FACE * n_f)
     with open(path, "rb") as fh:
         verts, norms, corners, corner_normals, counts = _parse(fh, path)

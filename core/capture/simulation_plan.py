@@ -116,8 +116,15 @@ class SimulationPlan(ResultMixin):
         return dataclasses.replace(self, **changes)
 
 
+def _unit_normals(tri: np.ndarray) -> np.ndarray:
+    """(F, 3) unit normals of (F, 3, 3) triangles from their corner order (0 for degenerate ones)."""
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(cross, axis=1, keepdims=True)
+    return np.divide(cross, norm, out=np.zeros_like(cross), where=norm > 0)
+
+
 def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500,
-                     max_hull_points: int = 20_000) -> np.ndarray:
+                     max_hull_points: int = 20_000, max_faces: int = 65_536) -> np.ndarray:
     """Faces whose mirror rays might hit the mesh: off the convex hull, or on it but facing inwards.
 
     A face on the hull whose normal points out of the hull cannot send a ray back onto the
@@ -127,11 +134,17 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     Interreflection is scale-free (a 0.2 mm V-groove on a 16 cm plate reflects like a 2 cm
     one), so the size is capped by the mesh's own detail: 20 × the median shortest edge of
     a face; a scanner's noise, well below its edge length, stays below the tolerance.
+    The ray test uses a few hundred candidates, so a mesh of more than ``max_faces`` faces is
+    judged on a seeded subset of them (a scan of 1 M faces: 65k, 16× less work).
     """
     from scipy.spatial import ConvexHull, QhullError
 
     v = mesh.vertices
-    tri = v[mesh.faces]
+    rng = np.random.default_rng(0)
+    faces = np.arange(mesh.n_faces) if mesh.n_faces <= max_faces else \
+        np.sort(rng.choice(mesh.n_faces, max_faces, replace=False))
+    corners = mesh.faces[faces]
+    tri = v[corners]
     shortest = np.min(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
     size = min(float(np.linalg.norm(np.ptp(v, axis=0))), 20.0 * float(np.median(shortest)))
     centred = v - v.mean(axis=0)
@@ -139,7 +152,6 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
         return np.zeros(0, dtype=np.int64)  # (nearly) planar: a flat sample is convex
     # A scan's hull has as many facets as it has vertices (a 1 M-face cup: 500k): the hull of a seeded
     # subset (with each axis' extremes) lies inside the true one and decides the same at scanner detail.
-    rng = np.random.default_rng(0)
     pool = np.arange(len(v)) if len(v) <= max_hull_points else np.unique(np.concatenate(
         [rng.choice(len(v), max_hull_points, replace=False), np.argmin(v, axis=0), np.argmax(v, axis=0)]))
     try:
@@ -149,7 +161,10 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     # Hull vertices are on the hull; test a seeded subset of the others (enough to decide,
     # and the ray test only needs some of the concave faces).
     on_hull = pool[hull.vertices]
-    others = np.setdiff1d(np.arange(len(v)), on_hull)
+    off_hull = np.zeros(len(v), dtype=bool)
+    off_hull[corners] = True  # the vertices of the faces judged
+    off_hull[on_hull] = False
+    others = np.flatnonzero(off_hull)
     if others.size > max_vertices:
         others = rng.choice(others, max_vertices, replace=False)
     depth = np.concatenate([-np.max(v[k] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
@@ -158,8 +173,8 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     inside[others[depth > rel_tol * size]] = True
     # Facing inwards: the face normal points towards the hull's centre (beyond the tolerance).
     centre = v[on_hull].mean(axis=0)
-    inward = np.sum(mesh.face_normals() * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
-    return np.flatnonzero(inside[mesh.faces].any(axis=1) | inward)
+    inward = np.sum(_unit_normals(tri) * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
+    return faces[inside[corners].any(axis=1) | inward]
 
 
 def project_to_pixels(points: np.ndarray, capture: Capture) -> np.ndarray:
@@ -208,8 +223,9 @@ def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: 
     if candidates.size == 0:
         return MirrorPaths(0, 0, 0, 0)
     caster = caster if caster is not None else make_caster(mesh)
-    n = mesh.face_normals()[candidates]
-    c = mesh.triangles()[candidates].mean(axis=1)
+    tri = mesh.vertices[mesh.faces[candidates]]
+    n = _unit_normals(tri)
+    c = tri.mean(axis=1)
     v = camera[None, :] - c
     l = light[None, :] - c
     v /= np.linalg.norm(v, axis=1, keepdims=True)

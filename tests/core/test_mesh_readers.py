@@ -110,7 +110,18 @@ def test_obj_records_are_counted_across_blocks_and_long_lines_refused(tmp_path) 
     path = tmp_path / "c.obj"
     path.write_text("v 0 0 0\nv 1 0 0\r\nv 0 1 0\nvn 0 0 1\nf 1 2 3\nf\t1 3 2\n# f 1 2 3\n")
     for block in (1, 2, 3, 7, 1 << 20):
-        assert mesh_obj.count_records(path, block=block) == (3, 2)
+        assert mesh_obj.scan(path, block=block) == (3, 2, True)
     path.write_bytes(b"v 0 0 0\n" + b"x" * (mesh_obj.MAX_LINE_BYTES + 10))
     with pytest.raises(UrushiInputError, match="longer than"):
-        mesh_obj.count_records(path)
+        mesh_obj.scan(path)
+
+
+@pytest.mark.parametrize("record, plain", [
+    ("v 1.5e-3 -2 +3", True), ("vn 0 0 1", True), ("f 1/2/3 4//5 -1", True), ("vt 0.5 0.5", True),
+    ("# v zero", True), ("o part 1", True), ("v 0 1 zero", False), ("v nan 0 0", False), ("f 1 2 3 # quad", False),
+    ("vn 0 0 1,0", False), ("f 1 2 x", False),
+])
+def test_the_plain_scan_flags_records_other_readers_may_read_differently(tmp_path, record, plain) -> None:
+    path = tmp_path / "p.obj"
+    path.write_text(f"v 0 0 0\nv 1 0 0\n{record}\nv 0 1 0\nf 1 2 3")
+    assert mesh_obj.scan(path)[2] is plain

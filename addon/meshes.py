@@ -1,0 +1,233 @@
+"""Scanner meshes inside Blender: Blender's own OBJ/PLY importers, and ray queries through its BVH.
+
+:func:`import_mesh` reads a file with ``bpy.ops.wm.obj_import`` / ``wm.ply_import`` (C++; 6.8× faster
+than the pure-Python reader on a 510k-face OBJ, issue 17) and returns the Blender object and the
+:class:`~urushi.core.capture.mesh.Mesh` the simulation plan works on, with the winding rules of the
+core readers: faces follow the file's normals (kept as the object's custom normals), or are made
+consistent without them. Files Blender would read differently (a record that is not all numbers,
+:func:`survey`) go to the core reader, and what Blender reads is checked against the file's own counts
+(PLY header, OBJ records): when they differ, or Blender fails, the core reader reads the file and says
+what is wrong with it (one ``UrushiInputError`` naming the file and line).
+
+:class:`BlenderRayCaster` is the :class:`~urushi.core.capture.raycast.RayCaster` of a mesh built on
+``mathutils.bvhtree.BVHTree``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import os
+import sys
+from pathlib import Path
+from typing import Iterator, Optional
+
+import bpy
+import numpy as np
+
+from ..core.capture import mesh_obj, mesh_ply
+from ..core.capture.mesh import Mesh, check_mesh_memory, make_mesh, unit_scale
+from ..core.capture.mesh_io import read_mesh
+from ..core.capture.raycast import Hits
+from ..core.util.errors import UrushiInputError
+
+
+@contextlib.contextmanager
+def _quiet() -> Iterator[None]:
+    """Blender's importers print timings to stdout and errors to stderr from C++: both stay out of the
+    command's output (stdout is the JSON, stderr one error line)."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+def survey(path: Path) -> tuple[int, int, bool]:
+    """(vertices, polygons) the file declares (PLY header) or holds (OBJ records), checked against the memory
+    limit before anything is imported, and whether Blender's importer reads it as the core reader would.
+
+    Blender's importers read a token that is not a number as 0 without a word; so Blender reads an OBJ only
+    when its records hold nothing but numbers (:func:`~urushi.core.capture.mesh_obj.scan`), and a PLY only in
+    binary (any bytes are numbers there; an ASCII PLY is read by NumPy in the core reader anyway).
+    """
+    if path.suffix.lower() == ".ply":
+        with open(path, "rb") as fh:
+            fmt, elements, _ = mesh_ply._header(fh, path)
+            start = fh.tell()
+            mesh_ply._check_sizes(elements, os.fstat(fh.fileno()).st_size - start, fmt != "ascii", path)
+        counts = {el.name: el.count for el in elements}
+        return counts.get("vertex", 0), counts.get("face", 0), fmt == "binary_little_endian"
+    n_v, n_f, plain = mesh_obj.scan(path)
+    check_mesh_memory(n_v, n_f, str(path))
+    return n_v, n_f, plain
+
+
+def _blender_import(path: Path) -> Optional[bpy.types.Object]:
+    """The one mesh object Blender's importer makes of ``path`` in the file's own units and axes, or None."""
+    before = set(bpy.data.objects)
+    axes = dict(forward_axis='Y', up_axis='Z', global_scale=1.0)  # the file's coordinates as they are
+    try:
+        with _quiet():
+            if path.suffix.lower() == ".obj":
+                bpy.ops.wm.obj_import(filepath=str(path), use_split_objects=False, use_split_groups=False, **axes)
+            else:
+                bpy.ops.wm.ply_import(filepath=str(path), merge_verts=False, **axes)
+    except RuntimeError:
+        pass
+    new = [o for o in bpy.data.objects if o not in before]
+    if len(new) == 1 and new[0].type == 'MESH':
+        return new[0]
+    for obj in new:
+        bpy.data.objects.remove(obj)
+    return None
+
+
+def _arrays(data: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
+    """Vertices, loop triangles and (when the file had normals) their corners' normals, from a Blender mesh."""
+    v = np.empty(len(data.vertices) * 3, dtype=np.float64)
+    data.vertices.foreach_get("co", v)
+    data.calc_loop_triangles()
+    tris = np.empty(len(data.loop_triangles) * 3, dtype=np.int64)
+    data.loop_triangles.foreach_get("vertices", tris)
+    normals = None
+    if data.has_custom_normals:
+        normals = np.empty(len(data.loop_triangles) * 9, dtype=np.float64)
+        data.loop_triangles.foreach_get("split_normals", normals)
+        normals = normals.reshape(-1, 3, 3)
+    return v.reshape(-1, 3), tris.reshape(-1, 3), normals
+
+
+def fill_mesh_data(data: bpy.types.Mesh, mesh: Mesh, corner_normals: Optional[np.ndarray] = None) -> None:
+    """Write ``mesh``'s triangles into empty Blender mesh data (``foreach_set``, no Python lists),
+    smooth-shaded; ``corner_normals`` (F, 3, 3) become its custom normals."""
+    n_v, n_f = mesh.n_vertices, mesh.n_faces
+    data.vertices.add(n_v)
+    data.vertices.foreach_set("co", mesh.vertices.astype(np.float32).reshape(-1))
+    data.loops.add(3 * n_f)
+    data.loops.foreach_set("vertex_index", mesh.faces.astype(np.int32).reshape(-1))
+    data.polygons.add(n_f)
+    data.polygons.foreach_set("loop_start", np.arange(0, 3 * n_f, 3, dtype=np.int32))
+    data.update(calc_edges=True)
+    data.shade_smooth()  # the scanner's surface is smooth; Cycles interpolates the normals
+    if corner_normals is not None:
+        data.normals_split_custom_set(corner_normals.reshape(-1, 3).tolist())
+
+
+def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] = None) -> tuple[bpy.types.Object, Mesh]:
+    """Import an OBJ or PLY with Blender's importer: the object (metres, identity transform) and its :class:`Mesh`.
+
+    The object is linked to the active collection, as every importer does. Its faces follow the file's
+    normals, or are wound consistently (the core readers' rules, :mod:`~urushi.core.capture.mesh_orient`);
+    when that changes a face, the object is rebuilt from the triangles with the file's normals.
+
+    Raises
+    ------
+    UrushiInputError
+        What the core reader finds wrong with a file Blender cannot read, or reads other than it declares;
+        a mesh over the memory limit.
+    """
+    path = Path(path)
+    scale = unit_scale(units, str(path))
+    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
+        read_mesh(path, units)  # says what is wrong (missing, unknown format)
+    n_vertices, n_polygons, blender_reads = survey(path)
+    obj = _blender_import(path) if blender_reads else None
+    if obj is None or len(obj.data.polygons) != n_polygons or (
+            path.suffix.lower() == ".ply" and len(obj.data.vertices) != n_vertices):
+        if obj is not None:
+            bpy.data.objects.remove(obj)
+        mesh = read_mesh(path, units)  # raises for a damaged file; else Blender read it differently
+        obj = bpy.data.objects.new(name or path.stem, bpy.data.meshes.new(name or path.stem))
+        fill_mesh_data(obj.data, mesh)
+        bpy.context.collection.objects.link(obj)
+        return obj, mesh
+    from mathutils import Matrix
+
+    obj.data.transform(Matrix.Diagonal((scale, scale, scale, 1.0)))  # file units → metres in the data
+    if name:
+        obj.name = obj.data.name = name
+    v, tris, normals = _arrays(obj.data)
+    try:
+        mesh = make_mesh(v, tris, name=path.stem, source=str(path), corner_normals=normals,
+                         has_normals=None if normals is None else np.ones(tris.shape[0], bool), orient=True)
+    except UrushiInputError:
+        bpy.data.objects.remove(obj)  # a failed import leaves nothing behind
+        raise
+    if normals is None:
+        obj.data.shade_smooth()
+    if np.array_equal(mesh.faces, tris):
+        return obj, mesh
+    if normals is not None:
+        flipped = np.any(mesh.faces != tris, axis=1)
+        normals[flipped] = normals[flipped][:, [0, 2, 1]]
+    old = obj.data
+    obj.data = bpy.data.meshes.new(old.name)
+    bpy.data.meshes.remove(old)
+    fill_mesh_data(obj.data, mesh, normals)
+    return obj, mesh
+
+
+class BlenderRayCaster:
+    """:class:`~urushi.core.capture.raycast.RayCaster` on ``mathutils.bvhtree.BVHTree`` (single precision).
+
+    ``obj``: the object ``mesh`` was imported as (:func:`import_mesh`), when its polygons are the mesh's
+    triangles in the same order; the tree is then built from its data in C (0.9 s for 1 M faces instead of
+    2.3 s through Python lists). It must be in the view layer, at the identity transform.
+
+    A ray that hits its skipped face, or closer than ``t_min``, is continued just past that hit
+    (up to 8 times), so the nearest other hit is found as the NumPy BVH finds it.
+    """
+
+    _MAX_CONTINUES = 8
+
+    def __init__(self, mesh: Mesh, obj: Optional[bpy.types.Object] = None) -> None:
+        self._mesh, self._obj = mesh, obj
+        self._tree = None  # built on the first query: a convex mesh's plan casts no ray
+        self._eps = 1e-7 * float(np.linalg.norm(np.ptp(mesh.vertices, axis=0)))
+
+    def cast(self, origins, directions, *, skip_faces=None, t_min: float = 0.0) -> Hits:
+        from mathutils import Vector
+        from mathutils.bvhtree import BVHTree
+
+        if self._tree is None and self._obj is not None:
+            self._tree = BVHTree.FromObject(self._obj, bpy.context.evaluated_depsgraph_get())
+        elif self._tree is None:
+            self._tree = BVHTree.FromPolygons(self._mesh.vertices.tolist(), self._mesh.faces.tolist(),
+                                              all_triangles=True)
+
+        o = np.asarray(origins, dtype=np.float64).reshape(-1, 3)
+        d = np.asarray(directions, dtype=np.float64).reshape(-1, 3)
+        t = np.full(o.shape[0], np.inf)
+        face = np.full(o.shape[0], -1, dtype=np.int64)
+        for i in range(o.shape[0]):
+            length = float(np.linalg.norm(d[i]))
+            if not length > 0:
+                continue
+            unit = Vector(d[i] / length)
+            start, travelled = Vector(o[i]), 0.0
+            for _ in range(self._MAX_CONTINUES):
+                loc, _, index, dist = self._tree.ray_cast(start, unit)
+                if index is None:
+                    break
+                travelled += dist
+                if (skip_faces is None or index != skip_faces[i]) and travelled / length > t_min:
+                    t[i], face[i] = travelled / length, index
+                    break
+                start = loc + unit * self._eps
+                travelled += self._eps
+        return Hits(np.isfinite(t), t, face)
+
+
+
+def caster_for(obj: bpy.types.Object, mesh: Mesh) -> BlenderRayCaster:
+    """The ray caster of an imported object: from its data when its polygons are ``mesh``'s triangles."""
+    same = len(obj.data.polygons) == mesh.n_faces and tuple(obj.matrix_world) == tuple(obj.matrix_world.Identity(4))
+    return BlenderRayCaster(mesh, obj if same else None)
