@@ -37,7 +37,6 @@ from urushi.core.synthetic.highlight import flat_highlight
 BPY_COMMANDS = frozenset({"material", "scene", "fit-curved"})
 #: Commands without input files to get wrong.
 NO_INPUT_COMMANDS = frozenset({"version", "doctor"})
-PROGRESS = re.compile(r"^\[\s*\d+%\] ")
 DEG = "0.0246"
 TIMES = (4e-4, 3.2e-3, 2.56e-2)
 
@@ -138,6 +137,11 @@ def rewrite_zip(src: Path, dst: Path, replace: dict[str, bytes] | None = None, e
 def hm(path: Path, *extra: str) -> list[str]:
     """roughness argv for a unit-less height map in µm at 2 µm pitch."""
     return ["roughness", str(path), "--pitch-um", "2", "--height-unit", "um", *extra]
+
+
+def _maps(d: Path, kit: "Kit", *extra: str) -> list[str]:
+    """maps argv for the kit's unit-less grid in µm at 2 µm pitch, into ``d/maps``."""
+    return ["maps", str(kit.grid(d)), "--pitch-um", "2", "--height-unit", "um", "-o", str(d / "maps"), *extra]
 
 
 def ff(path: Path, *extra: str) -> list[str]:
@@ -247,6 +251,8 @@ ERRORS: tuple[Row, ...] = (
         r"implausible.*invalid-value marker"),
     Row("roughness:text-renamed-exr", lambda d, k: hm(text(d / "scan.exr", "a text file, not an EXR\n")),
         r"scan\.exr: OpenImageIO cannot open it .*check the file"),
+    Row("roughness:truncated-exr", lambda d, k: hm(truncate(k.highlight(d), 0.6)),
+        r"flat\.exr: (pixel data cannot be read .*the file is truncated or corrupt|OpenImageIO cannot open it)"),
     Row("roughness:integer-tiff", lambda d, k: hm(_integer_tiff(d)),
         r"not floating point, so the height scale is unknown; save heights as a float TIFF/EXR"),
     Row("roughness:empty-npy", lambda d, k: hm(text(d / "scan.npy", "")),
@@ -291,6 +297,18 @@ ERRORS: tuple[Row, ...] = (
         r"'bindata/data\.bin' is missing from the archive; the file is incomplete"),
     Row("roughness:x3p-wrong-length", lambda d, k: ["roughness", str(_hostile_x3p(
         d, k, replace={"bindata/data.bin": bytes(100)}))], r"holds 100 bytes, the matrix needs \d+; the file is damaged"),
+    # ---- maps: texture maps of a height map
+    Row("maps:no-units", lambda d, k: ["maps", str(k.grid(d)), "-o", str(d / "maps")],
+        r"scan\.csv carries no units; give the height unit"),
+    Row("maps:window-larger-than-scan", lambda d, k: _maps(d, k, "--window-um", "1000"),
+        r"--window-um 1000: 501 x 501 points is larger than the 48 x 48 scan; use a smaller window"),
+    Row("maps:filter-detrend", lambda d, k: _maps(d, k, "--detrend", "moving-average:11"),
+        r"--detrend 'moving-average:11': maps remove only a form .*--window-um separates the scales"),
+    Row("maps:output-is-a-file", lambda d, k: ["maps", str(k.grid(d)), "--pitch-um", "2", "--height-unit", "um",
+                                               "-o", str(text(d / "taken", "x"))],
+        r"-o .*taken: is a file, but an output folder goes there; give -o a folder"),
+    Row("maps:calibration-not-json", lambda d, k: _maps(d, k, "--calibration", str(text(d / "cal.json", "{"))),
+        r"cal\.json: .*JSON"),
     # ---- merge: RAW brackets
     Row("merge:one-frame", lambda d, k: merge(d, k.bracket(d)[0]), r"1 frame\(s\); an HDR merge needs at least 2"),
     Row("merge:empty-file", lambda d, k: merge(d, *k.bracket(d)[:2], text(d / "empty.dng", "")),
@@ -407,7 +425,14 @@ ERRORS: tuple[Row, ...] = (
     Row("library:nothing-to-publish", lambda d, k: ["library", "publish", "-o", str(d / "lib.blend")],
         r"nothing to publish: give LIB\.json, --presets or both"),
     Row("library:output-is-input", lambda d, k: ["library", "publish", str(text(d / "l.json", "{}")), "-o",
-                                                 str(d / "l.json")], r"-o names an input file"),
+                                                 str(d / "l.json")],
+        r"-o .*l\.json: is the input .*l\.json \(LIB\.json\); an output never replaces an input"),
+    Row("library:output-is-a-hard-link-of-the-input", lambda d, k: ["library", "publish", str(text(
+        d / "l.json", "{}")), "-o", str((d / "l.blend").hardlink_to(d / "l.json") or d / "l.blend")],
+        r"-o .*l\.blend: is the input .*l\.json \(LIB\.json\)"),
+    Row("library:catalog-is-the-input", lambda d, k: ["library", "publish", str(text(
+        d / "blender_assets.cats.txt", "{}")), "-o", str(d / "l.blend")],
+        r"-o .*blender_assets\.cats\.txt: is the input .*blender_assets\.cats\.txt \(LIB\.json\)"),
     # ---- Blender commands (rows run in tests/bpy/test_operator_errors.py)
     Row("material:m-above-range", lambda d, k: ["material", "--m", "5", "-o", str(d / "m.blend")],
         r"Beckmann m = 5 is outside 1e-05…1"),
@@ -443,6 +468,10 @@ ERRORS: tuple[Row, ...] = (
                                                      str(text(d / "p.exr", "text")), "--mesh",
                                                      str(text(d / "cup.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n"))],
         r"p\.exr: not an image OpenImageIO can read"),
+    Row("fit-curved:truncated-exr", lambda d, k: ["fit-curved", "--preset", "sake-cup", "--hdr",
+                                                  str(truncate(k.highlight(d), 0.6)), "--mesh",
+                                                  str(text(d / "tri.obj", TRIANGLE))],
+        r"flat\.exr: (its pixels cannot be read .*truncated or damaged|not an image OpenImageIO can read)"),
     Row("fit-curved:m-range-inverted", lambda d, k: ["fit-curved", "--preset", "sake-cup", "--hdr", str(k.highlight(d)),
                                                      "--mesh", str(text(d / "tri.obj", TRIANGLE)), "--m-min", "0.5",
                                                      "--m-max", "0.1"], r"--m-min 0\.5 --m-max 0\.1: need 0 < m-min < m-max"),
@@ -466,9 +495,9 @@ def snapshot(*folders: Path) -> dict[str, str]:
 
 
 def error_lines(stderr: str) -> list[str]:
-    """stderr without progress and warning lines: for a bad input exactly the error line."""
-    return [line for line in stderr.splitlines()
-            if line.strip() and not PROGRESS.match(line) and not line.startswith("urushi: warning: ")]
+    """stderr without warning lines: for a bad input exactly the error line (no progress line:
+    stderr here is not a terminal, and no ``--progress`` was asked for)."""
+    return [line for line in stderr.splitlines() if line.strip() and not line.startswith("urushi: warning: ")]
 
 
 def assert_refused(code: int, stdout: str, stderr: str, pattern: str, want_json: bool = False) -> str:
