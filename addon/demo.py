@@ -117,7 +117,7 @@ def _look_scene(obj_data: bpy.types.Mesh, run: DemoRun) -> tuple[bpy.types.Scene
     """The cup on a tray of the same material, two strip softboxes and a key, a gradient world."""
     scene = _new_scene("Urushi Demo Renders")
     scene.render.engine = 'CYCLES'
-    scene.cycles.device = 'CPU'
+    scene.cycles.device = render.current_device()
     scene.cycles.samples = run.cfg.render_samples
     scene.cycles.use_adaptive_sampling = False
     scene.cycles.use_denoising = True

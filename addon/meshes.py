@@ -15,11 +15,9 @@ what is wrong with it (one ``UrushiInputError`` naming the file and line).
 
 from __future__ import annotations
 
-import contextlib
 import os
-import sys
 from pathlib import Path
-from typing import Iterator, Optional
+from typing import Optional
 
 import bpy
 import numpy as np
@@ -29,25 +27,7 @@ from ..core.capture.mesh import Mesh, check_mesh_memory, make_mesh, unit_scale
 from ..core.capture.mesh_io import read_mesh
 from ..core.capture.raycast import Hits
 from ..core.util.errors import UrushiInputError
-
-
-@contextlib.contextmanager
-def _quiet() -> Iterator[None]:
-    """Blender's importers print timings to stdout and errors to stderr from C++: both stay out of the
-    command's output (stdout is the JSON, stderr one error line)."""
-    sys.stdout.flush()
-    sys.stderr.flush()
-    saved = [os.dup(1), os.dup(2)]
-    null = os.open(os.devnull, os.O_WRONLY)
-    try:
-        os.dup2(null, 1)
-        os.dup2(null, 2)
-        yield
-    finally:
-        os.dup2(saved[0], 1)
-        os.dup2(saved[1], 2)
-        for fd in (*saved, null):
-            os.close(fd)
+from .render import quiet_output
 
 
 def survey(path: Path) -> tuple[int, int, bool]:
@@ -75,7 +55,7 @@ def _blender_import(path: Path) -> Optional[bpy.types.Object]:
     before = set(bpy.data.objects)
     axes = dict(forward_axis='Y', up_axis='Z', global_scale=1.0)  # the file's coordinates as they are
     try:
-        with _quiet():
+        with quiet_output():
             if path.suffix.lower() == ".obj":
                 bpy.ops.wm.obj_import(filepath=str(path), use_split_objects=False, use_split_groups=False, **axes)
             else:

@@ -3,12 +3,18 @@
 from __future__ import annotations
 
 import contextlib
+import os
+import sys
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Iterator
 
 import bpy
 import numpy as np
+
+from ..core.util.errors import UrushiInputError
+from ..core.util.results import ResultMixin
 
 # Output settings that render_to_array changes and restores.
 _IMAGE_SETTINGS = ("file_format", "color_mode", "color_depth", "exr_codec")
@@ -65,6 +71,87 @@ def render_to_array(scene: bpy.types.Scene) -> np.ndarray:
         return read_image_file(path)
 
 
+@contextlib.contextmanager
+def quiet_output() -> Iterator[None]:
+    """Silence what Blender's C/C++ code prints (importer timings on stdout, Cycles' "CUEW initialization
+    failed" on stderr): stdout is the command's JSON, stderr its one error line."""
+    sys.stdout.flush()
+    sys.stderr.flush()
+    saved = [os.dup(1), os.dup(2)]
+    null = os.open(os.devnull, os.O_WRONLY)
+    try:
+        os.dup2(null, 1)
+        os.dup2(null, 2)
+        yield
+    finally:
+        os.dup2(saved[0], 1)
+        os.dup2(saved[1], 2)
+        for fd in (*saved, null):
+            os.close(fd)
+
+
+# --------------------------------------------------------------------------- render device
+
+#: ``--device`` choices: ``auto`` = a GPU when Cycles lists one, else the CPU; ``cpu`` (the default) ; ``gpu``.
+DEVICES = ("auto", "cpu", "gpu")
+#: Cycles' GPU back-ends, most preferred first (OptiX before CUDA on an NVIDIA card).
+GPU_BACKENDS = ("OPTIX", "CUDA", "HIP", "ONEAPI", "METAL")
+_session = {"device": 'CPU'}  # what every Cycles setup below uses (configure, apply_plan, the demo)
+
+
+@dataclass(frozen=True)
+class RenderDevice(ResultMixin):
+    """The device Cycles renders on: what was asked (``auto``/``cpu``/``gpu``), what is used (``CPU``/``GPU``),
+    the GPU back-end (``NONE`` on the CPU) and the GPUs' names."""
+
+    requested: str
+    device: str
+    backend: str
+    gpus: tuple[str, ...] = ()
+
+
+def gpus() -> tuple[str, tuple[str, ...]]:
+    """The first GPU back-end (:data:`GPU_BACKENDS`) for which Cycles lists a device, and their names."""
+    prefs = bpy.context.preferences.addons["cycles"].preferences
+    with quiet_output():  # Cycles prints a warning for every driver library it does not find
+        for backend in GPU_BACKENDS:
+            try:
+                prefs.compute_device_type = backend
+            except TypeError:  # not in this build (Metal off macOS)
+                continue
+            prefs.refresh_devices()
+            found = [d for d in prefs.get_devices_for_type(backend) if d.type != 'CPU']
+            if found:
+                for d in prefs.devices:
+                    d.use = d in found  # the GPUs only: a CPU beside them would change the timing, not the image
+                return backend, tuple(d.name for d in found)
+        prefs.compute_device_type = 'NONE'
+    return 'NONE', ()
+
+
+def choose_device(requested: str = "cpu") -> RenderDevice:
+    """Choose the render device of this session (every later Cycles setup uses it) and say which it is.
+
+    Raises
+    ------
+    UrushiInputError
+        ``gpu`` where Cycles lists no GPU, or an unknown choice.
+    """
+    if requested not in DEVICES:
+        raise UrushiInputError(f"--device {requested}: use one of {', '.join(DEVICES)}")
+    backend, names = ('NONE', ()) if requested == "cpu" else gpus()
+    if requested == "gpu" and not names:
+        raise UrushiInputError("--device gpu: Cycles finds no GPU here (" + ", ".join(GPU_BACKENDS) + "); "
+                               "use --device cpu, or --device auto to use a GPU only where there is one")
+    _session["device"] = 'GPU' if names else 'CPU'
+    return RenderDevice(requested, _session["device"], backend, names)
+
+
+def current_device() -> str:
+    """``CPU`` or ``GPU``: the device :func:`choose_device` chose (``CPU`` until it is called)."""
+    return _session["device"]
+
+
 # --------------------------------------------------------------------------- simulation plans
 
 #: Pass name (core.capture.simulation_plan) → (view-layer switch, EXR layer names on 4.2 / 5.x, channels).
@@ -79,7 +166,7 @@ _PASSES: dict[str, tuple[str | None, tuple[str, ...], int]] = {
 
 
 def apply_plan(scene: bpy.types.Scene, plan, *, filter_width_px: float | None = None) -> None:
-    """Configure Cycles (CPU) from a :class:`urushi.core.capture.simulation_plan.SimulationPlan`.
+    """Configure Cycles (on :func:`current_device`) from a :class:`urushi.core.capture.simulation_plan.SimulationPlan`.
 
     Sets bounces, caustics, pixel filter, samples, denoiser and motion blur off, the
     passes, the render border (cropped, so the output is the border's size) and the light
@@ -91,7 +178,7 @@ def apply_plan(scene: bpy.types.Scene, plan, *, filter_width_px: float | None = 
 
     use_cycles(scene)
     cycles = scene.cycles
-    cycles.device = 'CPU'
+    cycles.device = current_device()
     cycles.samples = int(plan.samples)
     cycles.use_adaptive_sampling = False
     cycles.use_denoising = False

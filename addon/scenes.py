@@ -86,15 +86,17 @@ def preview_rendering() -> str | None:
 
 
 def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) -> None:
-    """Cycles on the CPU with direct light only and nothing that alters a pixel's value.
+    """Cycles (on the CPU unless ``--device`` chose a GPU) with direct light only and nothing that alters a pixel's value.
 
     No bounces (a pixel sees one BSDF evaluation per light), a 1-pixel box filter (a pixel
     is the mean over its own footprint), no denoiser, no adaptive sampling, no glossy
     filter (``blur_glossy`` would widen narrow lobes), no clamping, Standard view transform.
     """
+    from .render import current_device
+
     use_cycles(scene)
     cycles = scene.cycles
-    cycles.device = 'CPU'
+    cycles.device = current_device()  # the CPU unless a command chose --device auto/gpu
     cycles.samples = int(samples)
     cycles.use_adaptive_sampling = False
     cycles.use_denoising = False

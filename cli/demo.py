@@ -17,6 +17,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         help="fewer and smaller samples and renders (seconds instead of minutes; for tests)")
     parser.add_argument("--no-blender", action="store_true",
                         help="skip the Blender step (materials, sake cup, renders, demo.blend)")
+    from .scene import add_device_argument
+
+    add_device_argument(parser)
 
 
 def files(args: argparse.Namespace):
@@ -29,7 +32,7 @@ def files(args: argparse.Namespace):
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core import demo
     out = Path(args.out)
-    blender = None
+    blender = device = None
     if not args.no_blender:
         try:
             import bpy  # noqa: F401  (only to know whether the Blender step can run)
@@ -37,13 +40,14 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
             ctx.warn("no bpy module in this Python: the Blender step (materials, sake cup, renders, demo.blend) "
                      "is skipped; run `make demo` (the project's .venv has bpy) or `blender -b -c urushi demo`")
         else:
-            from ..addon import demo as blender_demo
+            from ..addon import demo as blender_demo, render
 
+            device = render.choose_device(args.device).to_dict()
             blender = blender_demo.blender_step
     result = demo.run(ctx.output_folder(out), quick=args.quick, progress=ctx.progress, blender=blender)
     cup = result.blender.get("cup") or {}
     return {"out": str(out), "report": str(out / "report.html"), "results": str(out / "results.json"),
-            "blend": str(out / "demo.blend") if result.blender else None, "synthetic": True,
+            "blend": str(out / "demo.blend") if result.blender else None, "synthetic": True, "device": device,
             "samples": [{"name": s.sample.name, "R_true": s.R_true, "R": s.roughness.R, "m_true": s.m_true,
                          "m": s.fit.m} for s in result.samples],
             "calibration": {"c0": result.calibration.c0, "c1": result.calibration.c1, "r": result.calibration.r},

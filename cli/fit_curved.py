@@ -14,7 +14,7 @@ HELP = "fit Beckmann m to an HDR photo of a curved object by rendering its mesh 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     from ..core.fit import curved
-    from .scene import add_scene_arguments
+    from .scene import add_device_argument, add_scene_arguments
 
     parser.add_argument("--hdr", required=True, metavar="IMAGE", nargs="+",
                         help="linear HDR photo (EXR; A = 0 marks clipped); several photos of the same capture: one "
@@ -42,6 +42,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=curved.M_BOUNDS[1], help="search interval high end")
     parser.add_argument("--calibration", metavar="FILE", help="calibration JSON for R (default: the paper's eq. 13)")
     parser.add_argument("--plot", metavar="DIR", help="write the captured vs fitted profile plot here")
+    add_device_argument(parser)
 
 
 def files(args: argparse.Namespace):
@@ -87,8 +88,9 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
 
     calibration = load_calibration(args.calibration)
     require_bpy(NAME)
-    from ..addon import curved as fit, scenes
+    from ..addon import curved as fit, render, scenes
 
+    device = render.choose_device(args.device).to_dict()
     scene = scenes.fresh_capture_file()  # the capture scene alone: nothing else renders
     built = scenes.build_capture_scene(scene, capture, mesh=mesh)
     results, many = [], len(images) > 1
@@ -106,10 +108,11 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         for warning in result.warnings:
             ctx.warn(f"{path}: {warning}" if many else warning)
         results.append((path, result))
-    outs = [_output(path, result, args, ctx, mesh.notes) for path, result in results]
+    outs = [{**_output(path, result, args, ctx, mesh.notes), "device": device} for path, result in results]
     if len(outs) == 1:
         return outs[0]
-    return {"count": len(outs), "results": [{"image": str(path), **out} for (path, _), out in zip(results, outs)]}
+    return {"count": len(outs), "device": device,
+            "results": [{"image": str(path), **out} for (path, _), out in zip(results, outs)]}
 
 
 def _progress(ctx: Any, k: int, n: int):

@@ -41,6 +41,13 @@ def add_scene_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--height", type=integer(what="pixels"), metavar="H", help="image height in pixels")
 
 
+def add_device_argument(parser: argparse.ArgumentParser) -> None:
+    """``--device auto|cpu|gpu``: where Cycles renders (the chosen device is in the JSON result)."""
+    parser.add_argument("--device", choices=("auto", "cpu", "gpu"), default="cpu",
+                        help="Cycles render device: cpu (default), gpu (exit 2 where Cycles finds none) or auto "
+                             "(a GPU where Cycles lists one, else the CPU)")
+
+
 def capture_from_args(args: argparse.Namespace, image_size: tuple[int, int] | None = None):
     """The :class:`~urushi.core.capture.description.Capture` of the options: preset or file, then overrides."""
     from ..core.capture import description as cap
@@ -107,6 +114,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                         default=1.5, help="refractive index of that material (default 1.5)")
     parser.add_argument("--noise-target", type=number(0.0, 1.0, lo_open=True, what="a relative noise"), default=0.01,
                         help="per-pixel noise of the plan's render relative to the peak (default 0.01)")
+    add_device_argument(parser)
     parser.add_argument("--capture-out", metavar="JSON", help="also write the capture description as JSON")
     parser.add_argument("-o", "--out", required=True, metavar="OUT.blend", help="output .blend file")
 
@@ -137,6 +145,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     bpy = require_bpy(NAME)
     from ..addon import meshes, render, scenes
 
+    device = render.choose_device(args.device)  # saved in the .blend's render settings
     # A new file whose only scene is the capture scene (no factory Cube/Light/Camera in the renders).
     scene = scenes.fresh_capture_file()
     obj = mesh = None
@@ -162,6 +171,7 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         bpy.ops.wm.save_as_mainfile(filepath=str(tmp), copy=True, check_existing=False)
     ctx.progress(1.0, "done")
     return {"out": str(out), "scene": scene.name, "capture": capture.to_dict(), "plan": plan.to_dict(),
+            "device": device.to_dict(),
             "objects": {"camera": built.camera.name, "light": built.light.name, "object": built.object.name},
             "mesh": None if mesh is None else {"file": args.mesh, "faces": mesh.n_faces, "units": args.mesh_units,
                                                "notes": list(mesh.notes)}}
