@@ -103,8 +103,10 @@ def orient_consistently(vertices: np.ndarray, faces: np.ndarray, up: Optional[np
     cols = np.concatenate([np.where(same, f2 + n, f2), np.where(same, f2, f2 + n)])
     doubled = sparse.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(2 * n, 2 * n))
     _, label2 = csgraph.connected_components(doubled, directed=False)
-    piece_graph = sparse.coo_matrix((np.ones(f1.size), (f1, f2)), shape=(n, n))
-    n_pieces, piece = csgraph.connected_components(piece_graph, directed=False)
+    # A piece's nodes form two mirror components (orientable) or one: the smaller label of f and f + n names
+    # f's piece, so the doubled graph's one labelling gives the pieces too.
+    _, piece = np.unique(np.minimum(label2[:n], label2[n:]), return_inverse=True)
+    n_pieces = int(piece.max()) + 1
     root = np.full(n_pieces, -1)
     root[piece[::-1]] = np.arange(n)[::-1]                 # first face of each piece
     orientable = label2[root] != label2[root + n]

@@ -124,7 +124,7 @@ def _unit_normals(tri: np.ndarray) -> np.ndarray:
 
 
 def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500,
-                     max_hull_points: int = 20_000, max_faces: int = 65_536) -> np.ndarray:
+                     max_hull_points: int = 8192, max_faces: int = 65_536) -> np.ndarray:
     """Faces whose mirror rays might hit the mesh: off the convex hull, or on it but facing inwards.
 
     A face on the hull whose normal points out of the hull cannot send a ray back onto the
@@ -147,13 +147,13 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     tri = v[corners]
     shortest = np.min(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
     size = min(float(np.linalg.norm(np.ptp(v, axis=0))), 20.0 * float(np.median(shortest)))
-    centred = v - v.mean(axis=0)
-    if np.linalg.svd(centred, compute_uv=False)[-1] <= rel_tol * size * math.sqrt(len(v)):
-        return np.zeros(0, dtype=np.int64)  # (nearly) planar: a flat sample is convex
     # A scan's hull has as many facets as it has vertices (a 1 M-face cup: 500k): the hull of a seeded
     # subset (with each axis' extremes) lies inside the true one and decides the same at scanner detail.
     pool = np.arange(len(v)) if len(v) <= max_hull_points else np.unique(np.concatenate(
         [rng.choice(len(v), max_hull_points, replace=False), np.argmin(v, axis=0), np.argmax(v, axis=0)]))
+    centred = v[pool] - v[pool].mean(axis=0)
+    if np.linalg.svd(centred, compute_uv=False)[-1] <= rel_tol * size * math.sqrt(len(pool)):
+        return np.zeros(0, dtype=np.int64)  # (nearly) planar: a flat sample is convex
     try:
         hull = ConvexHull(v[pool])
     except QhullError:
