@@ -31,12 +31,14 @@ from .render import quiet_output
 
 
 def survey(path: Path) -> tuple[int, int, bool]:
-    """(vertices, polygons) the file declares (PLY header) or holds (OBJ records), checked against the memory
-    limit before anything is imported, and whether Blender's importer reads it as the core reader would.
+    """(vertices, faces) the file declares (PLY header: polygons) or holds (OBJ: the triangles its records make),
+    checked against the memory limit before anything is imported, and whether Blender's importer reads it as the core reader would.
 
-    Blender's importers read a token that is not a number as 0 without a word; so Blender reads an OBJ only
-    when its records hold nothing but numbers (:func:`~urushi.core.capture.mesh_obj.scan`), and a PLY only in
-    binary (any bytes are numbers there; an ASCII PLY is read by NumPy in the core reader anyway).
+    Blender's importers read a token that is not a number as 0 without a word, and keep single precision;
+    so Blender reads an OBJ only when its records hold nothing but numbers
+    (:func:`~urushi.core.capture.mesh_obj.scan`), and a PLY only in binary with single-precision
+    coordinates (any bytes are numbers there, and nothing is rounded; other PLY files the core reader
+    reads with NumPy, about as fast).
     """
     if path.suffix.lower() == ".ply":
         with open(path, "rb") as fh:
@@ -44,7 +46,9 @@ def survey(path: Path) -> tuple[int, int, bool]:
             start = fh.tell()
             mesh_ply._check_sizes(elements, os.fstat(fh.fileno()).st_size - start, fmt != "ascii", path)
         counts = {el.name: el.count for el in elements}
-        return counts.get("vertex", 0), counts.get("face", 0), fmt == "binary_little_endian"
+        vertex = next((el for el in elements if el.name == "vertex"), None)
+        single = vertex is not None and all(p[1] == "f4" for p in vertex.props if p[0] in ("x", "y", "z"))
+        return counts.get("vertex", 0), counts.get("face", 0), fmt == "binary_little_endian" and single
     n_v, n_f, plain = mesh_obj.scan(path)
     check_mesh_memory(n_v, n_f, str(path))
     return n_v, n_f, plain
@@ -68,6 +72,15 @@ def _blender_import(path: Path) -> Optional[bpy.types.Object]:
     for obj in new:
         bpy.data.objects.remove(obj)
     return None
+
+
+def _as_declared(data: bpy.types.Mesh, path: Path, n_vertices: int, n_faces: int) -> bool:
+    """Whether Blender read what the file declares: a PLY's vertices and polygons, an OBJ's triangles (a
+    polygon Blender cleaned of a repeated corner, or dropped, has fewer)."""
+    if path.suffix.lower() == ".ply":
+        return len(data.vertices) == n_vertices and len(data.polygons) == n_faces
+    data.calc_loop_triangles()
+    return len(data.loop_triangles) == n_faces
 
 
 def _arrays(data: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
@@ -118,10 +131,9 @@ def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] 
     scale = unit_scale(units, str(path))
     if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
         read_mesh(path, units)  # says what is wrong (missing, unknown format)
-    n_vertices, n_polygons, blender_reads = survey(path)
+    n_vertices, n_faces, blender_reads = survey(path)
     obj = _blender_import(path) if blender_reads else None
-    if obj is None or len(obj.data.polygons) != n_polygons or (
-            path.suffix.lower() == ".ply" and len(obj.data.vertices) != n_vertices):
+    if obj is None or not _as_declared(obj.data, path, n_vertices, n_faces):
         if obj is not None:
             bpy.data.objects.remove(obj)
         mesh = read_mesh(path, units)  # raises for a damaged file; else Blender read it differently
@@ -140,6 +152,7 @@ def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] 
                          has_normals=None if normals is None else np.ones(tris.shape[0], bool), orient=True)
     except UrushiInputError:
         bpy.data.objects.remove(obj)  # a failed import leaves nothing behind
+        read_mesh(path, units)  # the core reader's error names the file's first defect (and its line)
         raise
     if normals is None:
         obj.data.shade_smooth()

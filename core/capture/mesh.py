@@ -97,6 +97,9 @@ def make_mesh(vertices: np.ndarray, faces: np.ndarray, name: str = "mesh", sourc
         bad = int(np.count_nonzero(~np.all(np.isfinite(v), axis=1)))
         raise UrushiInputError(f"{source}: {bad} vertices have NaN or infinite coordinates; "
                                "repair the scan (e.g. remove unreferenced/invalid vertices)")
+    if np.abs(v).max() > MAX_COORDINATE_M:
+        raise UrushiInputError(f"{source}: a coordinate of {np.abs(v).max():.3g} m; the file is corrupt "
+                               "(or --mesh-units is wrong)")
     notes: list[str] = []
     if orient:
         f, notes = mesh_orient.orient(v, f, corner_normals, has_normals, source)
@@ -140,6 +143,10 @@ def fan(counts: np.ndarray, corners: np.ndarray) -> tuple[np.ndarray, np.ndarray
     s = starts[poly]
     return np.stack([corners[s], corners[s + k + 1], corners[s + k + 2]], axis=1), poly
 
+
+#: Largest coordinate accepted [m]: beyond it a file is corrupt, and Blender (single precision) would
+#: hold infinities in the file's own units (1e30 m = 1e36 µm < 3.4e38).
+MAX_COORDINATE_M = 1e30
 
 #: Peak bytes a mesh costs per vertex and per triangle while it is read and validated (float64 and int64
 #: arrays, the file's corner normals, the winding's edge sort; measured with tracemalloc on a 1 M-face

@@ -34,30 +34,79 @@ def _allowed(chars: bytes) -> np.ndarray:
 
 
 #: Bytes of a plain ``v``/``vn`` record (its keyword, decimal numbers) and of a plain ``f`` record.
-_NUMBER_BYTES = _allowed(b"vn0123456789+-.eE \t\r\n")
-_FACE_BYTES = _allowed(b"f0123456789-/ \t\r\n")
+_NUMBER_BYTES = _allowed(b"0123456789+-.eE \t\r\n")
+_FACE_BYTES = _allowed(b"0123456789-/ \t\r\n")
 
 
 def _block(block: bytes) -> tuple[int, int, bool]:
-    """(``v`` records, ``f`` records, plain) of whole lines that follow a newline: plain when every ``v``,
+    """(``v`` records, triangles of the ``f`` records, plain) of whole lines that follow a newline: plain when every ``v``,
     ``vn`` and ``f`` line holds only the bytes of decimal numbers and indices (what any OBJ reader reads
     the same way). Vectorized: the newlines, and the lines of the few bytes outside each set."""
     b = np.frombuffer(block + b"\n\n", dtype=np.uint8)
     nl = np.flatnonzero(b == 10)[:-2]  # the two guards only keep nl + 2 inside the array
     head, after = b[nl + 1], b[nl + 2]
-    spaced = (after == 32) | (after == 9)
+    spaced = (after == 32) | (after == 9) | (after == 10) | (after == 13)  # a bare `f` is a (bad) record too
     vertex = (head == ord("v")) & spaced
     number_line = vertex | ((head == ord("v")) & (after == ord("n")))
     face_line = (head == ord("f")) & spaced
-    plain = True
+    # Tokens per line (a `v` with 2 coordinates is read with a 0 by other readers): token starts, summed.
+    space = (b == 32) | ((b >= 9) & (b <= 13))
+    starts = np.cumsum(~space & np.concatenate([[True], space[:-1]]), dtype=np.int32)
+    tokens = np.diff(np.append(starts[nl], starts[-1]))
+    plain = bool(np.all(tokens[number_line | face_line] >= 4))
     for table, lines in ((_NUMBER_BYTES, number_line), (_FACE_BYTES, face_line)):
         odd = np.flatnonzero(~table[b[:len(block)]])
-        plain = plain and not np.any(lines[np.searchsorted(nl, odd, side="right") - 1])
-    return int(np.count_nonzero(vertex)), int(np.count_nonzero(face_line)), plain
+        line = np.searchsorted(nl, odd, side="right") - 1
+        offset = odd - nl[line]  # the keyword (v, vn, f) is the one place a letter belongs
+        keyword = (offset == 1) | ((offset == 2) & (head[line] == ord("v")) & (after[line] == ord("n")))
+        plain = plain and not np.any(lines[line] & ~keyword)
+    triangles = int(np.sum(np.maximum(tokens[face_line] - 3, 0)))  # a face of k corners: k - 2 triangles
+    return int(np.count_nonzero(vertex)), triangles, plain and _well_formed(
+        b, nl, number_line, face_line, starts)
+
+
+def _well_formed(b: np.ndarray, nl: np.ndarray, number_line: np.ndarray, face_line: np.ndarray,
+                 token: np.ndarray) -> bool:
+    """Numbers of number characters that still read two ways (``9758-22806``, ``1.2.3``, ``1e``, ``1e305``,
+    index ``0``): signs only at a token's start or after an exponent, one point and one exponent per token,
+    an exponent between a digit and a digit or sign, no point after it, positive exponents of one digit; in
+    faces a ``-`` only at an index's start and no index 0. ``token``: the running count of token starts per byte (bytes of a token share it)."""
+    n = b.size - 2
+    kind = np.zeros(nl.size + 1, dtype=np.int8)
+    kind[:-1] = np.where(number_line, 1, np.where(face_line, 2, 0))
+    line_of = np.cumsum(b[:n] == 10, dtype=np.int32) - 1  # b[0] is a newline: line 0 starts there
+    where = kind[line_of]
+    prev = np.concatenate([[10], b[:n - 1]])
+    nxt = b[1:n + 1]
+    sep = (prev == 32) | (prev == 9)
+    digit = lambda x: (x >= 48) & (x <= 57)  # noqa: E731
+    sign = ((b[:n] == 43) | (b[:n] == 45))
+    exp = (b[:n] == 101) | (b[:n] == 69)
+    dot = b[:n] == 46
+    num = where == 1
+    bad = num & sign & ~(sep | (prev == 101) | (prev == 69))
+    bad |= num & exp & ~((digit(prev) | (prev == 46)) & (digit(nxt) | (nxt == 43) | (nxt == 45)))
+    for mark in (dot, exp):
+        ids = token[:n][num & mark]
+        if ids.size > 1 and np.any(ids[1:] == ids[:-1]):
+            return False
+    e_pos, d_pos = np.flatnonzero(num & exp), np.flatnonzero(num & dot)
+    first = e_pos + 1 + (b[np.minimum(e_pos + 1, n)] == 43)  # the exponent's first digit (after a +)
+    if e_pos.size and np.any(digit(b[np.minimum(first, n)]) & digit(b[np.minimum(first + 1, n)])):
+        return False  # 1e10 and up: single precision (Blender's) cannot hold every such number
+    if e_pos.size and d_pos.size:  # a point after an exponent of its own token
+        before = np.searchsorted(e_pos, d_pos) - 1
+        if np.any((before >= 0) & (token[e_pos[np.maximum(before, 0)]] == token[d_pos])):
+            return False
+    face = where == 2
+    starts_index = sep | (prev == 47)
+    bad |= face & (b[:n] == 45) & ~starts_index
+    bad |= face & (b[:n] == 48) & starts_index & ~digit(nxt)  # a lone 0 (or -0): not an OBJ index
+    return not bool(np.any(bad))
 
 
 def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
-    """(vertex records, face records, plain) of an OBJ, in blocks of bytes (nothing is parsed).
+    """(vertex records, triangles the face records make, plain) of an OBJ, in blocks of bytes (nothing is parsed).
 
     ``plain``: every ``v``/``vn``/``f`` record holds only the characters of numbers (:func:`_block`), so
     another reader (Blender's) reads what this one would; otherwise this one should say what is wrong.

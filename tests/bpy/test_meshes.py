@@ -96,3 +96,45 @@ def test_mesh_object_writes_the_triangles(empty_scene) -> None:
     obj.data.polygons.foreach_get("vertices", tris)
     assert np.array_equal(tris.reshape(-1, 3), cup.faces)
     assert all(p.use_smooth for p in obj.data.polygons[:10])
+
+
+def _fuzz_inputs():
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    tools = Path(__file__).resolve().parents[2] / "tools"
+    spec = importlib.util.spec_from_file_location("urushi_tools_fuzz_inputs", tools / "fuzz_inputs.py")
+    return sys.modules.get(spec.name) or spec.loader.load_module(spec.name)
+
+
+def _read(reader, path):
+    try:
+        return reader(path), None
+    except UrushiInputError as exc:
+        return None, str(exc)
+
+
+@pytest.mark.parametrize("fmt", ["obj", "ply-ascii", "ply-binary"])
+def test_blender_import_agrees_with_the_core_reader_on_mutations(empty_scene, tmp_path, fmt) -> None:
+    """The fuzzer's mutations of the mesh seeds: refused by both with the core reader's error, or the same mesh."""
+    import random
+
+    inputs = _fuzz_inputs()
+    good = inputs.FORMATS[fmt].make(tmp_path)
+    seed_bytes, outcomes = good.read_bytes(), set()
+    for case in range(24):
+        data, mutation = inputs.mutate(fmt, seed_bytes, random.Random(f"meshes:{fmt}:{case}"))
+        path = tmp_path / f"case{case}{good.suffix}"
+        path.write_bytes(data)
+        core, core_error = _read(mesh_io.read_mesh, path)
+        blender, blender_error = _read(meshes.import_mesh, path)
+        where = f"case {case} ({mutation})"
+        assert blender_error == core_error, where
+        if core is not None:
+            obj, mesh = blender
+            cc, bc = (np.sort(m.triangles().mean(axis=1), axis=0) for m in (core, mesh))
+            assert mesh.n_faces == core.n_faces and np.allclose(bc, cc, atol=1e-7), where
+            bpy.data.objects.remove(obj)
+        outcomes.add(core is None)
+    assert outcomes == {True, False}  # the seeds give both outcomes: the test compares both paths

@@ -108,9 +108,9 @@ def test_obj_defects_name_the_line(tmp_path, text, words) -> None:
 
 def test_obj_records_are_counted_across_blocks_and_long_lines_refused(tmp_path) -> None:
     path = tmp_path / "c.obj"
-    path.write_text("v 0 0 0\nv 1 0 0\r\nv 0 1 0\nvn 0 0 1\nf 1 2 3\nf\t1 3 2\n# f 1 2 3\n")
+    path.write_text("v 0 0 0\nv 1 0 0\r\nv 0 1 0\nvn 0 0 1\nf 1 2 3\nf\t1 3 2\n# f 1 2 3\nf 1 2 3 1 2\n")
     for block in (1, 2, 3, 7, 1 << 20):
-        assert mesh_obj.scan(path, block=block) == (3, 2, True)
+        assert mesh_obj.scan(path, block=block) == (3, 5, True)  # triangles: 1 + 1 + 3
     path.write_bytes(b"v 0 0 0\n" + b"x" * (mesh_obj.MAX_LINE_BYTES + 10))
     with pytest.raises(UrushiInputError, match="longer than"):
         mesh_obj.scan(path)
@@ -119,7 +119,9 @@ def test_obj_records_are_counted_across_blocks_and_long_lines_refused(tmp_path) 
 @pytest.mark.parametrize("record, plain", [
     ("v 1.5e-3 -2 +3", True), ("vn 0 0 1", True), ("f 1/2/3 4//5 -1", True), ("vt 0.5 0.5", True),
     ("# v zero", True), ("o part 1", True), ("v 0 1 zero", False), ("v nan 0 0", False), ("f 1 2 3 # quad", False),
-    ("vn 0 0 1,0", False), ("f 1 2 x", False),
+    ("vn 0 0 1,0", False), ("f 1 2 x", False), ("v 0 1", False), ("vn 0 1", False), ("f", False), ("f 1 2", False), ("fo bar", True), ("v 9758-22806 1 2", False), ("v 1.2.3 0 0", False), ("v 1e 0 0", False),
+    ("v 1e5e3 0 0", False), ("v 1e-3.5 0 0", False), ("v -1.5E+2 .5 5.", True), ("f 0 1 2", False), ("f 1 2-3 4", False),
+    ("f 10 20 30", True), ("v 1e305 0 0", False), ("v 1e+12 0 0", False), ("v 1e-12 2E+3 0", True), ("f -1 -2 -3", True), ("v 1 2 3 0.5 0.5 0.5", True),
 ])
 def test_the_plain_scan_flags_records_other_readers_may_read_differently(tmp_path, record, plain) -> None:
     path = tmp_path / "p.obj"
