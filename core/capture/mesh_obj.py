@@ -27,82 +27,75 @@ _PARSE_BYTES_PER_FACE = 80
 MAX_LINE_BYTES = 1 << 20
 
 
-def _allowed(chars: bytes) -> np.ndarray:
-    table = np.zeros(256, dtype=bool)
-    table[np.frombuffer(chars, dtype=np.uint8)] = True
+def _classes() -> np.ndarray:
+    table = np.full(256, _OTHER, dtype=np.uint8)
+    for cls, chars in ((_DIGIT, b"0123456789"), (_SPACE, b" \t\r\x0b\x0c"), (_NEWLINE, b"\n"), (_SIGN, b"+-"),
+                       (_DOT, b"."), (_EXP, b"eE"), (_SLASH, b"/")):
+        table[np.frombuffer(chars, dtype=np.uint8)] = cls
     return table
 
 
-#: Bytes of a plain ``v``/``vn`` record (its keyword, decimal numbers) and of a plain ``f`` record.
-_NUMBER_BYTES = _allowed(b"0123456789+-.eE \t\r\n")
-_FACE_BYTES = _allowed(b"0123456789-/ \t\r\n")
+_DIGIT, _SPACE, _NEWLINE, _SIGN, _DOT, _EXP, _SLASH, _OTHER = range(8)
+#: Byte → class; the checks look only at the bytes of class ≥ _SIGN (a few per record) and at token starts.
+_CLASS = _classes()
 
 
 def _block(block: bytes) -> tuple[int, int, bool]:
-    """(``v`` records, triangles of the ``f`` records, plain) of whole lines that follow a newline: plain when every ``v``,
-    ``vn`` and ``f`` line holds only the bytes of decimal numbers and indices (what any OBJ reader reads
-    the same way). Vectorized: the newlines, and the lines of the few bytes outside each set."""
-    b = np.frombuffer(block + b"\n\n", dtype=np.uint8)
-    nl = np.flatnonzero(b == 10)[:-2]  # the two guards only keep nl + 2 inside the array
+    """(``v`` records, triangles of the ``f`` records, plain) of whole lines that follow a newline.
+
+    Plain: every ``v``/``vn`` record has ≥ 3 numbers and every ``f`` record ≥ 3 indices, written so that
+    any reader reads them alike — digits, a sign at a number's start or after its exponent, one point and
+    one exponent (of one digit when positive: single precision) per number, no point after the exponent;
+    indices without a 0. Vectorized over the newlines, the token starts and the few bytes that are not
+    digits or spaces.
+    """
+    b = np.frombuffer(block + b"\n\n\n", dtype=np.uint8)
+    cls = _CLASS[b]
+    nl = np.flatnonzero(cls == _NEWLINE)[:-3]  # the guards keep nl + 2 and every pos + 2 inside the array
     head, after = b[nl + 1], b[nl + 2]
-    spaced = (after == 32) | (after == 9) | (after == 10) | (after == 13)  # a bare `f` is a (bad) record too
-    vertex = (head == ord("v")) & spaced
-    number_line = vertex | ((head == ord("v")) & (after == ord("n")))
+    spaced = (cls[nl + 2] == _SPACE) | (cls[nl + 2] == _NEWLINE)  # a bare `f` is a (bad) record too
+    number_line = (head == ord("v")) & (spaced | (after == ord("n")))
     face_line = (head == ord("f")) & spaced
-    # Tokens per line (a `v` with 2 coordinates is read with a 0 by other readers): token starts, summed.
-    space = (b == 32) | ((b >= 9) & (b <= 13))
-    starts = np.cumsum(~space & np.concatenate([[True], space[:-1]]), dtype=np.int32)
-    tokens = np.diff(np.append(starts[nl], starts[-1]))
-    plain = bool(np.all(tokens[number_line | face_line] >= 4))
-    for table, lines in ((_NUMBER_BYTES, number_line), (_FACE_BYTES, face_line)):
-        odd = np.flatnonzero(~table[b[:len(block)]])
-        line = np.searchsorted(nl, odd, side="right") - 1
-        offset = odd - nl[line]  # the keyword (v, vn, f) is the one place a letter belongs
-        keyword = (offset == 1) | ((offset == 2) & (head[line] == ord("v")) & (after[line] == ord("n")))
-        plain = plain and not np.any(lines[line] & ~keyword)
+    kind = np.where(number_line, 1, np.where(face_line, 2, 0)).astype(np.int8)
+    # The line and the token of a byte: running counts of newlines and of token starts (b[0] is a newline).
+    line_of = np.cumsum(cls == _NEWLINE, dtype=np.int32) - 1
+    gap = (cls == _SPACE) | (cls == _NEWLINE)
+    start = np.concatenate([[False], ~gap[1:] & gap[:-1]])
+    token_of = np.cumsum(start, dtype=np.int32)
+    starts = np.flatnonzero(start)
+    start_line = line_of[starts]
+    tokens = np.bincount(start_line, minlength=nl.size)[:nl.size]
     triangles = int(np.sum(np.maximum(tokens[face_line] - 3, 0)))  # a face of k corners: k - 2 triangles
-    return int(np.count_nonzero(vertex)), triangles, plain and _well_formed(
-        b, nl, number_line, face_line, starts)
-
-
-def _well_formed(b: np.ndarray, nl: np.ndarray, number_line: np.ndarray, face_line: np.ndarray,
-                 token: np.ndarray) -> bool:
-    """Numbers of number characters that still read two ways (``9758-22806``, ``1.2.3``, ``1e``, ``1e305``,
-    index ``0``): signs only at a token's start or after an exponent, one point and one exponent per token,
-    an exponent between a digit and a digit or sign, no point after it, positive exponents of one digit; in
-    faces a ``-`` only at an index's start and no index 0. ``token``: the running count of token starts per byte (bytes of a token share it)."""
-    n = b.size - 2
-    kind = np.zeros(nl.size + 1, dtype=np.int8)
-    kind[:-1] = np.where(number_line, 1, np.where(face_line, 2, 0))
-    line_of = np.cumsum(b[:n] == 10, dtype=np.int32) - 1  # b[0] is a newline: line 0 starts there
-    where = kind[line_of]
-    prev = np.concatenate([[10], b[:n - 1]])
-    nxt = b[1:n + 1]
-    sep = (prev == 32) | (prev == 9)
-    digit = lambda x: (x >= 48) & (x <= 57)  # noqa: E731
-    sign = ((b[:n] == 43) | (b[:n] == 45))
-    exp = (b[:n] == 101) | (b[:n] == 69)
-    dot = b[:n] == 46
-    num = where == 1
-    bad = num & sign & ~(sep | (prev == 101) | (prev == 69))
-    bad |= num & exp & ~((digit(prev) | (prev == 46)) & (digit(nxt) | (nxt == 43) | (nxt == 45)))
-    for mark in (dot, exp):
-        ids = token[:n][num & mark]
-        if ids.size > 1 and np.any(ids[1:] == ids[:-1]):
-            return False
-    e_pos, d_pos = np.flatnonzero(num & exp), np.flatnonzero(num & dot)
-    first = e_pos + 1 + (b[np.minimum(e_pos + 1, n)] == 43)  # the exponent's first digit (after a +)
-    if e_pos.size and np.any(digit(b[np.minimum(first, n)]) & digit(b[np.minimum(first + 1, n)])):
-        return False  # 1e10 and up: single precision (Blender's) cannot hold every such number
-    if e_pos.size and d_pos.size:  # a point after an exponent of its own token
-        before = np.searchsorted(e_pos, d_pos) - 1
-        if np.any((before >= 0) & (token[e_pos[np.maximum(before, 0)]] == token[d_pos])):
-            return False
-    face = where == 2
-    starts_index = sep | (prev == 47)
-    bad |= face & (b[:n] == 45) & ~starts_index
-    bad |= face & (b[:n] == 48) & starts_index & ~digit(nxt)  # a lone 0 (or -0): not an OBJ index
-    return not bool(np.any(bad))
+    counts = int(np.count_nonzero(number_line & (after != ord("n")))), triangles
+    if np.any(tokens[kind > 0] < 4):
+        return (*counts, False)
+    pos = np.flatnonzero(cls >= _SIGN)
+    line = line_of[pos]
+    k, c, offset = kind[line], cls[pos], pos - nl[line]
+    keyword = (offset == 1) | ((offset == 2) & (k == 1) & (after[line] == ord("n")))
+    prev, nxt, nxt2 = cls[pos - 1], cls[pos + 1], cls[pos + 2]
+    token = token_of[pos]
+    number, face = (k == 1) & ~keyword, (k == 2) & ~keyword
+    bad = number & ((c == _OTHER) | (c == _SLASH))
+    bad |= number & (c == _SIGN) & ~((prev == _SPACE) | (prev == _EXP))
+    bad |= number & (c == _EXP) & ~(((prev == _DIGIT) | (prev == _DOT)) & ((nxt == _DIGIT) | (nxt == _SIGN)))
+    plus = b[pos + 1] == ord("+")
+    bad |= number & (c == _EXP) & (b[pos + 1] != ord("-")) & (np.where(plus, nxt2, nxt) == _DIGIT) & (
+        cls[np.minimum(pos + 2 + plus, b.size - 1)] == _DIGIT)  # a positive exponent of two digits
+    dot_token, exp_token = token[number & (c == _DOT)], token[number & (c == _EXP)]
+    if any(t.size > 1 and np.any(t[1:] == t[:-1]) for t in (dot_token, exp_token)):
+        return (*counts, False)  # two points, or two exponents, in one number
+    if exp_token.size and dot_token.size:  # a point after its number's exponent
+        at = np.minimum(np.searchsorted(exp_token, dot_token), exp_token.size - 1)
+        same = exp_token[at] == dot_token
+        if np.any(pos[number & (c == _DOT)][same] > pos[number & (c == _EXP)][at[same]]):
+            return (*counts, False)
+    bad |= face & ~((c == _SLASH) | (c == _SIGN))
+    bad |= face & (c == _SIGN) & ~((prev == _SPACE) | (prev == _SLASH))
+    bad |= face & (b[pos + 1] == ord("0")) & (nxt2 != _DIGIT)  # "/0", "-0": an index 0
+    face_start = starts[kind[start_line] == 2]
+    lone_zero = (b[face_start] == ord("0")) & (cls[face_start + 1] != _DIGIT)
+    return (*counts, not (np.any(bad) or np.any(lone_zero)))
 
 
 def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
