@@ -27,8 +27,82 @@ _PARSE_BYTES_PER_FACE = 80
 MAX_LINE_BYTES = 1 << 20
 
 
-def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
-    """(vertex records, face records) of an OBJ, counted in blocks of bytes (nothing is parsed).
+def _classes() -> np.ndarray:
+    table = np.full(256, _OTHER, dtype=np.uint8)
+    for cls, chars in ((_DIGIT, b"0123456789"), (_SPACE, b" \t\r\x0b\x0c"), (_NEWLINE, b"\n"), (_SIGN, b"+-"),
+                       (_DOT, b"."), (_EXP, b"eE"), (_SLASH, b"/")):
+        table[np.frombuffer(chars, dtype=np.uint8)] = cls
+    return table
+
+
+_DIGIT, _SPACE, _NEWLINE, _SIGN, _DOT, _EXP, _SLASH, _OTHER = range(8)
+#: Byte → class; the checks look only at the bytes of class ≥ _SIGN (a few per record) and at token starts.
+_CLASS = _classes()
+
+
+def _block(block: bytes) -> tuple[int, int, bool]:
+    """(``v`` records, triangles of the ``f`` records, plain) of whole lines that follow a newline.
+
+    Plain: every ``v``/``vn`` record has ≥ 3 numbers and every ``f`` record ≥ 3 indices, written so that
+    any reader reads them alike — digits, a sign at a number's start or after its exponent, one point and
+    one exponent (of one digit when positive: single precision) per number, no point after the exponent;
+    indices without a 0. Vectorized over the newlines, the token starts and the few bytes that are not
+    digits or spaces.
+    """
+    b = np.frombuffer(block + b"\n\n\n", dtype=np.uint8)
+    cls = _CLASS[b]
+    nl = np.flatnonzero(cls == _NEWLINE)[:-3]  # the guards keep nl + 2 and every pos + 2 inside the array
+    head, after = b[nl + 1], b[nl + 2]
+    spaced = (cls[nl + 2] == _SPACE) | (cls[nl + 2] == _NEWLINE)  # a bare `f` is a (bad) record too
+    number_line = (head == ord("v")) & (spaced | (after == ord("n")))
+    face_line = (head == ord("f")) & spaced
+    kind = np.where(number_line, 1, np.where(face_line, 2, 0)).astype(np.int8)
+    # The line and the token of a byte: running counts of newlines and of token starts (b[0] is a newline).
+    line_of = np.cumsum(cls == _NEWLINE, dtype=np.int32) - 1
+    gap = (cls == _SPACE) | (cls == _NEWLINE)
+    start = np.concatenate([[False], ~gap[1:] & gap[:-1]])
+    token_of = np.cumsum(start, dtype=np.int32)
+    starts = np.flatnonzero(start)
+    start_line = line_of[starts]
+    tokens = np.bincount(start_line, minlength=nl.size)[:nl.size]
+    triangles = int(np.sum(np.maximum(tokens[face_line] - 3, 0)))  # a face of k corners: k - 2 triangles
+    counts = int(np.count_nonzero(number_line & (after != ord("n")))), triangles
+    if np.any(tokens[kind > 0] < 4):
+        return (*counts, False)
+    pos = np.flatnonzero(cls >= _SIGN)
+    line = line_of[pos]
+    k, c, offset = kind[line], cls[pos], pos - nl[line]
+    keyword = (offset == 1) | ((offset == 2) & (k == 1) & (after[line] == ord("n")))
+    prev, nxt, nxt2 = cls[pos - 1], cls[pos + 1], cls[pos + 2]
+    token = token_of[pos]
+    number, face = (k == 1) & ~keyword, (k == 2) & ~keyword
+    bad = number & ((c == _OTHER) | (c == _SLASH))
+    bad |= number & (c == _SIGN) & ~((prev == _SPACE) | (prev == _EXP))
+    bad |= number & (c == _EXP) & ~(((prev == _DIGIT) | (prev == _DOT)) & ((nxt == _DIGIT) | (nxt == _SIGN)))
+    plus = b[pos + 1] == ord("+")
+    bad |= number & (c == _EXP) & (b[pos + 1] != ord("-")) & (np.where(plus, nxt2, nxt) == _DIGIT) & (
+        cls[np.minimum(pos + 2 + plus, b.size - 1)] == _DIGIT)  # a positive exponent of two digits
+    dot_token, exp_token = token[number & (c == _DOT)], token[number & (c == _EXP)]
+    if any(t.size > 1 and np.any(t[1:] == t[:-1]) for t in (dot_token, exp_token)):
+        return (*counts, False)  # two points, or two exponents, in one number
+    if exp_token.size and dot_token.size:  # a point after its number's exponent
+        at = np.minimum(np.searchsorted(exp_token, dot_token), exp_token.size - 1)
+        same = exp_token[at] == dot_token
+        if np.any(pos[number & (c == _DOT)][same] > pos[number & (c == _EXP)][at[same]]):
+            return (*counts, False)
+    bad |= face & ~((c == _SLASH) | (c == _SIGN))
+    bad |= face & (c == _SIGN) & ~((prev == _SPACE) | (prev == _SLASH))
+    bad |= face & (b[pos + 1] == ord("0")) & (nxt2 != _DIGIT)  # "/0", "-0": an index 0
+    face_start = starts[kind[start_line] == 2]
+    lone_zero = (b[face_start] == ord("0")) & (cls[face_start + 1] != _DIGIT)
+    return (*counts, not (np.any(bad) or np.any(lone_zero)))
+
+
+def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
+    """(vertex records, triangles the face records make, plain) of an OBJ, in blocks of bytes (nothing is parsed).
+
+    ``plain``: every ``v``/``vn``/``f`` record holds only the characters of numbers (:func:`_block`), so
+    another reader (Blender's) reads what this one would; otherwise this one should say what is wrong.
 
     Raises
     ------
@@ -36,7 +110,8 @@ def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
         A line longer than :data:`MAX_LINE_BYTES` (not a text file).
     """
     n_v = n_f = 0
-    rest = b"\n"  # each block is counted up to its last newline; the remainder starts the next one
+    plain = True
+    rest = b"\n"  # each block is read up to its last newline; the remainder starts the next one
     with open(path, "rb") as fh:
         while chunk := fh.read(block):
             text = rest + chunk
@@ -44,11 +119,11 @@ def count_records(path: Path, block: int = 1 << 23) -> tuple[int, int]:
             whole, rest = text[:cut], text[cut:]
             if len(rest) > MAX_LINE_BYTES:
                 raise UrushiInputError(f"{path}: a line longer than {MAX_LINE_BYTES} bytes; this is not an OBJ text file")
-            n_v += whole.count(b"\nv ") + whole.count(b"\nv\t")
-            n_f += whole.count(b"\nf ") + whole.count(b"\nf\t")
-    n_v += rest.count(b"\nv ") + rest.count(b"\nv\t")
-    n_f += rest.count(b"\nf ") + rest.count(b"\nf\t")
-    return n_v, n_f
+            if whole:
+                v, f, ok = _block(whole)
+                n_v, n_f, plain = n_v + v, n_f + f, plain and ok
+    v, f, ok = _block(rest)
+    return n_v + v, n_f + f, plain and ok
 
 
 def _corner(token: bytes, field: int) -> int:
@@ -123,7 +198,7 @@ def read_obj(path: str | os.PathLike, units: str = "mm") -> Mesh:
     """
     path = Path(path)
     scale = unit_scale(units, str(path))
-    n_v, n_f = count_records(path)
+    n_v, n_f, _ = scan(path)
     check_mesh_memory(n_v, n_f, str(path), extra_bytes=_PARSE_BYTES_PER_FACE * n_f)
     with open(path, "rb") as fh:
         verts, norms, corners, corner_normals, counts = _parse(fh, path)
