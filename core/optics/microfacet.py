@@ -1,4 +1,7 @@
-"""Microfacet distributions, shadowing and Fresnel terms (paper §4.1, eq. 8–11 and 14).
+"""Microfacet distributions, the lobe registry and the Cook–Torrance BRDF (paper §4.1, eq. 8–11 and 14).
+
+The Smith shadowing and Fresnel factors are in :mod:`.smith` and :mod:`.fresnel` (re-exported
+here); the anisotropic Beckmann lobe is :mod:`.anisotropic`.
 
 Every function is vectorized over numpy arrays, computes in float64 and works in the log
 domain where values span decades, so that it is finite and accurate for roughness
@@ -27,10 +30,14 @@ from typing import Callable, Literal, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
-from scipy import special
+
+# The Smith and Fresnel factors live in their own modules; re-exported here because the lobe
+# registry and the full BRDF below use them and callers reach the whole optics API as ``mf.*``.
+from .fresnel import f0_from_ior, fresnel_dielectric, fresnel_schlick, ior_from_f0  # noqa: F401
+from .smith import (d_smith_lambda_beckmann_dm, d_smith_lambda_ggx_dm, smith_g1_beckmann,  # noqa: F401
+                    smith_g1_ggx, smith_g2_height_correlated, smith_lambda_beckmann, smith_lambda_ggx)
 
 _LOG_PI = math.log(math.pi)
-_SQRT_PI = math.sqrt(math.pi)
 
 
 def _f64(x: ArrayLike) -> np.ndarray:
@@ -112,10 +119,6 @@ def d_log_beckmann_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
     return -2.0 / m + 2.0 * t / (m * m * m)
 
 
-
-
-
-
 # --------------------------------------------------------------------------- GGX
 
 def log_ggx_paper(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
@@ -145,8 +148,6 @@ def d_log_ggx_paper_dm(tan2: ArrayLike, m: ArrayLike) -> np.ndarray:
     return 2.0 / m - 4.0 * m / (m * m + t)
 
 
-
-
 # --------------------------------------------------------------------------- empirical lobes
 
 def log_cos(theta: ArrayLike) -> np.ndarray:
@@ -174,116 +175,6 @@ def gaussian_lobe(theta: ArrayLike, m: ArrayLike) -> np.ndarray:
     """Gaussian lobe, eq. 9 with β = 1: ``exp(−m θ²)`` (θ in radians, m in 1/rad²)."""
     th, m = _f64(theta), _f64(m)
     return np.exp(-m * th * th)
-
-
-# --------------------------------------------------------------------------- Smith shadowing
-
-def smith_lambda_beckmann(tan2_theta: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """Exact Smith Λ for the Beckmann distribution (Walter et al. 2007, Heitz 2014).
-
-    ``Λ = (erf(a) − 1)/2 + exp(−a²)/(2a√π)`` with ``a = 1/(m tanθ)``, evaluated as
-    ``exp(−a²) (1/(2a√π) − erfcx(a)/2)`` to avoid cancelling two tiny numbers.
-    0 at normal incidence, ``inf`` at 90°. (Cycles uses a rational approximation of this.)
-    """
-    t, m = _f64(tan2_theta), _f64(m)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        a = 1.0 / (m * np.sqrt(t))
-        lam = np.exp(-a * a) * (0.5 / (a * _SQRT_PI) - 0.5 * special.erfcx(a))
-    lam = np.where(np.isinf(a), 0.0, lam)
-    lam = np.where(a == 0.0, np.inf, lam)
-    return np.maximum(lam, 0.0)
-
-
-def d_smith_lambda_beckmann_dm(tan2_theta: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """∂Λ/∂m for Beckmann: ``exp(−a²) / (2 a √π m)`` with ``a = 1/(m tanθ)``."""
-    t, m = _f64(tan2_theta), _f64(m)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        a = 1.0 / (m * np.sqrt(t))
-        d = np.exp(-a * a) / (2.0 * a * _SQRT_PI * m)
-    d = np.where(np.isinf(a), 0.0, d)
-    return np.where(a == 0.0, np.inf, d)
-
-
-def smith_g1_beckmann(tan2_theta: ArrayLike, m: ArrayLike) -> np.ndarray:
-    """Smith masking ``G1 = 1 / (1 + Λ)`` for Beckmann."""
-    return 1.0 / (1.0 + smith_lambda_beckmann(tan2_theta, m))
-
-
-def smith_lambda_ggx(tan2_theta: ArrayLike, alpha: ArrayLike) -> np.ndarray:
-    """Exact Smith Λ for GGX: ``(√(1 + α² tan²θ) − 1)/2``, written without cancellation."""
-    t, a = _f64(tan2_theta), _f64(alpha)
-    x = a * a * t
-    with np.errstate(invalid="ignore"):
-        lam = x / (2.0 * (np.sqrt(1.0 + x) + 1.0))
-    return np.where(np.isinf(x), np.inf, lam)
-
-
-def d_smith_lambda_ggx_dm(tan2_theta: ArrayLike, alpha: ArrayLike) -> np.ndarray:
-    """∂Λ/∂α for GGX: ``α tan²θ / (2 √(1 + α² tan²θ))``."""
-    t, a = _f64(tan2_theta), _f64(alpha)
-    x = a * a * t
-    with np.errstate(invalid="ignore"):
-        d = a * t / (2.0 * np.sqrt(1.0 + x))
-    # tan² = inf: d → √t/2 → inf.
-    return np.where(np.isinf(t), np.inf, d)
-
-
-def smith_g1_ggx(tan2_theta: ArrayLike, alpha: ArrayLike) -> np.ndarray:
-    """Smith masking ``G1 = 1 / (1 + Λ)`` for GGX."""
-    return 1.0 / (1.0 + smith_lambda_ggx(tan2_theta, alpha))
-
-
-def smith_g2_height_correlated(lambda_i: ArrayLike, lambda_o: ArrayLike) -> np.ndarray:
-    """Height-correlated masking–shadowing ``G2 = 1 / (1 + Λ(ωi) + Λ(ωo))`` (Heitz 2014)."""
-    return 1.0 / (1.0 + _f64(lambda_i) + _f64(lambda_o))
-
-
-# --------------------------------------------------------------------------- Fresnel
-
-def fresnel_dielectric(cos_i: ArrayLike, eta: ArrayLike) -> np.ndarray:
-    """Exact unpolarized Fresnel reflectance of a dielectric interface.
-
-    Parameters
-    ----------
-    cos_i
-        Cosine of the angle of incidence (its absolute value is used).
-    eta
-        Relative index ``n_t / n_i`` (e.g. 1.5 for air → lacquer).
-
-    Returns
-    -------
-    ndarray
-        ``F = ½ (g−c)²/(g+c)² · (1 + ((c(g+c) − 1)/(c(g−c) + 1))²)`` with
-        ``g² = η² − 1 + c²`` (Walter et al. 2007); 1 under total internal reflection.
-    """
-    c = np.abs(_f64(cos_i))
-    eta = _f64(eta)
-    g2 = eta * eta - 1.0 + c * c
-    g = np.sqrt(np.maximum(g2, 0.0))
-    with np.errstate(divide="ignore", invalid="ignore"):
-        a = (g - c) / (g + c)
-        b = (c * (g + c) - 1.0) / (c * (g - c) + 1.0)
-        f = 0.5 * a * a * (1.0 + b * b)
-    return np.where(g2 <= 0.0, 1.0, f)
-
-
-def fresnel_schlick(cos_i: ArrayLike, f0: ArrayLike) -> np.ndarray:
-    """Schlick's approximation ``F0 + (1 − F0)(1 − cos θ)⁵``."""
-    c = np.abs(_f64(cos_i))
-    f0 = _f64(f0)
-    return f0 + (1.0 - f0) * (1.0 - c) ** 5
-
-
-def f0_from_ior(n: ArrayLike) -> np.ndarray:
-    """Reflectance at normal incidence ``((n − 1)/(n + 1))²`` (n relative to air)."""
-    n = _f64(n)
-    return ((n - 1.0) / (n + 1.0)) ** 2
-
-
-def ior_from_f0(f0: ArrayLike) -> np.ndarray:
-    """Inverse of :func:`f0_from_ior` for n > 1: ``(1 + √F0) / (1 − √F0)``."""
-    s = np.sqrt(_f64(f0))
-    return (1.0 + s) / (1.0 - s)
 
 
 # --------------------------------------------------------------------------- the lobe registry
