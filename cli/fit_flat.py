@@ -39,6 +39,9 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--offset", action="store_true", help="fit a constant offset (diffuse floor) too")
     parser.add_argument("--method", choices=("profile", "2d"), default="profile",
                         help="radial profile (default) or direct fit to every pixel")
+    parser.add_argument("--anisotropic", action="store_true",
+                        help="also fit an anisotropic Beckmann lobe (m_u, m_v, angle) to every pixel; the isotropic "
+                             "result is unchanged and 'anisotropic' says whether the AIC supports anisotropy")
     parser.add_argument("--grid-only", action="store_true", help="the paper's method only: m = 1/i, no refinement")
     parser.add_argument("--no-compare", action="store_true", help="skip the model comparison")
     parser.add_argument("--weights", choices=("auto", "variance", "none"), default="auto",
@@ -105,7 +108,7 @@ def _fit(image: str, args: argparse.Namespace, ctx: Any, progress: Any, prefix: 
         amplitude=args.amplitude, offset=args.offset, method=args.method, refine=not args.grid_only,
         compare=not args.no_compare, weights=args.weights, channel=args.channel,
         peak=None if args.peak is None else tuple(args.peak), fit_radius_px=args.fit_radius_px, ior=args.ior,
-        white_reflectance=args.white_reflectance, progress=progress)
+        white_reflectance=args.white_reflectance, anisotropic=args.anisotropic, progress=progress)
     for line in res.warnings:
         ctx.warn(prefix + line)
     return res

@@ -35,6 +35,7 @@ from ..util.progress import ProgressCallback, report
 from . import model as fm
 from .flat_lsq import AtBound, M_SEARCH, Problem, WidthProblem, coarse_then_brent, compare_models, integer_grid, \
     minimize_width
+from .flat_aniso import fit_anisotropic
 from .flat_result import DataUsed, FitCurves, FitRegion, FitSetup, FlatFit, GridSearch, LinearParameters
 from .profile import Peak, find_peak, radial_profile
 
@@ -115,7 +116,8 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
              compare: bool = True, weights: str = "auto", channel: str = "Y",
              peak: Optional[Tuple[float, float]] = None, fit_radius_px: Optional[float] = None,
              bin_px: Optional[float] = None, ior: float = 1.5, white_reflectance: float = 1.0,
-             grid_full: bool = False, progress: Optional[ProgressCallback] = None) -> FlatFit:
+             grid_full: bool = False, anisotropic: bool = False,
+             progress: Optional[ProgressCallback] = None) -> FlatFit:
     """Fit the Beckmann roughness m to the highlight of a flat sample (paper §4.2).
 
     Parameters
@@ -166,6 +168,10 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
     grid_full
         Evaluate E(i) at every integer i between the bounds of the coarse scan (the paper's
         exhaustive search) instead of around the optimum.
+    anisotropic
+        Also fit an anisotropic Beckmann lobe (m_u, m_v, angle) to every pixel of the disc
+        (:mod:`urushi.core.fit.flat_aniso`, ``FlatFit.anisotropic``); Beckmann, amplitude
+        ``free`` or ``paper``. The isotropic result is unchanged.
     progress
         Optional progress callback.
 
@@ -180,6 +186,9 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         narrower than a pixel or wider than the image, or m at the limits of its range.
     """
     _check_options(amplitude, model, method, weights, deg_per_px, distance_m, light_radius_m, fit_radius_px)
+    if anisotropic and (model != "beckmann" or amplitude == "physical"):
+        raise UrushiInputError("--anisotropic fits the anisotropic Beckmann lobe: use --model beckmann with "
+                               f"--amplitude free or paper (not {model}, {amplitude})")
     warnings: List[str] = []
     report(progress, 0.0, "reading image")
     intensity, valid, variance = load_intensity(image, channel)
@@ -214,9 +223,12 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
     grid = _grid_search(problem, m_prof, scan_m, grid_full, refine)
 
     report(progress, 0.6, "refining")
+    pixels = None
+    if method == "2d" or anisotropic:
+        pixels = _pixel_problem(intensity, valid, var_used, pk, r_fit, capture, normal, setup.quad, model,
+                                amplitude, offset, ior, white_reflectance, slopes=anisotropic)
     if method == "2d":
-        fit_problem = _pixel_problem(intensity, valid, var_used, pk, r_fit, capture, normal, setup.quad, model,
-                                     amplitude, offset, ior, white_reflectance)
+        fit_problem = pixels
         n_pixels = int(fit_problem.data.size)
     else:
         fit_problem, n_pixels = problem, int(prof.count.sum())
@@ -234,6 +246,10 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         report(progress, 0.8, "comparing models")
         comparison, comp_fits = compare_models(prof, tables, offset, m_prof)
     prof_pred = problem.solve(p_fit)[4]
+    aniso = None
+    if anisotropic:
+        report(progress, 0.9, "anisotropic fit")
+        aniso = fit_anisotropic(pixels, float(p_fit))
     report(progress, 1.0, "done")
     return FlatFit(
         m=float(p_fit), m_stderr=p_err, rmse=rmse, grid=grid, model=model, amplitude_mode=amplitude, linear=linear,
@@ -242,7 +258,8 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         setup=FitSetup(float(deg_per_px), float(distance_m), float(light_radius_m), setup.light_on, bool(footprint),
                        dataclasses.asdict(setup.quad), channel),
         comparison=tuple(comparison), light_bias_estimate=setup.light_bias, warnings=tuple(warnings),
-        curves=FitCurves(prof, np.arctan(rho / geo.focal_px_from_deg_per_px(deg_per_px)), prof_pred, comp_fits))
+        curves=FitCurves(prof, np.arctan(rho / geo.focal_px_from_deg_per_px(deg_per_px)), prof_pred, comp_fits),
+        anisotropic=aniso)
 
 
 def _check_options(amplitude: str, model: str, method: str, weights: str, deg_per_px: float, distance_m: float,
@@ -356,8 +373,8 @@ def _grid_search(problem: Problem, m_prof: float, scan_m: np.ndarray, grid_full:
 
 def _pixel_problem(intensity: np.ndarray, valid: np.ndarray, var_used: Optional[np.ndarray], pk: Peak,
                    r_fit: float, capture: fm.Capture, normal: np.ndarray, quad: fm.Quadrature, model: str,
-                   amplitude: str, offset: bool, ior: float, white_reflectance: float) -> Problem:
-    """Method ``2d``: every valid pixel (with a usable variance) in the fitted disc."""
+                   amplitude: str, offset: bool, ior: float, white_reflectance: float, slopes: bool = False) -> Problem:
+    """Method ``2d``: every valid pixel (with a usable variance) in the fitted disc (``slopes``: for the anisotropic fit)."""
     samples_y, samples_x = np.nonzero(valid)
     inside = (samples_x - pk.x) ** 2 + (samples_y - pk.y) ** 2 <= r_fit * r_fit
     if var_used is not None:
@@ -366,7 +383,7 @@ def _pixel_problem(intensity: np.ndarray, valid: np.ndarray, var_used: Optional[
     data = intensity[sy, sx]
     wts = 1.0 / var_used[sy, sx] if var_used is not None else np.ones(data.size)
     tables = fm.build_tables(capture, sx.astype(np.float64), sy.astype(np.float64), normal, quad,
-                             amplitude == "physical", ior)
+                             amplitude == "physical", ior, slopes)
     return Problem(data, wts, tables, model, amplitude, offset, white_reflectance)
 
 

@@ -7,12 +7,15 @@ so its keys (and their order) are those of the flat result before the grouping.
 from __future__ import annotations
 
 import dataclasses
-from typing import Any, Dict, Optional, Tuple
+from typing import TYPE_CHECKING, Any, Dict, Optional, Tuple
 
 import numpy as np
 
 from ..util.results import ResultMixin, to_jsonable
 from .profile import RadialProfile
+
+if TYPE_CHECKING:
+    from .flat_aniso import AnisotropicFit
 
 #: Metadata of a group field: its fields go into the parent's ``to_dict()`` as top-level keys.
 _FLATTEN = {"flatten": True}
@@ -143,6 +146,9 @@ class FlatFit(ResultMixin):
         What the user should know.
     curves
         :class:`FitCurves` for the plots.
+    anisotropic
+        The anisotropic Beckmann fit (:class:`urushi.core.fit.flat_aniso.AnisotropicFit`) when
+        asked for (``fit_flat(..., anisotropic=True)``), else ``None`` (and not in the JSON).
 
     Examples
     --------
@@ -167,12 +173,15 @@ class FlatFit(ResultMixin):
     light_bias_estimate: Optional[float]
     warnings: Tuple[str, ...]
     curves: FitCurves = dataclasses.field(default_factory=FitCurves, metadata={"json": False})
+    anisotropic: Optional["AnisotropicFit"] = dataclasses.field(default=None, metadata={"omit_none": True})
 
     def to_dict(self) -> dict[str, Any]:
         """The ``fit-flat --json`` object: top-level fields with each group's fields in its place."""
         out: dict[str, Any] = {}
         for f in dataclasses.fields(self):
             value = getattr(self, f.name)
+            if value is None and f.metadata.get("omit_none"):
+                continue  # the isotropic fit's JSON stays as it was without --anisotropic
             if f.metadata.get("flatten"):
                 out.update(value.to_dict())
             elif f.metadata.get("json", True):

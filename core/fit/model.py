@@ -134,7 +134,9 @@ def quadrature_orders(sigma_px: float, light_blur_px: float, footprint: bool, li
 class Tables:
     """Per-sample quadrature tables, shape (n, Q); weights (Q,) sum to 1.
 
-    ``tan2_h`` always; the rest only for the physical amplitude (else ``None``).
+    ``tan2_h`` always; ``tan2_l`` … ``inv_cos`` only for the physical amplitude and
+    ``slope_x``, ``slope_y`` (the half-vector's slopes ``h_x/h_z``, ``h_y/h_z`` in the
+    normal's frame, x towards world +x, for the anisotropic fit) only on request (else ``None``).
     """
 
     tan2_h: np.ndarray
@@ -143,14 +145,17 @@ class Tables:
     tan2_v: Optional[np.ndarray] = None
     fresnel_ratio: Optional[np.ndarray] = None
     inv_cos: Optional[np.ndarray] = None
+    slope_x: Optional[np.ndarray] = None
+    slope_y: Optional[np.ndarray] = None
 
 
 def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike, quad: Quadrature,
-                 physical: bool = False, ior: float = 1.5) -> Tables:
+                 physical: bool = False, ior: float = 1.5, slopes: bool = False) -> Tables:
     """Quadrature tables for sample positions ``x, y`` (px), each of shape (n,) or (n, D).
 
     A trailing axis D of ``x, y`` (e.g. several directions at one radius of a profile) is
-    averaged with equal weights, like the footprint and light points.
+    averaged with equal weights, like the footprint and light points. ``slopes``: also the
+    half-vector's slope components (:attr:`Tables.slope_x`, :attr:`Tables.slope_y`).
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -166,7 +171,8 @@ def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike
     nrm = nrm / np.linalg.norm(nrm)
     # tan² about the normal from components in the normal's frame (cheaper than cross products).
     e1, e2, _ = geo.camera_basis(-nrm, world_up=(0.0, 1.0, 0.0) if abs(nrm[1]) < 0.9 else (1.0, 0.0, 0.0))
-    frame = np.stack([e1, e2, nrm])
+    # −e1 ≈ +x for a normal near +z (camera_basis's right of −n is −x): slopes keep world x.
+    frame = np.stack([-e1, e2, nrm])
 
     level = nrm[0] == 0.0 and nrm[1] == 0.0
 
@@ -174,9 +180,13 @@ def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike
         local = vec if level else vec @ frame.T
         return mf.tan2_from_components(local[..., 0], local[..., 1], local[..., 2])
 
+    def local_slopes(vec: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+        local = vec if level else vec @ frame.T
+        return local[..., 0] / local[..., 2], local[..., 1] / local[..., 2]
+
     cam = geo.camera_position(capture.distance_m)
-    out = {k: np.empty((n, q)) for k in (("tan2_h", "tan2_l", "tan2_v", "fresnel_ratio", "inv_cos")
-                                         if physical else ("tan2_h",))}
+    keys = ("tan2_h",) + (("tan2_l", "tan2_v", "fresnel_ratio", "inv_cos") if physical else ())
+    out = {k: np.empty((n, q)) for k in keys + (("slope_x", "slope_y") if slopes else ())}
     f0 = float(mf.f0_from_ior(ior))
     step = max(1, _CHUNK_ENTRIES // q)
     for a in range(0, n, step):
@@ -195,6 +205,9 @@ def build_tables(capture: Capture, x: ArrayLike, y: ArrayLike, normal: ArrayLike
             h = v[..., None, :] + l
         shape = (b - a, q)
         out["tan2_h"][a:b] = np.broadcast_to(tan2(h), (b - a, d, dx.size, wl.size)).reshape(shape)
+        if slopes:
+            for key, sl in zip(("slope_x", "slope_y"), local_slopes(h)):
+                out[key][a:b] = np.broadcast_to(sl, (b - a, d, dx.size, wl.size)).reshape(shape)
         if physical:
             full = (b - a, d, dx.size, wl.size, 3)
             vv, ll = np.broadcast_to(v[..., None, :], full), np.broadcast_to(l, full)

@@ -1,0 +1,213 @@
+"""Anisotropic flat fit: an elliptical highlight → Beckmann m_u, m_v and the angle of u (``fit-flat --anisotropic``).
+
+The isotropic fit (:mod:`urushi.core.fit.flat`) stays the estimate of record; this one fits
+the stretched lobe of :mod:`urushi.core.optics.anisotropic` to every pixel of the same disc
+with the same forward model (pixel footprint and light-area quadrature tables of
+:func:`urushi.core.fit.model.build_tables`, with the half-vector's slope components added):
+
+``I = A · Σ_q w_q f(s_x,q, s_y,q; m_u, m_v, a) + c``
+
+The amplitude (and the offset) are solved in closed form for each trial (variable
+projection, :func:`urushi.core.fit.varpro.solve_linear`); ``(ln m_u, ln m_v, a)`` are found by
+trust-region least squares started from the isotropic m and the highlight's second moments.
+Standard errors come from the full Jacobian (analytic ∂f), and the isotropic lobe is refitted
+on the same pixels so that the Akaike criterion ``AIC = n ln(E/n) + 2k`` compares like with
+like: anisotropy is *supported* when it lowers the AIC by more than :data:`AIC_SUPPORT`.
+
+Conventions: u is the rougher axis (``m_u ≥ m_v``, as R_u ≥ R_v of the height map), its angle
+is measured in the sample plane from world +x (the image's x to the right) towards +y (the
+image's *up*), counter-clockwise seen from the camera, in (−90°, 90°].
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Optional, Tuple
+
+import numpy as np
+from scipy import optimize
+
+from ..optics import anisotropic as an
+from ..util.results import ResultMixin
+from . import model as fm
+from . import varpro
+from .flat_lsq import Problem, WidthProblem, minimize_width
+
+#: ΔAIC (isotropic − anisotropic) above which the data support anisotropy: Burnham & Anderson's
+#: "essentially no support" for the worse model (their ΔAIC > 10).
+AIC_SUPPORT = 10.0
+
+
+@dataclasses.dataclass(frozen=True)
+class AnisotropicFit(ResultMixin):
+    """Result of the anisotropic flat fit (the ``anisotropic`` object of ``fit-flat --anisotropic``).
+
+    Attributes
+    ----------
+    m_u, m_v, angle_deg
+        RMS slopes along u and v (``m_u ≥ m_v``) and the angle of u from +x, degrees.
+    m_u_stderr, m_v_stderr, angle_stderr_deg
+        Their standard errors (from the Jacobian, scaled by the reduced χ²).
+    anisotropy, anisotropy_stderr
+        ``m_u / m_v`` and its standard error (first order, with the m_u–m_v covariance).
+    amplitude, offset
+        The linear parameters (offset 0 unless fitted).
+    rmse, n_pixels
+        Weighted RMSE and the number of pixels fitted.
+    m_isotropic, rmse_isotropic
+        The isotropic Beckmann m refitted on the same pixels, and its RMSE.
+    aic, aic_isotropic, delta_aic
+        ``n ln(E/n) + 2k`` of both fits and ``aic_isotropic − aic``.
+    supported
+        ``delta_aic > AIC_SUPPORT``: the data support an anisotropic lobe.
+    """
+
+    m_u: float
+    m_v: float
+    angle_deg: float
+    m_u_stderr: float
+    m_v_stderr: float
+    angle_stderr_deg: float
+    anisotropy: float
+    anisotropy_stderr: float
+    amplitude: float
+    offset: float
+    rmse: float
+    n_pixels: int
+    m_isotropic: float
+    rmse_isotropic: float
+    aic: float
+    aic_isotropic: float
+    delta_aic: float
+    supported: bool
+
+
+def lobe_average(tables: fm.Tables, m_u: float, m_v: float, angle_rad: float, derivative: bool = False
+                 ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+    """Quadrature average of the anisotropic lobe (eq. 10 stretched, no 1/π) per sample, and ∂/∂(m_u, m_v, a).
+
+    ``tables`` must carry slopes (``build_tables(..., slopes=True)``). Returns the (n,) values
+    and, with ``derivative``, an (n, 3) array of their partial derivatives (a in radians).
+    """
+    with np.errstate(under="ignore"):
+        g = np.exp(an.log_beckmann_aniso_paper(tables.slope_x, tables.slope_y, m_u, m_v, angle_rad))
+    val = g @ tables.weights
+    if not derivative:
+        return val, None
+    parts = an.d_log_beckmann_aniso(tables.slope_x, tables.slope_y, m_u, m_v, angle_rad)
+    return val, np.stack([(g * d) @ tables.weights for d in parts], axis=1)
+
+
+def _linear(problem: Problem, s: np.ndarray) -> varpro.Linear:
+    """Amplitude (unless the paper's absolute scale) and offset for the shape ``s``, in closed form."""
+    ones = [np.ones_like(s)] if problem.offset else []
+    if problem.paper:
+        return varpro.solve_linear(problem.data, ones, problem.w_norm, fixed=s)
+    return varpro.solve_linear(problem.data, [s] + ones, problem.w_norm)
+
+
+def _moments_start(problem: Problem, m_iso: float) -> np.ndarray:
+    """Start ``(ln m_u, ln m_v, a)``: axes and ratio from the highlight's slope second moments, scale m_iso.
+
+    A Beckmann lobe is a Gaussian of the slopes with covariance ``diag(m_u², m_v²)/2`` in (u, v);
+    the bright core (above a tenth of the peak) gives the orientation and the ratio.
+    """
+    t = problem.tables
+    sx, sy = t.slope_x @ t.weights, t.slope_y @ t.weights
+    floor = float(np.min(problem.data))
+    w = np.clip(problem.data - floor, 0.0, None)
+    w = np.where(w > 0.1 * w.max(), w, 0.0)
+    cov = np.cov(np.stack([sx, sy]), aweights=w)
+    lam, vec = np.linalg.eigh(cov)
+    ratio = math.sqrt(max(lam[1], 1e-30) / max(lam[0], 1e-30))
+    angle = math.atan2(vec[1, 1], vec[0, 1])
+    return np.array([math.log(m_iso * math.sqrt(ratio)), math.log(m_iso / math.sqrt(ratio)), angle])
+
+
+def _residuals(x: np.ndarray, problem: Problem) -> np.ndarray:
+    s, _ = lobe_average(problem.tables, math.exp(x[0]), math.exp(x[1]), x[2])
+    lin = _linear(problem, s)
+    return np.sqrt(problem.w_norm) * (problem.data - lin.prediction)
+
+
+def _covariance(problem: Problem, p: np.ndarray, amplitude: float, rss: float) -> np.ndarray:
+    """Covariance of (m_u, m_v, a) from the full Jacobian (with the linear columns), times the reduced χ²."""
+    s, ds = lobe_average(problem.tables, p[0], p[1], p[2], derivative=True)
+    cols = [amplitude * ds[:, k] for k in range(3)]
+    if not problem.paper:
+        cols.append(s)
+    if problem.offset:
+        cols.append(np.ones_like(s))
+    jac = np.stack(cols, axis=1)
+    dof = problem.data.size - jac.shape[1]
+    scale = problem.w.mean()
+    chi2 = rss * scale / dof if dof > 0 else math.nan
+    jtj = (jac * (problem.w_norm * scale)[:, None]).T @ jac
+    try:
+        return np.linalg.inv(jtj)[:3, :3] * chi2
+    except np.linalg.LinAlgError:
+        return np.full((3, 3), np.nan)
+
+
+def _canonical(m_u: float, m_v: float, angle: float) -> Tuple[float, float, float]:
+    """(m_u, m_v, a) with m_u ≥ m_v and a in (−π/2, π/2]: the lobe is the same under
+    (m_u, m_v, a) → (m_v, m_u, a + π/2) and a → a + π."""
+    if m_v > m_u:
+        m_u, m_v, angle = m_v, m_u, angle + 0.5 * math.pi
+    angle = math.remainder(angle, math.pi)
+    if angle <= -0.5 * math.pi:
+        angle += math.pi
+    return m_u, m_v, angle
+
+
+def _aic(rss: float, n: int, k: int) -> float:
+    return n * math.log(max(rss, 1e-300) / n) + 2 * k
+
+
+def fit_anisotropic(problem: Problem, m_iso: float) -> AnisotropicFit:
+    """Fit m_u, m_v and the angle to every pixel of ``problem`` (a ``2d`` pixel problem with slope tables).
+
+    Parameters
+    ----------
+    problem
+        The isotropic fit's pixel problem (:class:`urushi.core.fit.flat_lsq.Problem`, Beckmann,
+        amplitude ``free`` or ``paper``) whose tables carry slopes.
+    m_iso
+        The isotropic Beckmann m (start value and centre of the isotropic refit on these pixels).
+
+    Returns
+    -------
+    AnisotropicFit
+
+    Examples
+    --------
+    >>> res = fit_flat(image, 0.1, anisotropic=True).anisotropic   # doctest: +SKIP
+    >>> res.m_u, res.m_v, res.angle_deg, res.supported             # doctest: +SKIP
+    """
+    n = int(problem.data.size)
+    m_2d = minimize_width(WidthProblem(problem), m_iso / 1.5, m_iso * 1.5)
+    rss_iso = problem.solve(m_2d)[2]
+    x0 = _moments_start(problem, m_2d)
+    sol = optimize.least_squares(_residuals, x0, args=(problem,), method="trf", x_scale=np.array([0.05, 0.05, 0.05]),
+                                 xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    m_u, m_v, angle = _canonical(math.exp(sol.x[0]), math.exp(sol.x[1]), float(sol.x[2]))
+    p = np.array([m_u, m_v, angle])
+    s, _ = lobe_average(problem.tables, m_u, m_v, angle)
+    lin = _linear(problem, s)
+    amplitude = 1.0 if problem.paper else float(lin.coef[0])
+    offset = float(lin.coef[-1]) if problem.offset else 0.0
+    cov = _covariance(problem, p, amplitude, lin.rss)
+    err = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    # d(m_u/m_v) = dm_u/m_v − m_u dm_v/m_v²
+    grad = np.array([1.0 / m_v, -m_u / (m_v * m_v)])
+    ratio_err = float(math.sqrt(max(grad @ cov[:2, :2] @ grad, 0.0)))
+    k_lin = problem.n_linear
+    aic, aic_iso = _aic(lin.rss, n, 3 + k_lin), _aic(rss_iso, n, 1 + k_lin)
+    w_sum = float(np.sum(problem.w_norm))
+    return AnisotropicFit(
+        m_u=m_u, m_v=m_v, angle_deg=math.degrees(angle), m_u_stderr=float(err[0]), m_v_stderr=float(err[1]),
+        angle_stderr_deg=math.degrees(float(err[2])), anisotropy=m_u / m_v, anisotropy_stderr=ratio_err,
+        amplitude=amplitude, offset=offset, rmse=math.sqrt(lin.rss / w_sum), n_pixels=n, m_isotropic=float(m_2d),
+        rmse_isotropic=math.sqrt(rss_iso / w_sum), aic=aic, aic_isotropic=aic_iso, delta_aic=aic_iso - aic,
+        supported=bool(aic_iso - aic > AIC_SUPPORT))
