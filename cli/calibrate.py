@@ -44,6 +44,11 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if not cal.intervals_available:
         ctx.warn(cal.note)
     result: dict[str, Any] = {**cal.to_dict(), "input": str(src), "samples": list(cal.labels)}
+    from ..core.calibration.anisotropic import load_axis_calibration
+
+    axes = load_axis_calibration(src, cal)
+    if axes.source == "per-axis":  # the CSV has R_u, m_u, R_v, m_v: one line per axis too
+        result["axes"] = axes.to_dict()
     if args.out:
         cal.save(ctx.output(args.out))
         result["out"] = str(args.out)

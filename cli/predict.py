@@ -17,6 +17,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     which = parser.add_mutually_exclusive_group(required=True)
     which.add_argument("--R", type=float, dest="R", metavar="X", help="laser roughness R → predict m")
     which.add_argument("--m", type=float, dest="m", metavar="Y", help="Beckmann m → predict R")
+    which.add_argument("--R-axes", type=float, nargs=2, dest="R_axes", metavar=("R_U", "R_V"),
+                       help="per-axis laser roughness R_u ≥ R_v (urushi roughness) → predict m_u, m_v")
+    which.add_argument("--m-axes", type=float, nargs=2, dest="m_axes", metavar=("M_U", "M_V"),
+                       help="per-axis Beckmann m_u ≥ m_v (fit-flat --anisotropic) → predict R_u, R_v")
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON (from `urushi calibrate -o`) or a sample library JSON/CSV "
                              "to calibrate from; default: the paper's m = -0.0023 + 0.0831·R")
@@ -52,6 +56,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.calibration.load import load_calibration
 
     cal = load_calibration(args.calibration)
+    if args.R_axes is not None or args.m_axes is not None:
+        return _run_axes(args, cal, ctx)
     if args.R is not None:
         pred = cal.predict_m(args.R, level=args.level, negative=args.negative)
     else:
@@ -60,4 +66,19 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         ctx.warn(line)
     if not pred.intervals_available:
         ctx.warn(f"no interval: {pred.note}")
+    return pred.to_dict()
+
+
+def _run_axes(args: argparse.Namespace, cal: Any, ctx: Any) -> dict[str, Any]:
+    """``--R-axes`` / ``--m-axes``: per-axis lines from a pairs CSV that has them, else the isotropic line per axis."""
+    from ..core.calibration.anisotropic import load_axis_calibration
+
+    axes = load_axis_calibration(args.calibration, cal)
+    if args.R_axes is not None:
+        pred = axes.predict_m(*args.R_axes, level=args.level, negative=args.negative)
+    else:
+        pred = axes.predict_R(*args.m_axes, level=args.level, negative=args.negative)
+    for axis in (pred.u, pred.v):
+        for line in axis.warnings:
+            ctx.warn(f"axis {axis.axis}: {line}")
     return pred.to_dict()
