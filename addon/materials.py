@@ -16,6 +16,10 @@ Two builders (``docs/materials.md`` has the node graphs and the measurements beh
     :func:`urushi.core.optics.ggx_match.ggx_alpha_for_beckmann` (shape match, k ≈ 1.20),
     IOR as given, Specular IOR Level 0.5 (exact Fresnel of that IOR).
 
+Anisotropic materials (``m_v``, ``anisotropy_angle_deg``; :func:`anisotropic_mapping`) set both
+builders' Anisotropy/Rotation and a tangent along the object's UV u, the scan's +x
+(docs/materials.md, "Anisotropic materials"); the node graphs are :mod:`.material_nodes`.
+
 A Cook–Torrance material also carries a **Principled export twin** (GGX-matched, as the
 Principled builder) on a second, active output of target All, while the eq. 14 tree's output
 targets Cycles: Cycles renders eq. 14, and EEVEE and Blender's glTF/USD/FBX exporters read the
@@ -39,11 +43,14 @@ import bpy
 
 from ..core.calibration.resolve import DEFAULT_BASE_COLOR, MaterialInputs, check_color, check_m, resolve_m
 from ..core.version import __version__
-from ..core.optics import ggx_match
+from ..core.optics import anisotropic, ggx_match
 from ..core.util.errors import UrushiInputError
 from ..core.optics.microfacet import f0_from_ior
 from ..core.optics.spectra import URUSHI_IOR
-from . import node_compat
+from . import material_nodes, node_compat
+# The node names are part of this module's API (tests and rebuilds find the nodes by name).
+from .material_nodes import (NODE_ADD, NODE_DIFFUSE, NODE_FRESNEL, NODE_OUTPUT, NODE_PRINCIPLED,  # noqa: F401
+                             NODE_SPECULAR, NODE_TANGENT, NODE_TINT, NODE_TWIN, NODE_TWIN_OUTPUT)
 
 #: Builder → (label, description): the one list behind every builder choice (panel, operators, CLI).
 BUILDER_INFO: dict[str, tuple[str, str]] = {
@@ -65,18 +72,6 @@ PROVENANCE_KEY = "urushi"
 #: 1e-3, 43 % at 3e-4; docs/materials.md).
 FLOAT32_ALPHA_LIMIT = 5e-4
 
-# Names of the nodes the builders create (tests and rebuilds find them by name).
-NODE_DIFFUSE = "Urushi Diffuse"
-NODE_SPECULAR = "Urushi Specular"
-NODE_FRESNEL = "Urushi Fresnel"
-NODE_TINT = "Urushi Specular Tint"
-NODE_PRINCIPLED = "Urushi Principled"
-NODE_ADD = "Urushi Add"
-NODE_OUTPUT = "Urushi Output"
-NODE_TWIN = "Urushi Export Twin"
-NODE_TWIN_OUTPUT = "Urushi Export Output"
-
-
 @dataclass(frozen=True)
 class RoughnessMapping:
     """How a Beckmann m becomes a node's roughness input for one builder."""
@@ -88,6 +83,12 @@ class RoughnessMapping:
     ggx_k: float | None     #: k of α_GGX = k·m (principled only)
     ggx_residual: float | None  #: shape residual of the GGX match, fraction of the peak
     warnings: tuple[str, ...] = field(default=())
+    # Anisotropic (``m`` is then m_u, ``alpha`` α_u and ``roughness`` the node's √√(α_u α_v)):
+    m_v: float | None = None    #: Beckmann m along v (≤ m); None: isotropic
+    alpha_v: float | None = None
+    anisotropy: float = 0.0     #: the BSDF's Anisotropy (Glossy) or Anisotropic (Principled) input
+    rotation: float = 0.0       #: its Rotation input, fraction of a turn (u's angle from the UV u axis)
+    angle_deg: float = 0.0      #: u's angle from the scan's +x (UV u) axis, degrees
 
 
 def roughness_mapping(m: float, builder: str = "cook-torrance",
@@ -122,6 +123,38 @@ def roughness_mapping(m: float, builder: str = "cook-torrance",
     return RoughnessMapping(builder, m, alpha, math.sqrt(alpha), k, residual, tuple(warnings))
 
 
+def anisotropic_mapping(m_u: float, m_v: float, angle_deg: float = 0.0, builder: str = "cook-torrance",
+                        blender_version: tuple[int, int, int] | None = None) -> RoughnessMapping:
+    """Roughness, Anisotropy and Rotation inputs for Beckmann m_u ≥ m_v with u at ``angle_deg`` from the scan's +x.
+
+    Cook–Torrance: the Glossy BSDF's Beckmann α_u = m_u, α_v = m_v exactly
+    (:func:`urushi.core.optics.anisotropic.glossy_anisotropy`); Principled: each axis GGX-matched
+    (α = k·m, :func:`~urushi.core.optics.ggx_match.ggx_alpha_for_beckmann`) and
+    :func:`~urushi.core.optics.anisotropic.principled_anisotropy` (axis ratio at most 10, warned).
+    The warnings are those of the sharper axis (m_v).
+    """
+    u = roughness_mapping(m_u, builder, blender_version)
+    v = roughness_mapping(m_v, builder, blender_version)
+    if not v.m <= u.m:
+        raise UrushiInputError(f"m_v = {m_v:g} > m = {m_u:g}: m is the rougher axis m_u (≥ m_v); swap them and add "
+                               "90° to the angle")
+    angle = float(angle_deg)
+    if not math.isfinite(angle):
+        raise UrushiInputError(f"anisotropy angle {angle_deg!r}: give the angle of u from the scan's +x in degrees")
+    warnings = list(v.warnings)
+    if builder == "principled":
+        roughness, aniso = anisotropic.principled_anisotropy(u.alpha, v.alpha)
+        if u.alpha > anisotropic.PRINCIPLED_RATIO_LIMIT * v.alpha:
+            warnings.append(f"GGX α_u/α_v = {u.alpha / v.alpha:.3g} exceeds the Principled BSDF's limit "
+                            f"{anisotropic.PRINCIPLED_RATIO_LIMIT:g}: rendered with ratio 10 (same α_u·α_v); use "
+                            "the cook-torrance builder")
+    else:
+        roughness, aniso = anisotropic.glossy_anisotropy(u.alpha, v.alpha)
+    return RoughnessMapping(builder, u.m, u.alpha, roughness, u.ggx_k, u.ggx_residual, tuple(warnings), m_v=v.m,
+                            alpha_v=v.alpha, anisotropy=aniso, rotation=anisotropic.cycles_rotation(angle),
+                            angle_deg=angle)
+
+
 def is_urushi_material(material: bpy.types.Material | None) -> bool:
     """Whether ``material`` was made by :func:`build_material` (carries Urushi's provenance)."""
     return material is not None and PROVENANCE_KEY in material.keys()
@@ -133,7 +166,8 @@ def material_provenance(material: bpy.types.Material) -> dict[str, Any]:
     Keys: ``made_by``, ``builder``, ``m``, ``R`` (or None), ``calibration``, ``sample``,
     ``source_files`` (list), ``date`` (UTC ISO 8601), ``ior``, ``F0``, ``alpha``,
     ``roughness_input``, ``export_roughness`` (the Principled roughness exporters read),
-    ``ggx_k``, ``ggx_residual``, ``base_color``, ``specular_color``, ``blender``,
+    ``ggx_k``, ``ggx_residual``, ``m_v`` (None when isotropic), ``anisotropy_angle_deg``,
+    ``anisotropy_input``, ``tangent_uv_map``, ``base_color``, ``specular_color``, ``blender``,
     ``input_warnings`` (list: how m was obtained, e.g. eq. 13 clamped or extrapolated) and
     ``warnings`` (list: those plus the rendering limits of this Blender).
     """
@@ -150,77 +184,18 @@ def material_provenance(material: bpy.types.Material) -> dict[str, Any]:
         out[key] = value
     for key in ("source_files", "input_warnings", "warnings"):
         out[key] = [s for s in str(out.get(key, "")).split("\n") if s]
-    for key in ("R", "ggx_k", "ggx_residual"):
+    for key in ("R", "ggx_k", "ggx_residual", "m_v"):
         if key in out and isinstance(out[key], float) and math.isnan(out[key]):
             out[key] = None
     return out
-
-
-def _new_node(nt: bpy.types.ShaderNodeTree, type_name: str, name: str, location: tuple[float, float]):
-    node = nt.nodes.new(type_name)
-    node.name = node.label = name
-    node.location = location
-    return node
-
-
-def _build_cook_torrance(nt: bpy.types.ShaderNodeTree, rough: RoughnessMapping, ior: float,
-                         base: tuple[float, float, float], spec: tuple[float, float, float]):
-    diffuse = _new_node(nt, "ShaderNodeBsdfDiffuse", NODE_DIFFUSE, (-300, 200))
-    diffuse.inputs["Color"].default_value = (*base, 1.0)
-    diffuse.inputs["Roughness"].default_value = 0.0  # Lambertian, eq. 14's first term
-    fresnel = _new_node(nt, "ShaderNodeFresnel", NODE_FRESNEL, (-700, -100))
-    fresnel.inputs["IOR"].default_value = ior
-    tint = _new_node(nt, "ShaderNodeVectorMath", NODE_TINT, (-500, -100))
-    tint.operation = 'MULTIPLY'
-    tint.inputs[1].default_value = spec  # S_p(λ) of eq. 14 as RGB
-    nt.links.new(node_compat.factor_output(fresnel), tint.inputs[0])
-    glossy = _new_node(nt, node_compat.glossy_node_type(), NODE_SPECULAR, (-300, -100))
-    glossy.distribution = 'BECKMANN'
-    glossy.inputs["Roughness"].default_value = rough.roughness
-    nt.links.new(tint.outputs["Vector"], glossy.inputs["Color"])
-    add = _new_node(nt, "ShaderNodeAddShader", NODE_ADD, (0, 0))
-    nt.links.new(diffuse.outputs["BSDF"], add.inputs[0])
-    nt.links.new(glossy.outputs["BSDF"], add.inputs[1])
-    return add.outputs[0]
-
-
-def _build_principled(nt: bpy.types.ShaderNodeTree, rough: RoughnessMapping, ior: float,
-                      base: tuple[float, float, float], spec: tuple[float, float, float],
-                      name: str = NODE_PRINCIPLED, location: tuple[float, float] = (-300, 0)):
-    bsdf = _new_node(nt, "ShaderNodeBsdfPrincipled", name, location)
-    bsdf.distribution = 'GGX'  # single scattering: equals multiscatter GGX at small α
-    bsdf.inputs["Base Color"].default_value = (*base, 1.0)
-    bsdf.inputs["Metallic"].default_value = 0.0
-    bsdf.inputs["Roughness"].default_value = rough.roughness
-    bsdf.inputs["IOR"].default_value = ior
-    bsdf.inputs["Specular IOR Level"].default_value = 0.5  # exactly Fresnel(IOR)
-    bsdf.inputs["Specular Tint"].default_value = (*spec, 1.0)
-    return bsdf.outputs["BSDF"]
-
-
-def _add_export_twin(nt: bpy.types.ShaderNodeTree, m: float, ior: float,
-                     base: tuple[float, float, float], spec: tuple[float, float, float]) -> RoughnessMapping:
-    """The Principled (GGX-matched) twin of a Cook–Torrance tree, on its own active output (target All).
-
-    Why: glTF, USD and FBX exporters only understand a Principled BSDF. The Cook–Torrance
-    output is set to target Cycles, so Cycles still renders eq. 14; EEVEE and every exporter
-    read the twin. It must be the tree's first BSDF node: Blender's USD exporter takes the
-    first Principled or Diffuse BSDF it finds, whatever is linked (measured: the Diffuse BSDF
-    first gives USD roughness 0).
-    """
-    twin = roughness_mapping(m, "principled")
-    bsdf = _build_principled(nt, twin, ior, base, spec, NODE_TWIN, (-300, 450))
-    out = _new_node(nt, "ShaderNodeOutputMaterial", NODE_TWIN_OUTPUT, (250, 450))
-    out.target = 'ALL'
-    nt.links.new(bsdf, out.inputs["Surface"])
-    return twin
 
 
 def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: float = URUSHI_IOR,
                    base_color: Sequence[float] = DEFAULT_BASE_COLOR,
                    specular_color: Sequence[float] = (1.0, 1.0, 1.0),
                    provenance: Mapping[str, Any] | None = None,
-                   update_existing: bpy.types.Material | None = None) -> bpy.types.Material:
+                   update_existing: bpy.types.Material | None = None, m_v: float | None = None,
+                   anisotropy_angle_deg: float = 0.0, tangent_uv_map: str = "") -> bpy.types.Material:
     """Build a measured material from Beckmann roughness ``m``.
 
     Parameters
@@ -228,7 +203,7 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     name
         Name of a new material (Blender makes it unique). Ignored with ``update_existing``.
     m
-        Beckmann roughness (RMS slope, eq. 10), 1e-5 … 1.
+        Beckmann roughness (RMS slope, eq. 10), 1e-5 … 1; with ``m_v``, the rougher axis m_u.
     builder
         ``"cook-torrance"`` (Cycles, Beckmann, eq. 14) or ``"principled"`` (GGX-matched,
         Cycles and EEVEE); see the module docstring.
@@ -245,6 +220,11 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     update_existing
         A material made by Urushi to rebuild in place (its name is kept). A material that
         Urushi did not make is refused: Urushi never overwrites a user's material.
+    m_v, anisotropy_angle_deg, tangent_uv_map
+        Anisotropic material: Beckmann m along v (≤ m), the angle of u from the scan's +x axis in
+        degrees (``fit-flat --anisotropic``'s ``angle_deg`` or ``roughness``'s
+        ``anisotropy_angle_deg``), and the UV map whose u direction is the scan's +x on the object
+        ("" = the active one). See :func:`anisotropic_mapping`.
 
     Returns
     -------
@@ -252,7 +232,12 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         The material; ``material_provenance(mat)["warnings"]`` lists the warnings that
         apply (Blender 4.2 mirror cutoff, Cycles float32 limit).
     """
-    rough = roughness_mapping(m, builder)
+    def mapping(kind: str) -> RoughnessMapping:
+        if m_v is None:
+            return roughness_mapping(m, kind)
+        return anisotropic_mapping(m, m_v, anisotropy_angle_deg, kind)
+
+    rough = mapping(builder)
     ior = float(ior)
     if not (math.isfinite(ior) and 1.0 < ior <= 3.0):
         raise UrushiInputError(f"IOR = {ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ {URUSHI_IOR})")
@@ -262,37 +247,52 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     unknown = set(extra) - set(_EXTRA)
     if unknown:
         raise ValueError(f"unknown provenance keys {sorted(unknown)}; use {', '.join(_EXTRA)}")
-
-    if update_existing is not None:
-        if not is_urushi_material(update_existing):
-            raise UrushiInputError(f"material {update_existing.name!r} was not made by Urushi; "
-                                   "Urushi only updates its own materials: create a new one instead")
-        material = update_existing
-        previous = material_provenance(material)
-        for key, stored in _EXTRA.items():
-            extra.setdefault(key, previous.get(stored))
-    else:
-        material = bpy.data.materials.new(name)
+    material = _target_material(name, update_existing, extra)
     nt = node_compat.ensure_node_tree(material)
     nt.nodes.clear()
-    export = _add_export_twin(nt, m, ior, base, spec) if builder == "cook-torrance" else rough
-    output = _new_node(nt, "ShaderNodeOutputMaterial", NODE_OUTPUT, (250, 0))
-    build = _build_cook_torrance if builder == "cook-torrance" else _build_principled
-    nt.links.new(build(nt, rough, ior, base, spec), output.inputs["Surface"])
+    uv_map = str(tangent_uv_map or "")
+    if builder == "cook-torrance":
+        export = material_nodes.add_export_twin(nt, mapping, ior, base, spec, uv_map)
+        surface = material_nodes.build_cook_torrance(nt, rough, ior, base, spec, uv_map)
+    else:
+        export, surface = rough, material_nodes.build_principled(nt, rough, ior, base, spec, uv_map)
+    output = material_nodes.new_node(nt, "ShaderNodeOutputMaterial", NODE_OUTPUT, (250, 0))
+    nt.links.new(surface, output.inputs["Surface"])
     if builder == "cook-torrance":
         output.target = 'CYCLES'
         nt.nodes[NODE_TWIN_OUTPUT].is_active_output = True
     material.diffuse_color = (*base, 1.0)     # viewport solid mode
     material.roughness = rough.roughness
     material.metallic = 0.0
+    material[PROVENANCE_KEY] = _provenance(rough, export, builder, ior, base, spec, extra, uv_map)
+    return material
 
+
+def _target_material(name: str, update_existing: bpy.types.Material | None, extra: dict[str, Any]) -> bpy.types.Material:
+    """A new material, or ``update_existing`` (Urushi's own only) with its stored provenance filling ``extra``."""
+    if update_existing is None:
+        return bpy.data.materials.new(name)
+    if not is_urushi_material(update_existing):
+        raise UrushiInputError(f"material {update_existing.name!r} was not made by Urushi; "
+                               "Urushi only updates its own materials: create a new one instead")
+    previous = material_provenance(update_existing)
+    for key, stored in _EXTRA.items():
+        extra.setdefault(key, previous.get(stored))
+    return update_existing
+
+
+def _provenance(rough: RoughnessMapping, export: RoughnessMapping, builder: str, ior: float,
+                base: tuple[float, float, float], spec: tuple[float, float, float], extra: Mapping[str, Any],
+                uv_map: str) -> dict[str, Any]:
+    """The custom-property group ``material["urushi"]`` (keys: :func:`material_provenance`)."""
     R = extra.get("R")
     input_warnings = [str(w) for w in (extra.get("warnings") or [])]
-    material[PROVENANCE_KEY] = {
+    nan = float("nan")
+    return {
         "made_by": f"Urushi {__version__}",
         "builder": builder,
         "m": rough.m,
-        "R": float("nan") if R is None else float(R),
+        "R": nan if R is None else float(R),
         "calibration": str(extra.get("calibration") or ""),
         "sample": str(extra.get("sample") or ""),
         "source_files": "\n".join(str(p) for p in (extra.get("source_files") or [])),
@@ -302,15 +302,18 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         "alpha": rough.alpha,
         "roughness_input": rough.roughness,
         "export_roughness": export.roughness,
-        "ggx_k": float("nan") if rough.ggx_k is None else rough.ggx_k,
-        "ggx_residual": float("nan") if rough.ggx_residual is None else rough.ggx_residual,
+        "ggx_k": nan if rough.ggx_k is None else rough.ggx_k,
+        "ggx_residual": nan if rough.ggx_residual is None else rough.ggx_residual,
+        "m_v": nan if rough.m_v is None else rough.m_v,
+        "anisotropy_angle_deg": rough.angle_deg,
+        "anisotropy_input": rough.anisotropy,
+        "tangent_uv_map": uv_map,
         "base_color": list(base),
         "specular_color": list(spec),
         "blender": bpy.app.version_string,
         "input_warnings": "\n".join(input_warnings),
         "warnings": "\n".join([*input_warnings, *rough.warnings]),
     }
-    return material
 
 
 def rebuild(material: bpy.types.Material, *, builder: str | None = None) -> bpy.types.Material:
@@ -320,7 +323,9 @@ def rebuild(material: bpy.types.Material, *, builder: str | None = None) -> bpy.
         raise UrushiInputError(f"material {material.name!r} was not made by Urushi; nothing to rebuild")
     return build_material(material.name, prov["m"], builder=builder or prov["builder"], ior=prov["ior"],
                           base_color=prov["base_color"], specular_color=prov["specular_color"],
-                          update_existing=material)
+                          update_existing=material, m_v=prov.get("m_v"),
+                          anisotropy_angle_deg=prov.get("anisotropy_angle_deg", 0.0),
+                          tangent_uv_map=prov.get("tangent_uv_map", ""))
 
 
 def assign(material: bpy.types.Material, objects: Sequence[bpy.types.Object]) -> list[str]:

@@ -129,6 +129,12 @@ def _plane_mesh(name: str, half_size_m: float) -> bpy.types.Mesh:
     mesh = bpy.data.meshes.new(name)
     h = half_size_m
     mesh.from_pydata([(-h, -h, 0.0), (h, -h, 0.0), (h, h, 0.0), (-h, h, 0.0)], [], [(0, 1, 2, 3)])
+    # UV u along +X, v along +Y: the scan's axes, so an anisotropic material's tangent (the UV u
+    # direction, addon/material_nodes.py) is the sample's +x.
+    uv = mesh.uv_layers.new(name="UVMap")
+    for loop in mesh.loops:
+        co = mesh.vertices[loop.vertex_index].co
+        uv.data[loop.index].uv = (0.5 + 0.5 * co.x / h, 0.5 + 0.5 * co.y / h)
     mesh.update()
     return mesh
 

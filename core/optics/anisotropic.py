@@ -112,3 +112,59 @@ def smith_lambda_beckmann_aniso(sx: ArrayLike, sy: ArrayLike, m_u: float, m_v: f
     """
     su, sv = rotate_slopes(sx, sy, angle_rad)
     return smith_lambda_beckmann(su * su * m_u * m_u + sv * sv * m_v * m_v, 1.0)
+
+
+# --------------------------------------------------------------------------- Cycles' anisotropy inputs
+
+#: Cycles clamps the Glossy BSDF's Anisotropy to ±0.99 (largest axis ratio (1/0.01)² = 10⁴).
+GLOSSY_ANISOTROPY_LIMIT = 0.99
+#: The Principled (and Metallic) BSDF's Anisotropic is clamped to [0, 1]: axis ratio at most 1/(1 − 0.9) = 10.
+PRINCIPLED_RATIO_LIMIT = 10.0
+
+
+def glossy_anisotropy(alpha_u: float, alpha_v: float) -> Tuple[float, float]:
+    """(Roughness, Anisotropy) of Cycles' Glossy BSDF for α_u ≥ α_v with its tangent along u.
+
+    Cycles (svm_closure.h, Glossy/Anisotropic BSDF; 4.2 and 5.2) sets ``α = Roughness²`` and,
+    for Anisotropy A < 0, ``α_x = α/(1 + A)`` along the tangent and ``α_y = α(1 + A)``; so
+    ``α = √(α_u α_v)`` and ``A = √(α_v/α_u) − 1`` (in (−1, 0]; ratios above 10⁴ are clamped by Cycles).
+    Measured on the flat capture (tests/bpy/test_materials_anisotropic.py).
+
+    Examples
+    --------
+    >>> r, a = glossy_anisotropy(0.04, 0.01)
+    >>> round(r ** 2, 12), round(a, 12)
+    (0.02, -0.5)
+    """
+    if not 0 < alpha_v <= alpha_u:
+        raise ValueError(f"need 0 < α_v ≤ α_u, got α_u = {alpha_u}, α_v = {alpha_v}")
+    return math.sqrt(math.sqrt(alpha_u * alpha_v)), max(math.sqrt(alpha_v / alpha_u) - 1.0, -GLOSSY_ANISOTROPY_LIMIT)
+
+
+def principled_anisotropy(alpha_u: float, alpha_v: float) -> Tuple[float, float]:
+    """(Roughness, Anisotropic) of Cycles' Principled BSDF for α_u ≥ α_v with its tangent along u.
+
+    Cycles (Principled v2, 4.0+) sets ``α = Roughness²``, ``aspect = √(1 − 0.9 A)``,
+    ``α_x = α/aspect`` along the tangent and ``α_y = α·aspect``; so ``α = √(α_u α_v)`` and
+    ``A = (1 − α_v/α_u)/0.9``, at most 1 (axis ratio 10, :data:`PRINCIPLED_RATIO_LIMIT`; beyond, A = 1).
+
+    Examples
+    --------
+    >>> r, a = principled_anisotropy(0.05, 0.005)
+    >>> round(r ** 2, 12), round(a, 12)
+    (0.015811388301, 1.0)
+    """
+    if not 0 < alpha_v <= alpha_u:
+        raise ValueError(f"need 0 < α_v ≤ α_u, got α_u = {alpha_u}, α_v = {alpha_v}")
+    return math.sqrt(math.sqrt(alpha_u * alpha_v)), min((1.0 - alpha_v / alpha_u) / 0.9, 1.0)
+
+
+def cycles_rotation(angle_deg: float) -> float:
+    """Cycles' Rotation input (fraction of a turn about the normal, counter-clockwise seen from it) of u's angle.
+
+    Examples
+    --------
+    >>> cycles_rotation(-30.0)
+    0.9166666666666666
+    """
+    return (angle_deg / 360.0) % 1.0

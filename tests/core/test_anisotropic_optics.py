@@ -77,3 +77,20 @@ def test_smith_lambda_uses_the_projected_roughness():
     m_phi = math.sqrt(math.cos(phi - a) ** 2 * m_u**2 + math.sin(phi - a) ** 2 * m_v**2)
     assert float(an.smith_lambda_beckmann_aniso(sx, sy, m_u, m_v, a)) == pytest.approx(
         float(mf.smith_lambda_beckmann(math.tan(theta) ** 2, m_phi)), rel=1e-12)
+
+
+@pytest.mark.parametrize("a_u,a_v", [(0.03, 0.015), (0.2, 0.0021), (0.01, 0.01)])
+def test_cycles_inputs_give_back_the_axes(a_u, a_v):
+    # Cycles' formulas (docs/materials.md): Glossy α_x = r²/(1 + A), α_y = r²(1 + A); Principled with √(1 − 0.9A).
+    r, A = an.glossy_anisotropy(a_u, a_v)
+    assert r * r / (1 + A) == pytest.approx(a_u, rel=1e-12) and r * r * (1 + A) == pytest.approx(a_v, rel=1e-12)
+    r, A = an.principled_anisotropy(a_u, a_v)
+    aspect = math.sqrt(1 - 0.9 * A)
+    assert r * r * r * r == pytest.approx(a_u * a_v, rel=1e-12)
+    if a_u <= an.PRINCIPLED_RATIO_LIMIT * a_v:
+        assert r * r / aspect == pytest.approx(a_u, rel=1e-12) and r * r * aspect == pytest.approx(a_v, rel=1e-12)
+    else:
+        assert A == 1.0
+    assert an.cycles_rotation(390.0) == pytest.approx(30 / 360) and an.cycles_rotation(-90.0) == pytest.approx(0.75)
+    with pytest.raises(ValueError):
+        an.glossy_anisotropy(a_v * 0.5, a_v)
