@@ -15,7 +15,7 @@ from typing import Any, Optional
 from .. import fit, hdr, heightmap
 from ..calibration import library, regression
 from ..util.progress import ProgressCallback, report
-from . import data
+from . import anisotropic, data
 from .campaign import write_campaign
 from .samples import DemoSample, DemoSettings, samples, settings
 
@@ -88,6 +88,7 @@ class DemoRun:
     library_file: Optional[Path] = None
     calibration_file: Optional[Path] = None
     campaign_file: Optional[Path] = None       #: campaign.toml of the flat samples (urushi batch)
+    anisotropic: dict[str, Any] = field(default_factory=dict)   #: the anisotropic sample (:mod:`.anisotropic`)
     blender: dict[str, Any] = field(default_factory=dict)   #: filled by urushi.addon.demo
     warnings: list[str] = field(default_factory=list)
 
@@ -170,6 +171,8 @@ def step_calibration(run: DemoRun) -> None:
     run.library_file = library.save(lib, run.out / "library.json")
     run.campaign_file = write_campaign(run, CAMPAIGN_ROUGHNESS, {
         "deg_per_px": run.cfg.deg_per_px, "distance_mm": run.cfg.distance_m * 1000.0, **CAMPAIGN_FIT})
+    clock.tick(0.8, f"{anisotropic.NAME}: R_u, R_v → m_u, m_v per axis, fit-flat --anisotropic")
+    run.anisotropic = anisotropic.run_sample(run.out, run.cfg, run.calibration)
     cal = run.calibration
     clock.done(f"m = {cal.c0:.5f} + {cal.c1:.5f}·R, r = {cal.r:.4f} (paper: {regression.PAPER.c0} + "
                f"{regression.PAPER.c1}·R)")

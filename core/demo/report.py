@@ -56,6 +56,7 @@ def results_dict(run: DemoRun, seconds_total: float) -> dict[str, Any]:
         "white_reference": [p.relative_to(run.out) for p in run.white_files],
         "calibration": {"recovered": cal.to_dict(), "from_true_pairs": true_cal.to_dict(),
                         "paper": regression.PAPER.to_dict()},
+        "anisotropic_sample": run.anisotropic,
         "blender": run.blender,
         "step_seconds": run.clock.seconds, "seconds_total": seconds_total,
         "warnings": run.warnings,
@@ -159,7 +160,7 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s3.figure(figs["calibration"], "R–m: recovered points and line with prediction band, the paper's line, true points", out)
     s3.figure(figs["errors"], "Recovered / true − 1 per sample", out)
 
-    sections = [intro, s1, s2, s3]
+    sections = [intro, s1, s2, s3, _anisotropic_section(run)]
     sections.append(_blender_section(run))
     files = Section("Files")
     files.paragraph("All paths relative to this report's folder.")
@@ -208,4 +209,22 @@ def _blender_section(run: DemoRun) -> Section:
                 sec.figure(run.out / cup[key], caption, run.out)
     for r in b.get("renders", []):
         sec.figure(run.out / r["png"], r["caption"], run.out)
+    return sec
+
+
+def _anisotropic_section(run: DemoRun) -> Section:
+    a = run.anisotropic
+    sec = Section(f"3b. Anisotropic sample ({a['name']})")
+    sec.paragraph("A brushed-lacquer-like scan: plane waves whose slopes differ per axis (grooves along ~30°, a weaker "
+                  "ripple across them), scanned and read back like the others; R_u, R_v and the angle of R_u from the "
+                  "scan (urushi roughness). Its true m_u, m_v are the paper's line applied per axis at the true "
+                  "R_u, R_v (m_axis = c0 + c1·√2·R_axis, docs/calibration.md); its HDR image comes straight from the "
+                  "anisotropic forward model (0.2 % read noise, a diffuse floor; no RAW bracket) and is fitted with "
+                  "fit-flat --anisotropic. The last two rows predict m_u, m_v from the recovered R_u, R_v through this "
+                  "run's calibration, per axis.")
+    sec.table(a["rows"], columns=("quantity", "true", "recovered", "±", "error"), digits=5)
+    sec.paragraph(f"Isotropic fit of the same image: m = {a['isotropic_m']:.5g}; ΔAIC (isotropic − anisotropic) = "
+                  f"{a['delta_aic']:.4g}: anisotropy {'supported' if a['supported'] else 'not supported'} by the data. "
+                  f"The isotropic line applied per axis does not conserve the total spread by "
+                  f"{100 * a['isotropic_consistency']:+.1f} % (isotropic_consistency).")
     return sec

@@ -91,3 +91,17 @@ def test_out_must_be_a_folder(tmp_path: Path) -> None:
     done = subprocess.run([sys.executable, "-m", "urushi", "demo", "--out", str(f), "--no-blender"],
                           capture_output=True, text=True, cwd=str(tmp_path), timeout=60)
     assert done.returncode == 2 and "give --out a folder" in done.stderr
+
+
+def test_anisotropic_sample_is_recovered_and_reported(demo_out) -> None:
+    out, _ = demo_out
+    a = json.loads((out / "results.json").read_text())["anisotropic_sample"]
+    rows = {r["quantity"].split(" (")[0]: r for r in a["rows"]}
+    for key in ("m_u", "m_v"):
+        assert rows[key]["recovered"] == pytest.approx(rows[key]["true"], rel=0.01), rows[key]
+    assert abs(rows["angle of m_u"]["recovered"] - rows["angle of m_u"]["true"]) < 1.0
+    # PCA k = 6 smooths the rougher axis most (as for the isotropic samples, ≤ 2.5 %).
+    assert rows["R_u"]["recovered"] == pytest.approx(rows["R_u"]["true"], rel=0.025)
+    assert rows["R_v"]["true"] < rows["R_u"]["true"] / 2 and a["supported"] is True
+    assert (out / a["scan"]).is_file() and (out / a["hdr"]).is_file()
+    assert "Anisotropic sample" in (out / "report.html").read_text()
