@@ -20,6 +20,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
                        dest="R", metavar="R", help="laser roughness R → m by the calibration")
     which.add_argument("--sample", metavar="NAME",
                        help="a sample of --library (default: the paper's presets, e.g. 'sake cup')")
+    parser.add_argument("--m-v", type=number(what="a Beckmann m"), dest="m_v", metavar="M_V",
+                        help="anisotropic: Beckmann m along v (≤ --m, which is then m_u), e.g. from fit-flat "
+                             "--anisotropic or predict --R-axes")
+    parser.add_argument("--anisotropy-angle-deg", type=number(-360.0, 360.0, what="an angle in degrees"), default=0.0,
+                        metavar="DEG", help="anisotropic: angle of u from the scan's +x axis (the fit's angle_deg)")
+    parser.add_argument("--tangent-uv-map", default="", metavar="NAME",
+                        help="anisotropic: UV map whose u is the scan's +x on the object (default: the active one)")
     parser.add_argument("--library", metavar="FILE", help="sample library JSON/CSV for --sample")
     parser.add_argument("--calibration", metavar="FILE",
                         help="calibration JSON or library for R → m (default: the paper's m = -0.0023 + 0.0831·R)")
@@ -61,6 +68,9 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         raise UrushiInputError(f"{mtlx}: --mtlx must name a .mtlx file")
     if mtlx is not None and mtlx.resolve() == out.resolve():
         raise UrushiInputError("--mtlx and -o name the same file; give two paths")
+    if args.m_v is not None and args.m is None:
+        raise UrushiInputError("--m-v needs --m (m_u): get both from fit-flat --anisotropic or from "
+                               "predict --R-axes R_U R_V")
     try:
         import bpy
     except ImportError as exc:
@@ -77,11 +87,14 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
         ctx.progress(0.2, note)
     ctx.progress(0.4, f"building the {args.builder} material")
     mat = materials.build_material(args.name or inputs.name, inputs.m, builder=args.builder, ior=inputs.ior,
-                                   base_color=inputs.base_color, provenance=inputs.provenance())
+                                   base_color=inputs.base_color, provenance=inputs.provenance(), m_v=args.m_v,
+                                   anisotropy_angle_deg=args.anisotropy_angle_deg, tangent_uv_map=args.tangent_uv_map)
     prov = materials.material_provenance(mat)
     for warning in prov["warnings"]:  # the input warnings (eq. 13 clamped, extrapolated) included
         ctx.warn(warning)
     document = None
+    if mtlx is not None and args.m_v is not None:
+        ctx.warn("--mtlx writes an isotropic document with m = m_u: the anisotropy (--m-v) is not exported to MaterialX")
     if mtlx is not None:  # made before anything is written, so a bad document writes nothing
         from ..core.export import materialx, provenance
 
@@ -96,4 +109,5 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     return {"materials": [mat.name], "out": str(out), "builder": args.builder, "m": inputs.m, "R": inputs.R,
             "ior": inputs.ior, "base_color": list(inputs.base_color), "roughness_input": prov["roughness_input"],
             "export_roughness": prov["export_roughness"], "alpha": prov["alpha"], "warnings": prov["warnings"],
-            "notes": list(inputs.notes), "mtlx": str(mtlx) if mtlx else None}
+            "notes": list(inputs.notes), "mtlx": str(mtlx) if mtlx else None, "m_v": prov["m_v"],
+            "anisotropy_angle_deg": prov["anisotropy_angle_deg"]}

@@ -74,3 +74,24 @@ def test_cycles_render_of_the_anisotropic_beckmann_material_is_recovered_by_the_
     assert res.m_u == pytest.approx(M_U, rel=0.01) and res.m_v == pytest.approx(M_V, rel=0.01)
     assert abs(res.angle_deg - ANGLE) < 1.0
     assert res.supported
+
+
+def test_cli_material_builds_the_anisotropic_material(tmp_path, empty_scene):
+    import json
+    import subprocess
+    import sys
+
+    out = tmp_path / "brushed.blend"
+    done = subprocess.run([sys.executable, "-m", "urushi", "material", "--m", str(M_U), "--m-v", str(M_V),
+                           "--anisotropy-angle-deg", str(ANGLE), "-o", str(out), "--json"],
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    payload = json.loads(done.stdout)
+    assert payload["m"] == M_U and payload["m_v"] == M_V and payload["anisotropy_angle_deg"] == ANGLE
+    with bpy.data.libraries.load(str(out), link=False) as (data_from, data_to):
+        data_to.materials = list(data_from.materials)
+    glossy = data_to.materials[0].node_tree.nodes[materials.NODE_SPECULAR]
+    assert glossy.inputs["Anisotropy"].default_value == pytest.approx(math.sqrt(M_V / M_U) - 1, rel=1e-6)
+    bad = subprocess.run([sys.executable, "-m", "urushi", "material", "--R", "0.1", "--m-v", "0.01",
+                          "-o", str(tmp_path / "x.blend")], capture_output=True, text=True, timeout=120)
+    assert bad.returncode == 2 and "--m-v needs --m" in bad.stderr and not (tmp_path / "x.blend").exists()
