@@ -28,7 +28,6 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy import optimize
 
-from ..optics import anisotropic as an
 from ..util.results import ResultMixin
 from . import model as fm
 from . import varpro
@@ -83,20 +82,65 @@ class AnisotropicFit(ResultMixin):
     supported: bool
 
 
-def lobe_average(tables: fm.Tables, m_u: float, m_v: float, angle_rad: float, derivative: bool = False
-                 ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
-    """Quadrature average of the anisotropic lobe (eq. 10 stretched, no 1/π) per sample, and ∂/∂(m_u, m_v, a).
+class AnisotropicLobe:
+    """The anisotropic lobe (eq. 10 stretched, no 1/π) averaged over fixed quadrature tables, many times.
 
-    ``tables`` must carry slopes (``build_tables(..., slopes=True)``). Returns the (n,) values
-    and, with ``derivative``, an (n, 3) array of their partial derivatives (a in radians).
+    ``s_u²/m_u² + s_v²/m_v² = A s_x² + B s_x s_y + C s_y²`` with ``A = c²/m_u² + s²/m_v²``,
+    ``B = 2cs (1/m_u² − 1/m_v²)``, ``C = s²/m_u² + c²/m_v²`` (c, s of the angle): the slope
+    products and the m-free ``2 log(1 + tan²)`` are computed once, so each trial is one
+    multiply-add pass and one exp per table entry (as the isotropic fit's ``Lobe.m_free``).
+
+    Examples
+    --------
+    >>> t = fm.Tables(tan2_h=np.zeros((1, 1)), weights=np.ones(1), slope_x=np.zeros((1, 1)), slope_y=np.zeros((1, 1)))
+    >>> round(float(AnisotropicLobe(t).average(0.1, 0.05, 0.3)[0][0]), 9)    # peak 1/(m_u m_v)
+    200.0
     """
-    with np.errstate(under="ignore"):
-        g = np.exp(an.log_beckmann_aniso_paper(tables.slope_x, tables.slope_y, m_u, m_v, angle_rad))
-    val = g @ tables.weights
-    if not derivative:
-        return val, None
-    parts = an.d_log_beckmann_aniso(tables.slope_x, tables.slope_y, m_u, m_v, angle_rad)
-    return val, np.stack([(g * d) @ tables.weights for d in parts], axis=1)
+
+    def __init__(self, tables: fm.Tables):
+        if tables.slope_x is None or tables.slope_y is None:
+            raise ValueError("the anisotropic lobe needs tables with slopes: build_tables(..., slopes=True)")
+        sx, sy = tables.slope_x, tables.slope_y
+        self.xx, self.xy, self.yy = sx * sx, sx * sy, sy * sy
+        self.tan2 = self.xx + self.yy
+        self.m_free = 2.0 * np.log1p(self.tan2)
+        self.weights = tables.weights
+        self._scratch = np.empty_like(self.xx)
+
+    def _quadratic(self, a: float, b: float, c: float, out: np.ndarray) -> np.ndarray:
+        """``a·s_x² + b·s_x s_y + c·s_y²`` into ``out`` (one scratch array, no other temporaries)."""
+        np.multiply(self.xx, a, out=out)
+        out += np.multiply(self.xy, b, out=self._scratch)
+        out += np.multiply(self.yy, c, out=self._scratch)
+        return out
+
+    def average(self, m_u: float, m_v: float, angle_rad: float, derivative: bool = False
+                ) -> Tuple[np.ndarray, Optional[np.ndarray]]:
+        """(n,) quadrature averages and, with ``derivative``, their (n, 3) ∂/∂(m_u, m_v, a) (a in radians).
+
+        The derivatives are those of :func:`urushi.core.optics.anisotropic.d_log_beckmann_aniso`
+        times f: ``∂f/∂m_u = f (−1/m_u + 2 s_u²/m_u³)``, ``∂f/∂m_v = f (−1/m_v + 2 s_v²/m_v³)``,
+        ``∂f/∂a = 2 f s_u s_v (1/m_v² − 1/m_u²)``, each averaged as ``Σ_q w_q f s²``.
+        """
+        c, s = math.cos(angle_rad), math.sin(angle_rad)
+        cc, ss, cs = c * c, s * s, c * s
+        iu, iv = 1.0 / (m_u * m_u), 1.0 / (m_v * m_v)
+        log_f = self._quadratic(-(cc * iu + ss * iv), -2.0 * cs * (iu - iv), -(ss * iu + cc * iv), np.empty_like(self.xx))
+        log_f += self.m_free
+        log_f -= math.log(m_u * m_v)
+        with np.errstate(under="ignore"):
+            g = np.exp(log_f, out=log_f)
+        w = self.weights
+        val = g @ w
+        if not derivative:
+            return val, None
+        buf = np.empty_like(g)
+        g_su2 = (g * self._quadratic(cc, 2.0 * cs, ss, buf)) @ w           # Σ w f s_u²
+        g_sv2 = np.multiply(g, self.tan2, out=buf) @ w - g_su2              # s_v² = tan² − s_u²
+        g_suv = (g * self._quadratic(-cs, cc - ss, cs, buf)) @ w            # Σ w f s_u s_v
+        d_u = -val / m_u + 2.0 * iu / m_u * g_su2
+        d_v = -val / m_v + 2.0 * iv / m_v * g_sv2
+        return val, np.stack([d_u, d_v, 2.0 * (iv - iu) * g_suv], axis=1)
 
 
 def _linear(problem: Problem, s: np.ndarray) -> varpro.Linear:
@@ -125,15 +169,43 @@ def _moments_start(problem: Problem, m_iso: float) -> np.ndarray:
     return np.array([math.log(m_iso * math.sqrt(ratio)), math.log(m_iso / math.sqrt(ratio)), angle])
 
 
-def _residuals(x: np.ndarray, problem: Problem) -> np.ndarray:
-    s, _ = lobe_average(problem.tables, math.exp(x[0]), math.exp(x[1]), x[2])
-    lin = _linear(problem, s)
-    return np.sqrt(problem.w_norm) * (problem.data - lin.prediction)
+class _Projected:
+    """Residuals ``√w̃ (I − P(s)) I`` of ``x = (ln m_u, ln m_v, a)`` (variable projection) and their Jacobian.
+
+    The Jacobian is Kaufman's: ``−√w̃ (I − P) A ∂s/∂x``, with ∂s analytic and the projection
+    on the linear columns (amplitude, offset) done by the same closed-form solve.
+    """
+
+    def __init__(self, problem: Problem, lobe: AnisotropicLobe):
+        self.problem, self.lobe = problem, lobe
+        self.sqrt_w = np.sqrt(problem.w_norm)
+
+    def _columns(self, s: np.ndarray) -> list:
+        cols = [] if self.problem.paper else [s]
+        return cols + ([np.ones_like(s)] if self.problem.offset else [])
+
+    def residuals(self, x: np.ndarray) -> np.ndarray:
+        s, _ = self.lobe.average(math.exp(x[0]), math.exp(x[1]), x[2])
+        return self.sqrt_w * (self.problem.data - _linear(self.problem, s).prediction)
+
+    def jacobian(self, x: np.ndarray) -> np.ndarray:
+        m_u, m_v = math.exp(x[0]), math.exp(x[1])
+        s, ds = self.lobe.average(m_u, m_v, x[2], derivative=True)
+        lin = _linear(self.problem, s)
+        amp = 1.0 if self.problem.paper else float(lin.coef[0])
+        cols = self._columns(s)
+        out = np.empty((s.size, 3))
+        for k, scale in enumerate((m_u, m_v, 1.0)):  # ∂/∂ln m = m ∂/∂m
+            v = amp * scale * ds[:, k]
+            if cols:
+                v = v - varpro.solve_linear(v, cols, self.problem.w_norm).prediction
+            out[:, k] = -self.sqrt_w * v
+        return out
 
 
-def _covariance(problem: Problem, p: np.ndarray, amplitude: float, rss: float) -> np.ndarray:
+def _covariance(problem: Problem, lobe: AnisotropicLobe, p: np.ndarray, amplitude: float, rss: float) -> np.ndarray:
     """Covariance of (m_u, m_v, a) from the full Jacobian (with the linear columns), times the reduced χ²."""
-    s, ds = lobe_average(problem.tables, p[0], p[1], p[2], derivative=True)
+    s, ds = lobe.average(p[0], p[1], p[2], derivative=True)
     cols = [amplitude * ds[:, k] for k in range(3)]
     if not problem.paper:
         cols.append(s)
@@ -189,15 +261,17 @@ def fit_anisotropic(problem: Problem, m_iso: float) -> AnisotropicFit:
     m_2d = minimize_width(WidthProblem(problem), m_iso / 1.5, m_iso * 1.5)
     rss_iso = problem.solve(m_2d)[2]
     x0 = _moments_start(problem, m_2d)
-    sol = optimize.least_squares(_residuals, x0, args=(problem,), method="trf", x_scale=np.array([0.05, 0.05, 0.05]),
-                                 xtol=1e-12, ftol=1e-12, gtol=1e-12)
+    lobe = AnisotropicLobe(problem.tables)
+    proj = _Projected(problem, lobe)
+    sol = optimize.least_squares(proj.residuals, x0, jac=proj.jacobian, method="trf", xtol=1e-12, ftol=1e-12,
+                                 gtol=1e-12)
     m_u, m_v, angle = _canonical(math.exp(sol.x[0]), math.exp(sol.x[1]), float(sol.x[2]))
     p = np.array([m_u, m_v, angle])
-    s, _ = lobe_average(problem.tables, m_u, m_v, angle)
+    s, _ = lobe.average(m_u, m_v, angle)
     lin = _linear(problem, s)
     amplitude = 1.0 if problem.paper else float(lin.coef[0])
     offset = float(lin.coef[-1]) if problem.offset else 0.0
-    cov = _covariance(problem, p, amplitude, lin.rss)
+    cov = _covariance(problem, lobe, p, amplitude, lin.rss)
     err = np.sqrt(np.maximum(np.diag(cov), 0.0))
     # d(m_u/m_v) = dm_u/m_v − m_u dm_v/m_v²
     grad = np.array([1.0 / m_v, -m_u / (m_v * m_v)])

@@ -13,7 +13,7 @@ import math
 import numpy as np
 
 from ..fit import model as fm
-from ..fit.flat_aniso import lobe_average
+from ..fit.flat_aniso import AnisotropicLobe
 from ..hdr import HDRImage
 
 #: Pixels per chunk × quadrature points: bounds the generator's memory.
@@ -61,7 +61,7 @@ def flat_highlight_anisotropic(m_u: float, m_v: float, angle_deg: float, *, widt
     step = max(1, _CHUNK // (quad.footprint ** 2 * quad.light_rings * quad.light_angles))
     for a in range(0, xs.size, step):
         tables = fm.build_tables(capture, xs[a:a + step], ys[a:a + step], (0.0, 0.0, 1.0), quad, slopes=True)
-        f[a:a + step] = lobe_average(tables, m_u, m_v, math.radians(angle_deg))[0]
+        f[a:a + step] = AnisotropicLobe(tables).average(m_u, m_v, math.radians(angle_deg))[0]
     intensity = (amplitude * f + offset).reshape(height, width)
     sd = noise_rel * float(intensity.max())
     rng = np.random.default_rng(seed)

@@ -79,3 +79,28 @@ def test_cli_flag_writes_the_anisotropic_object(tmp_path):
     assert payload["anisotropic"]["m_u"] == pytest.approx(0.03, rel=0.01)
     assert abs(_angle_diff(payload["anisotropic"]["angle_deg"], -20.0)) < 1.0
     assert payload["anisotropic"]["supported"] is True
+
+
+def test_prepared_lobe_equals_the_optics_formula_and_its_derivatives():
+    """AnisotropicLobe's one-pass form (slope products once) against core/optics/anisotropic.py directly."""
+    import math
+
+    import numpy as np
+
+    from urushi.core.fit import model as fm
+    from urushi.core.fit.flat_aniso import AnisotropicLobe
+    from urushi.core.optics import anisotropic as an
+
+    rng = np.random.default_rng(5)
+    sx, sy = rng.normal(0, 0.03, (50, 6)), rng.normal(0, 0.03, (50, 6))
+    w = rng.uniform(0.5, 1.5, 6)
+    w /= w.sum()
+    tables = fm.Tables(tan2_h=sx * sx + sy * sy, weights=w, slope_x=sx, slope_y=sy)
+    p = (0.04, 0.017, 0.7)
+    val, d = AnisotropicLobe(tables).average(*p, derivative=True)
+    f = np.exp(an.log_beckmann_aniso_paper(sx, sy, *p))
+    np.testing.assert_allclose(val, f @ w, rtol=1e-12)
+    for k, dk in enumerate(an.d_log_beckmann_aniso(sx, sy, *p)):
+        np.testing.assert_allclose(d[:, k], (f * dk) @ w, rtol=1e-9, atol=1e-9 * np.abs((f * dk) @ w).max())
+    assert math.isclose(float(AnisotropicLobe(tables).average(0.02, 0.02, 1.0)[0][0]),
+                        float(np.exp(an.log_beckmann_aniso_paper(sx[0], sy[0], 0.02, 0.02, 0.0)) @ w), rel_tol=1e-12)
