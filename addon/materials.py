@@ -194,7 +194,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
                    base_color: Sequence[float] = DEFAULT_BASE_COLOR,
                    specular_color: Sequence[float] = (1.0, 1.0, 1.0),
                    provenance: Mapping[str, Any] | None = None,
-                   update_existing: bpy.types.Material | None = None, m_v: float | None = None,
+                   update_existing: bpy.types.Material | None = None,
+                   maps: str | None = None, maps_uv_unit_m: float = 1.0, m_v: float | None = None,
                    anisotropy_angle_deg: float = 0.0, tangent_uv_map: str = "") -> bpy.types.Material:
     """Build a measured material from Beckmann roughness ``m``.
 
@@ -220,6 +221,9 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     update_existing
         A material made by Urushi to rebuild in place (its name is kept). A material that
         Urushi did not make is refused: Urushi never overwrites a user's material.
+    maps, maps_uv_unit_m
+        A folder of ``urushi maps`` and the metres one UV unit covers on the object: normal
+        and m maps at the scan's real size (:func:`urushi.addon.material_maps.apply`).
     m_v, anisotropy_angle_deg, tangent_uv_map
         Anisotropic material: Beckmann m along v (≤ m), the angle of u from the scan's +x axis in
         degrees (``fit-flat --anisotropic``'s ``angle_deg`` or ``roughness``'s
@@ -238,15 +242,7 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
         return anisotropic_mapping(m, m_v, anisotropy_angle_deg, kind)
 
     rough = mapping(builder)
-    ior = float(ior)
-    if not (math.isfinite(ior) and 1.0 < ior <= 3.0):
-        raise UrushiInputError(f"IOR = {ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ {URUSHI_IOR})")
-    base = check_color("base colour", base_color)
-    spec = check_color("specular colour", specular_color)
-    extra = dict(provenance or {})
-    unknown = set(extra) - set(_EXTRA)
-    if unknown:
-        raise ValueError(f"unknown provenance keys {sorted(unknown)}; use {', '.join(_EXTRA)}")
+    ior, base, spec, extra = _checked(ior, base_color, specular_color, provenance)
     material = _target_material(name, update_existing, extra)
     nt = node_compat.ensure_node_tree(material)
     nt.nodes.clear()
@@ -265,7 +261,24 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     material.roughness = rough.roughness
     material.metallic = 0.0
     material[PROVENANCE_KEY] = _provenance(rough, export, builder, ior, base, spec, extra, uv_map)
+    if maps:
+        from . import material_maps
+
+        material_maps.apply(material, maps, maps_uv_unit_m)
     return material
+
+
+def _checked(ior: float, base_color: Sequence[float], specular_color: Sequence[float],
+             provenance: Mapping[str, Any] | None) -> tuple[float, tuple, tuple, dict[str, Any]]:
+    """The IOR, the two colours and the extra provenance, checked (bad input → UrushiInputError)."""
+    ior = float(ior)
+    if not (math.isfinite(ior) and 1.0 < ior <= 3.0):
+        raise UrushiInputError(f"IOR = {ior:g}: a dielectric lacquer needs 1 < IOR <= 3 (urushi ≈ {URUSHI_IOR})")
+    extra = dict(provenance or {})
+    unknown = set(extra) - set(_EXTRA)
+    if unknown:
+        raise ValueError(f"unknown provenance keys {sorted(unknown)}; use {', '.join(_EXTRA)}")
+    return ior, check_color("base colour", base_color), check_color("specular colour", specular_color), extra
 
 
 def _target_material(name: str, update_existing: bpy.types.Material | None, extra: dict[str, Any]) -> bpy.types.Material:
@@ -323,7 +336,8 @@ def rebuild(material: bpy.types.Material, *, builder: str | None = None) -> bpy.
         raise UrushiInputError(f"material {material.name!r} was not made by Urushi; nothing to rebuild")
     return build_material(material.name, prov["m"], builder=builder or prov["builder"], ior=prov["ior"],
                           base_color=prov["base_color"], specular_color=prov["specular_color"],
-                          update_existing=material, m_v=prov.get("m_v"),
+                          update_existing=material, maps=prov.get("maps") or None,
+                          maps_uv_unit_m=prov.get("maps_uv_unit_m", 1.0), m_v=prov.get("m_v"),
                           anisotropy_angle_deg=prov.get("anisotropy_angle_deg", 0.0),
                           tangent_uv_map=prov.get("tangent_uv_map", ""))
 

@@ -21,6 +21,12 @@ from . import plots
 from .pipeline import FIT_OPTIONS, ROUGHNESS_OPTIONS, DemoRun
 
 
+def _tie_range(roughness: Any) -> str:
+    """``R_tie_range`` as "lo … hi" (or a dash where the estimator has no ties)."""
+    tie = getattr(roughness, "R_tie_range", None)
+    return "—" if tie is None else f"{tie[0]:.5f} … {tie[1]:.5f}"
+
+
 def _rel(value: float, truth: float) -> str:
     return f"{100 * (value / truth - 1):+.2f} %"
 
@@ -81,17 +87,9 @@ def _figures(run: DemoRun) -> dict[str, Path]:
     }
 
 
-def write_report(run: DemoRun, started: float) -> dict[str, Path]:
-    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
-
-    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
-    """
-    out = run.out
-    figs = _figures(run)
+def _intro_section(run: DemoRun, started: float) -> Section:
+    """What the demo is (synthetic data), its samples and the time of each step."""
     cfg = run.cfg
-    cal, paper = run.calibration, regression.PAPER
-    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
-
     intro = Section("What this is")
     intro.paragraph("SYNTHETIC DATA. Every laser scan, RAW photograph and rendering in this report was generated "
                     "by Urushi's own code (urushi.core.demo, urushi.core.synthetic) with fixed seeds; none is a "
@@ -110,7 +108,12 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     intro.paragraph(f"Run: {'--quick' if cfg.quick else 'full'}; Urushi {__version__}; Python "
                     f"{platform.python_version()}; {platform.machine()}.")
     intro.table(timing, digits=3)
+    return intro
 
+
+def _roughness_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 1: the laser height maps and R recovered from them."""
+    cfg, out = run.cfg, run.out
     s1 = Section("1. Laser height maps → R")
     s1.paragraph(f"Each sample is a periodic Gaussian random surface scaled to its true R, scanned on a "
                  f"{cfg.laser_px} × {cfg.laser_px} grid at {cfg.laser_pitch_m * 1e6:g} µm pitch (the paper's Keyence "
@@ -119,14 +122,22 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  f"{cfg.tilt_deg:g}° mounting tilt, stored as x3p with {cfg.height_step_m * 1e9:g} nm height steps. "
                  f"R from the files: plane detrend, PCA normals with k = 6 (the paper's pcnormals), eq. 7. "
                  f"The R error is the PCA estimator's known smoothing bias (it grows as the correlation length "
-                 f"approaches the pitch; docs/benchmarks.md) plus the noise.")
+                 f"approaches the pitch; docs/benchmarks.md) plus the noise. The PCA tie range is R over the four "
+                 f"equally near diagonals a 6th neighbour can be on a square grid (a systematic uncertainty of "
+                 f"the estimator; docs/roughness.md).")
     s1.table([{"sample": s.sample.name, "R true": s.R_true, "R recovered": s.roughness.R,
-               "error": _rel(s.roughness.R, s.R_true), "noise-corrected R": s.roughness.R_noise_corrected,
+               "error": _rel(s.roughness.R, s.R_true), "PCA tie range": _tie_range(s.roughness),
+               "noise-corrected R": s.roughness.R_noise_corrected,
                "Sdq": s.roughness.Sdq, "Sq (nm)": s.roughness.Sq_m * 1e9, "valid normals": s.roughness.n_valid,
                "invalid heights": s.roughness.n_invalid_heights} for s in run.samples])
     s1.figure(figs["height_maps"], "Height deviation after plane detrend (drop-outs blank)", out)
     s1.figure(figs["normals"], "Normals about their mean n0 (equal-area, log counts); cyan ring at θ = asin R", out)
+    return s1
 
+
+def _hdr_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 2: the RAW brackets, their HDR merge and m fitted to it."""
+    cfg, out = run.cfg, run.out
     s2 = Section("2. RAW brackets → HDR → m")
     s2.paragraph(f"The flat capture of the paper's Fig. 9: camera and point light co-located at "
                  f"{cfg.distance_m * 1000:g} mm, {cfg.hdr_px} × {cfg.hdr_px} HDR pixels of {cfg.deg_per_px:g}° "
@@ -147,7 +158,14 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s2.figure(figs["hdr_images"], "Merged HDR images, log10 luminance relative to the white standard", out)
     s2.figure(figs["hdr_profiles"], "HDR profiles (black) and Beckmann fits (red) against φ", out)
     s2.figure(figs["grid"], "E(i) of the paper's grid m = 1/i (eq. 12), minimum in red", out)
+    return s2
 
+
+def _calibration_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 3: the recovered calibration line beside the true pairs' and the paper's (eq. 13)."""
+    out = run.out
+    cal, paper = run.calibration, regression.PAPER
+    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
     s3 = Section("3. R–m calibration")
     s3.paragraph("Ordinary least squares of m on R over the recovered pairs (eq. 13), beside the paper's line and "
                  "the line through the true pairs (which differs from the paper's only by the stated scatter). "
@@ -159,9 +177,11 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                "r²": paper.r2, "n": paper.n}], digits=5)
     s3.figure(figs["calibration"], "R–m: recovered points and line with prediction band, the paper's line, true points", out)
     s3.figure(figs["errors"], "Recovered / true − 1 per sample", out)
+    return s3
 
-    sections = [intro, s1, s2, s3, _anisotropic_section(run)]
-    sections.append(_blender_section(run))
+
+def _files_section() -> Section:
+    """The files of the run's folder."""
     files = Section("Files")
     files.paragraph("All paths relative to this report's folder.")
     files.table([{"file": "results.json", "what": "every number of this report, truth and settings"},
@@ -171,7 +191,18 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  {"file": "data/laser/*.x3p", "what": "synthetic laser scans"},
                  {"file": "data/raw/*/*.dng", "what": "synthetic RAW brackets and the white reference"},
                  {"file": "data/hdr/*.exr", "what": "merged HDR images (+ variance side files)"}])
-    sections.append(files)
+    return files
+
+
+def write_report(run: DemoRun, started: float) -> dict[str, Path]:
+    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
+
+    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
+    """
+    out = run.out
+    figs = _figures(run)
+    sections = [_intro_section(run, started), _roughness_section(run, figs), _hdr_section(run, figs),
+                _calibration_section(run, figs), _anisotropic_section(run), _blender_section(run), _files_section()]
     if run.warnings:
         w = Section("Warnings")
         for line in run.warnings:

@@ -28,6 +28,8 @@ from typing import Optional, Tuple
 import numpy as np
 from scipy import optimize
 
+from ..util.errors import UrushiInputError
+from ..util.progress import ProgressCallback, report
 from ..util.results import ResultMixin
 from . import model as fm
 from . import varpro
@@ -80,6 +82,14 @@ class AnisotropicFit(ResultMixin):
     aic_isotropic: float
     delta_aic: float
     supported: bool
+
+
+def check_anisotropic_options(model: str, amplitude: str) -> None:
+    """Refuse what the anisotropic fit cannot do: a lobe other than Beckmann, the physical amplitude
+    (its Smith term would need the light's and the view's azimuths in the tables)."""
+    if model != "beckmann" or amplitude == "physical":
+        raise UrushiInputError("--anisotropic fits the anisotropic Beckmann lobe: use --model beckmann with "
+                               f"--amplitude free or paper (not {model}, {amplitude})")
 
 
 class AnisotropicLobe:
@@ -237,7 +247,7 @@ def _aic(rss: float, n: int, k: int) -> float:
     return n * math.log(max(rss, 1e-300) / n) + 2 * k
 
 
-def fit_anisotropic(problem: Problem, m_iso: float) -> AnisotropicFit:
+def fit_anisotropic(problem: Problem, m_iso: float, progress: Optional[ProgressCallback] = None) -> AnisotropicFit:
     """Fit m_u, m_v and the angle to every pixel of ``problem`` (a ``2d`` pixel problem with slope tables).
 
     Parameters
@@ -247,6 +257,8 @@ def fit_anisotropic(problem: Problem, m_iso: float) -> AnisotropicFit:
         amplitude ``free`` or ``paper``) whose tables carry slopes.
     m_iso
         The isotropic Beckmann m (start value and centre of the isotropic refit on these pixels).
+    progress
+        Optional progress callback (told once, at 0.9 of the flat fit).
 
     Returns
     -------
@@ -257,6 +269,7 @@ def fit_anisotropic(problem: Problem, m_iso: float) -> AnisotropicFit:
     >>> res = fit_flat(image, 0.1, anisotropic=True).anisotropic   # doctest: +SKIP
     >>> res.m_u, res.m_v, res.angle_deg, res.supported             # doctest: +SKIP
     """
+    report(progress, 0.9, "anisotropic fit")
     n = int(problem.data.size)
     m_2d = minimize_width(WidthProblem(problem), m_iso / 1.5, m_iso * 1.5)
     rss_iso = problem.solve(m_2d)[2]

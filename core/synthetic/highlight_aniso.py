@@ -52,7 +52,7 @@ def flat_highlight_anisotropic(m_u: float, m_v: float, angle_deg: float, *, widt
     >>> img.rgb.shape, img.meta["truth"]["angle_deg"]
     ((64, 64, 3), 30.0)
     """
-    capture = fm.Capture(width, height, deg_per_px, distance_m, light_radius_m, light_shape)
+    capture = fm.FlatGeometry(width, height, deg_per_px, distance_m, light_radius_m, light_shape)
     sigma_px = min(m_u, m_v) / math.sqrt(2.0) / capture.rad_per_px
     quad = fm.quadrature_orders(sigma_px, capture.light_blur_px(), footprint, light_radius_m > 0, boost)
     ys, xs = np.mgrid[0:height, 0:width]

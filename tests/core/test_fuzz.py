@@ -24,10 +24,7 @@ _spec.loader.exec_module(fuzz)
 #: Formats whose readers belong to another engineer and still fail on these seeds (issue 15):
 #: the test is expected to fail for them, strictly, so that fixing the reader flips it and the
 #: entry must be removed. Each names the defect the fuzzer found.
-KNOWN_DEFECTS = {
-    "ply-ascii": "mesh_io.read_ply: non-numeric or misplaced tokens in an ASCII body raise ValueError",
-    "ply-binary": "mesh_io.read_ply: a body shorter than the header says raises ValueError/IndexError",
-}
+KNOWN_DEFECTS: dict[str, str] = {}
 PER_FORMAT = 4
 
 
@@ -57,7 +54,8 @@ def test_the_classifier_sees_each_kind_of_defect() -> None:
     assert fuzz._classify(1, "MemoryError\n", False) == "memory"
     assert fuzz._classify(-9, "", False) == "memory"
     assert fuzz._classify(2, "urushi: error: a\nRuntimeWarning: overflow\n", False) == "stderr"
-    assert fuzz._classify(2, "[ 10%] reading (0.0 s)\nurushi: error: bad; fix it\n", False) == "refused"
+    assert fuzz._classify(2, "urushi: warning: odd\nurushi: error: bad; fix it\n", False) == "refused"
+    assert fuzz._classify(2, "[ 10%] reading (0.0 s)\nurushi: error: bad; fix it\n", False) == "stderr"
     assert fuzz._classify(0, "", False) == "accepted"
 
 
@@ -75,4 +73,4 @@ def test_mutations_are_seeded_and_change_the_input() -> None:
 def _x3p_bytes() -> bytes:
     import tempfile
 
-    return fuzz._x3p(Path(tempfile.mkdtemp())).read_bytes()
+    return fuzz.inputs._x3p(Path(tempfile.mkdtemp())).read_bytes()
