@@ -12,6 +12,7 @@ from ._widgets import LABEL_FACTOR, SidebarSection, path_field, plot_preview, pr
 #: (provenance key, label, note) of the numbers shown; all are dimensionless (said once, in the heading).
 _NUMBERS = (
     ("m", "m", "Beckmann"),
+    ("m_v", "m_v", "Beckmann along v; m is m_u"),
     ("R", "R", "σ of normals"),
     ("alpha", "Cycles α", ""),
     ("roughness_input", "Roughness", "√α"),
@@ -42,6 +43,8 @@ def draw_provenance(layout: bpy.types.UILayout, material: bpy.types.Material) ->
         value = prov.get(key)
         if value is not None:
             rows.append((label, f"{num(value)} ({note})" if note else num(value)))
+    if prov.get("m_v") is not None:  # anisotropic: the angle of u, in degrees
+        rows.append(("Angle", f"{num(prov.get('anisotropy_angle_deg', 0.0))}° (u from the scan's +x)"))
     value_rows(layout, rows)
     rows = []
     if prov.get("calibration"):
