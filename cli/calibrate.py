@@ -44,13 +44,17 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if not cal.intervals_available:
         ctx.warn(cal.note)
     result: dict[str, Any] = {**cal.to_dict(), "input": str(src), "samples": list(cal.labels)}
-    from ..core.calibration.anisotropic import load_axis_calibration
+    from ..core.calibration.anisotropic import load_axis_calibration, save_with_axes
 
     axes = load_axis_calibration(src, cal)
-    if axes.source == "per-axis":  # the CSV has R_u, m_u, R_v, m_v: one line per axis too
+    per_axis = axes.source == "per-axis"  # the pairs have R_u, m_u, R_v, m_v: one line per axis too
+    if per_axis:
         result["axes"] = axes.to_dict()
     if args.out:
-        cal.save(ctx.output(args.out))
+        if per_axis:
+            save_with_axes(cal, axes, ctx.output(args.out))
+        else:
+            cal.save(ctx.output(args.out))
         result["out"] = str(args.out)
     if args.plot:
         from ..core.calibration.plots import plot_calibration

@@ -24,14 +24,16 @@ from __future__ import annotations
 
 import csv
 import io
+import json
 import math
 import os
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Optional, Sequence
 
+from ..util.atomic import write_text_atomic
 from ..util.errors import UrushiInputError
-from ..util.jsonfile import read_text
+from ..util.jsonfile import read_json, read_text
 from ..util.results import ResultMixin
 from . import regression
 
@@ -183,8 +185,31 @@ def axis_pairs_from_csv(path: str | os.PathLike) -> Optional[dict[str, Any]]:
 
 
 def load_axis_calibration(path: str | os.PathLike | None, isotropic: regression.Calibration) -> AxisCalibration:
-    """Per-axis lines from a pairs CSV that has them, else the isotropic calibration applied per axis."""
+    """Per-axis lines from a pairs CSV that has them or a calibration file with ``axes``
+    (:func:`save_with_axes`), else the isotropic calibration applied per axis."""
+    if path and Path(path).suffix.lower() == ".json":
+        d = read_json(Path(path), "give a file written by `urushi calibrate -o`, or a sample library")
+        axes = d.get("axes") if isinstance(d, dict) else None
+        if not isinstance(axes, dict):
+            return isotropic_per_axis(isotropic)
+        try:
+            u, v = (regression.Calibration.from_dict(axes[k], origin=f"{path} (axes.{k})") for k in "uv")
+        except (KeyError, AttributeError):
+            raise UrushiInputError(f"{path}: axes must hold the calibrations u and v; recreate it with "
+                                   "`urushi calibrate PAIRS.csv -o FILE`") from None
+        return AxisCalibration("per-axis", u, v, str(axes.get("note", "")))
     pairs = axis_pairs_from_csv(path) if path else None
     if pairs is None:
         return isotropic_per_axis(isotropic)
     return fit_per_axis(pairs["R_u"], pairs["m_u"], pairs["R_v"], pairs["m_v"], labels=pairs["labels"])
+
+
+def save_with_axes(isotropic: regression.Calibration, axes: AxisCalibration, path: str | os.PathLike) -> Path:
+    """The calibration file of ``isotropic`` (as :meth:`~urushi.core.calibration.regression.Calibration.save`)
+    with the per-axis lines under ``axes`` (``source``, ``note``, ``u``, ``v``), written atomically.
+
+    Readers that know only the isotropic line ignore ``axes``.
+    """
+    d = isotropic.to_file_dict()
+    d["axes"] = {"source": axes.source, "note": axes.note, "u": axes.u.to_file_dict(), "v": axes.v.to_file_dict()}
+    return write_text_atomic(path, json.dumps(d, indent=2) + "\n")

@@ -93,6 +93,13 @@ def test_cli_calibrate_and_predict_report_the_axes(tmp_path):
     assert axes["source"] == "per-axis" and axes["u"]["c1"] == pytest.approx(0.1, rel=0.01)
     pred = json.loads(_urushi("predict", "--R-axes", "0.05", "0.025", "--calibration", str(pairs), "--json").stdout)
     assert pred["source"] == "per-axis" and pred["u"]["m"] == pytest.approx(0.005, rel=0.01)
+    # The -o file keeps the per-axis lines (under "axes") beside the isotropic one, and predict reads them back.
+    cal_file = tmp_path / "cal.json"
+    assert _urushi("calibrate", str(pairs), "-o", str(cal_file)).returncode == 0
+    again = json.loads(_urushi("predict", "--R-axes", "0.05", "0.025", "--calibration", str(cal_file), "--json").stdout)
+    assert again["source"] == "per-axis" and again["u"]["m"] == pred["u"]["m"] and again["v"]["m"] == pred["v"]["m"]
+    iso_again = json.loads(_urushi("predict", "--R", "0.05", "--calibration", str(cal_file), "--json").stdout)
+    assert iso_again["m"] == pytest.approx(0.08 * 0.05, rel=0.02)
     iso = json.loads(_urushi("predict", "--m-axes", "0.005", "0.002", "--json").stdout)
     assert iso["source"] == "isotropic line per axis" and iso["isotropic_consistency"] is not None
     plain = tmp_path / "plain.csv"
