@@ -54,6 +54,14 @@ def ggx_eq11(tan2: np.ndarray, m: float) -> np.ndarray:
 LOBES = {"beckmann": beckmann_eq10, "ggx": ggx_eq11}
 
 
+def beckmann_anisotropic(sx: np.ndarray, sy: np.ndarray, m_u: float, m_v: float, angle_rad: float) -> np.ndarray:
+    """Eq. 10 stretched along u = (cos a, sin a), v = (−sin a, cos a) for slopes s = (h_x/h_z, h_y/h_z):
+    exp(−(s·u)²/m_u² − (s·v)²/m_v²) / (m_u m_v cos⁴φ), 1/cos⁴ = (1 + |s|²)²."""
+    along_u = sx * math.cos(angle_rad) + sy * math.sin(angle_rad)
+    along_v = sy * math.cos(angle_rad) - sx * math.sin(angle_rad)
+    return np.exp(-(along_u / m_u) ** 2 - (along_v / m_v) ** 2) * (1.0 + sx * sx + sy * sy) ** 2 / (m_u * m_v)
+
+
 def fresnel_unpolarized(c: np.ndarray, ior: float) -> np.ndarray:
     """Exact Fresnel reflectance of a dielectric for unpolarized light, c = cos(l, h).
 
@@ -92,13 +100,15 @@ def render_flat(m: float, *, width: int = 512, height: int = 512, deg_per_px: fl
                 distance_m: float = 1.16, light_radius_m: float = 0.0, supersample: Optional[int] = None,
                 light_rings: int = 24, light_angles: int = 8, model: str = "beckmann",
                 physical: bool = False, ior: float = 1.5, white_reflectance: float = 1.0,
-                amplitude: float = 1.0) -> np.ndarray:
+                amplitude: float = 1.0, m_v: Optional[float] = None, angle_deg: float = 0.0) -> np.ndarray:
     """Reference image (height, width), float64, of a flat sample of roughness ``m``.
 
     ``supersample`` S (sub-pixels per axis; default: enough that the midpoint rule's missing
     1/(12 S²) px² of blur variance moves m by < 5e-5) and the light's ``light_rings`` ×
     ``light_angles`` set the integration. Pixels whose lobe is below 1e-16 of the peak even at
-    the nearest angle the blurs reach are exactly 0.
+    the nearest angle the blurs reach are exactly 0. ``m_v``: the anisotropic Beckmann lobe
+    (:func:`beckmann_anisotropic`) with m_u = ``m`` along ``angle_deg`` from +x (image right)
+    towards +y (image up); not with ``physical``.
 
     Example
     -------
@@ -109,7 +119,7 @@ def render_flat(m: float, *, width: int = 512, height: int = 512, deg_per_px: fl
     lobe = LOBES[model]
     rad = math.radians(deg_per_px)
     f_px = 1.0 / math.tan(rad)
-    sigma_px = m / math.sqrt(2.0) / rad
+    sigma_px = (m if m_v is None else min(m, m_v)) / math.sqrt(2.0) / rad
     if supersample is None:
         # bias of m from the missing variance ≈ 1/(24 σ² S²): keep it below 5e-5
         supersample = int(min(max(math.ceil(math.sqrt(1.0 / (24.0 * sigma_px ** 2 * 5e-5))), 1), 24))
@@ -124,7 +134,8 @@ def render_flat(m: float, *, width: int = 512, height: int = 512, deg_per_px: fl
     # Which pixels can see any of the lobe: angle of the pixel centre minus the blurs' reach.
     reach = (0.5 * math.atan(light_radius_m / distance_m) / rad + 1.0) * rad
     near = np.maximum(np.arctan(np.hypot(u_c, v_c) / f_px) - reach, 0.0)
-    active = np.nonzero(lobe(np.tan(near) ** 2, m) > 1e-16 * lobe(np.zeros(1), m)[0])
+    m_wide = m if m_v is None else max(m, m_v)  # the widest axis decides which pixels see the lobe
+    active = np.nonzero(lobe(np.tan(near) ** 2, m_wide) > 1e-16 * lobe(np.zeros(1), m_wide)[0])
     out = np.zeros((height, width))
     iy, ix = active
     per_pixel = sx.size * la.size
@@ -148,7 +159,10 @@ def render_flat(m: float, *, width: int = 512, height: int = 512, deg_per_px: fl
         hy = ly + vec_v[..., 1:2]
         hz = lz + vec_v[..., 2:3]
         tan2 = (hx * hx + hy * hy) / (hz * hz)
-        val = lobe(tan2, m)
+        if m_v is None:
+            val = lobe(tan2, m)
+        else:
+            val = beckmann_anisotropic(hx / hz, hy / hz, m, m_v, math.radians(angle_deg))
         if physical:
             hn = np.sqrt(hx * hx + hy * hy + hz * hz)
             c_lh = (lx * hx + ly * hy + lz * hz) / hn
