@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parent
 sys.path.insert(0, str(ROOT))
 
 #: Benchmark modules (files benchmarks/bench_*.py), in the order of docs/benchmarks.md.
-BENCHES: tuple[str, ...] = ("bench_heightmap", "bench_hdr", "bench_fit", "bench_curved", "bench_campaign")
+BENCHES: tuple[str, ...] = ("bench_heightmap", "bench_hdr", "bench_fit", "bench_curved", "bench_maps", "bench_campaign")
 
 
 def _machine() -> str:
