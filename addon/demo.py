@@ -318,6 +318,40 @@ def _cup_report(run: DemoRun, cup: _Cup, fit) -> dict:
             "spectrum": "data/red_urushi.csv"}
 
 
+def _textured(run: DemoRun, plots_dir: Path) -> tuple[bpy.types.Scene, dict]:
+    """Sub-step 4b: the orange-peel lacquer from its maps (issue 19) beside one material of its mean m, in the
+    flat capture: the normal map breaks the highlight up, the uniform material cannot."""
+    from ..core.demo import textured
+
+    scan, maps = textured.orange_peel_maps(run.cfg.laser_px, run.cfg.laser_pitch_m, run.out / "data", run.out / "maps")
+    scene = _new_scene("Urushi Demo Textured")
+    cap = scenes.build_flat_capture(scene, distance_m=run.cfg.distance_m, deg_per_px=run.cfg.deg_per_px,
+                                    width=run.cfg.render_px, height=run.cfg.render_px, samples=run.cfg.render_samples)
+    m_mean = maps.statistics["m"]["mean"]
+    textured_mat = materials.build_material("Urushi orange peel (maps)", m_mean, maps=str(run.out / "maps"),
+                                            maps_uv_unit_m=cap.plane.dimensions.x,
+                                            provenance={"R": maps.separation["R_micro"], "calibration": "paper",
+                                                        "sample": "orange peel (synthetic)", "source_files": [str(scan)]})
+    uniform = materials.build_material("Urushi orange peel (one m)", m_mean)
+    images = []
+    for mat in (uniform, textured_mat):
+        cap.plane.data.materials.clear()
+        cap.plane.data.materials.append(mat)
+        images.append(render.render_to_array(scene)[..., :3].astype(np.float64))
+    uniform.use_fake_user = True
+    png = plots.montage(images, [f"one m = {m_mean:.3g}", "maps (normal + m), real size"],
+                        plots_dir / "textured.png")
+    return scene, {"png": str(png.relative_to(run.out)), "maps": "maps/maps.json", "scan": "data/orange_peel.x3p",
+                   "rows": textured.summary_rows(maps),
+                   "caption": (f"Flat capture ({run.cfg.render_px}² px of {run.cfg.deg_per_px:g}°, pixel "
+                               f"{run.cfg.distance_m * math.tan(math.radians(run.cfg.deg_per_px)) * 1e3:.2g} mm; "
+                               f"tile {maps.size_m[0] * 1e3:.2g} mm at its real size): the synthetic orange-peel "
+                               "lacquer as one material of its mean m (left) and from its maps (right, urushi maps "
+                               "defaults, m by the paper's eq. 13): the orange peel in the normal map widens the "
+                               "highlight and breaks it up; where a pixel covers about a tile, its "
+                               f"{run.cfg.render_samples} samples show the tile's normals as speckle")}
+
+
 def blender_step(run: DemoRun) -> None:
     """Step 4 (module docstring); fills ``run.blender`` for the report and results.json."""
     started = time.perf_counter()
@@ -338,9 +372,11 @@ def blender_step(run: DemoRun) -> None:
     cup = _cup_photo(run, out / "data")
     fit, cup_mat = _cup_fit(run, cup, plots_dir)
     look, montage, n_renders = _render_montage(run, cup, mats, fit, cup_mat, plots_dir)
+    clock.tick(0.95, "orange-peel lacquer from its texture maps")
+    textured_scene, textured = _textured(run, plots_dir)
 
     clock.tick(0.97, "saving demo.blend")
-    _save_blend(out / "demo.blend", (flat, cup.scene, look))
+    _save_blend(out / "demo.blend", (flat, cup.scene, look, textured_scene))
     run.warnings.extend(f"sake cup fit: {w}" for w in fit.warnings)
     run.blender = {
         "summary": (f"{len(mats)} materials, sake cup m = {fit.m:.4g} (true {cup.m_true:.4g}), "
@@ -354,7 +390,8 @@ def blender_step(run: DemoRun) -> None:
                                  "exposure for all) with each sample's measured material, glossiest first, and with "
                                  "its own fitted red lacquer: the edges of the softbox and strip reflections in the "
                                  "tray blur as m grows")}],
-        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name],
+        "textured": textured,
+        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name, textured_scene.name],
         "seconds": time.perf_counter() - started,
     }
     clock.tick(1.0, run.blender["summary"])

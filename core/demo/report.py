@@ -239,4 +239,11 @@ def _blender_section(run: DemoRun) -> Section:
                 sec.figure(run.out / cup[key], caption, run.out)
     for r in b.get("renders", []):
         sec.figure(run.out / r["png"], r["caption"], run.out)
+    tex = b.get("textured") or {}
+    if tex:
+        sec.paragraph("A textured material (issue 19, docs/maps.md): a synthetic orange-peel lacquer scan "
+                      f"({tex['scan']}) through `urushi maps` ({tex['maps']}): the spread of its normals over the "
+                      "102 µm window goes into the normal map, the spread within it into the m map.")
+        sec.table(tex["rows"])
+        sec.figure(run.out / tex["png"], tex["caption"], run.out)
     return sec

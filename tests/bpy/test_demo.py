@@ -35,8 +35,11 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     for key in ("photo_png", "profile_png", "photo_exr", "mesh", "spectrum"):
         assert (tmp_path / cup[key]).is_file(), key
     assert (tmp_path / b["renders"][0]["png"]).is_file()
+    tex = b["textured"]  # the orange-peel lacquer from its maps (docs/maps.md)
+    assert (tmp_path / tex["png"]).is_file() and (tmp_path / tex["maps"]).is_file()
+    assert 0.0 < tex["rows"][0]["R_meso (normal map)"] < tex["rows"][0]["R_micro (R map)"]
     html = (tmp_path / "report.html").read_text(encoding="utf-8")
-    assert "fit-curved" in html and "plots/renders.png" in html
+    assert "fit-curved" in html and "plots/renders.png" in html and "plots/textured.png" in html
     assert json.loads((tmp_path / "results.json").read_text())["blender"]["cup"]["m_true"] == cup["m_true"]
     assert not list(tmp_path.glob(".*")), "temporary or backup files left behind"
 
@@ -44,7 +47,7 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     bpy.ops.wm.open_mainfile(filepath=str(tmp_path / "demo.blend"))
     names = set(bpy.data.materials.keys())
     assert {f"Urushi {s.sample.name}" for s in run.samples} <= names
-    assert "Urushi sake cup (fit-curved)" in names
+    assert "Urushi sake cup (fit-curved)" in names and "Urushi orange peel (maps)" in names
     assert set(b["scenes"]) <= set(bpy.data.scenes.keys())
     cup_scene = bpy.data.scenes["Urushi Demo Sake Cup Capture"]
     assert cup_scene.camera is not None and any(o.type == 'LIGHT' for o in cup_scene.objects)
