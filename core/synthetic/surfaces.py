@@ -108,6 +108,25 @@ def tilted_plane(shape: tuple[int, int] = PAPER_SHAPE, pitch: tuple[float, float
                     tilt_deg=tilt_deg, azimuth_deg=azimuth_deg)
 
 
+def scale_to_R(zx: np.ndarray, zy: np.ndarray, target_R: float) -> float:
+    """The factor s for which the normals of the slopes s·(zx, zy) have R = ``target_R`` (eq. 7).
+
+    R is nearly proportional to the amplitude for small slopes: iterate s ← s·target/R(s).
+
+    Examples
+    --------
+    >>> round(scale_to_R(np.array([0.1, -0.1]), np.zeros(2), 0.05), 6)
+    0.500626
+    """
+    s = 1.0
+    for _ in range(200):
+        r = spread(slopes_to_normals(s * zx, s * zy).reshape(-1, 3)).R
+        if abs(r / target_R - 1.0) < 1e-12:
+            break
+        s *= target_R / r
+    return s
+
+
 def random_surface(shape: tuple[int, int] = PAPER_SHAPE, pitch: tuple[float, float] = PAPER_PITCH,
                    target_R: float = 0.05, correlation_length: float = 20e-6, seed: int = 0) -> Surface:
     """Periodic Gaussian random surface scaled so that its exact R equals ``target_R``.
@@ -129,13 +148,7 @@ def random_surface(shape: tuple[int, int] = PAPER_SHAPE, pitch: tuple[float, flo
     z = np.fft.irfft2(spec, s=shape)
     zx = np.fft.irfft2(1j * QX * spec, s=shape)
     zy = np.fft.irfft2(1j * QY * spec, s=shape)
-    # R is nearly proportional to the amplitude for small slopes: iterate s ← s·target/R(s).
-    s = 1.0
-    for _ in range(200):
-        r = spread(slopes_to_normals(s * zx, s * zy).reshape(-1, 3)).R
-        if abs(r / target_R - 1.0) < 1e-12:
-            break
-        s *= target_R / r
+    s = scale_to_R(zx, zy, target_R)
     return _surface(s * z, s * zx, s * zy, pitch, kind="random", target_R=target_R,
                     correlation_length_m=correlation_length, seed=seed)
 

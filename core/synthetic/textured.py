@@ -25,19 +25,7 @@ import math
 import numpy as np
 
 from ..heightmap.normals import slopes_to_normals
-from ..heightmap.statistics import spread
-from .surfaces import PAPER_PITCH, Surface, coordinates, random_surface
-
-
-def _scale_to(zx: np.ndarray, zy: np.ndarray, target_R: float) -> float:
-    """The factor s for which the normals of slopes s·(zx, zy) have R = ``target_R`` (fixed point)."""
-    s = 1.0
-    for _ in range(100):
-        r = spread(slopes_to_normals(s * zx, s * zy).reshape(-1, 3)).R
-        if abs(r / target_R - 1.0) < 1e-12:
-            break
-        s *= target_R / r
-    return s
+from .surfaces import PAPER_PITCH, Surface, coordinates, random_surface, scale_to_R
 
 
 def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAPER_PITCH,
@@ -119,7 +107,7 @@ def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PA
     wg, wf = math.sqrt(1.0 - fine_fraction) / rms_g, math.sqrt(fine_fraction) / rms_f
     zx = wg * s_g * -math.sin(b) + wf * fx
     zy = wg * s_g * math.cos(b) + wf * fy
-    s = _scale_to(zx, zy, target_R)
+    s = scale_to_R(zx, zy, target_R)
     z = s * (wg * z_g + wf * fine.z)
     return Surface(z=z, pitch=(float(pitch[0]), float(pitch[1])), normals=slopes_to_normals(s * zx, s * zy),
                    mask=np.ones(shape, bool),
