@@ -24,8 +24,9 @@ from ..util.progress import ProgressCallback, report
 from ..util.results import ResultMixin
 from . import encode, separation, tiling
 
-#: Peak bytes per point of the tile: normals, 9 moment maps, 5 output maps and their temporaries (float64).
-BYTES_PER_POINT = 600
+#: Peak bytes per point of the tile (normals, 9 moment maps, the output maps, temporaries; float64): 330 B
+#: measured with tracemalloc at 251² and 501², periodic and mirror alike (docs/maps.md), rounded up.
+BYTES_PER_POINT = 400
 #: Form removal allowed before the maps: a filter detrend would take the mesoscale away.
 FORMS = ("none", "plane", "poly:")
 
