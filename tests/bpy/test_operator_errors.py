@@ -126,6 +126,8 @@ OPERATOR_CASES = [
      lambda d: bpy.ops.urushi.material_from_maps(directory=str(d)), r"holds no maps\.json; give the folder"),
     ("material_from_maps:other-json", lambda d: _text(d, "maps.json", '{"format": "urushi-library"}'),
      lambda d: bpy.ops.urushi.material_from_maps(directory=str(d)), r"not a maps description"),
+    ("material_from_maps:mesh-without-uv", lambda d: _maps_and_mesh_without_uv(d),
+     lambda d: bpy.ops.urushi.material_from_maps(directory=str(d / "maps")), r"needs? a mesh with faces and a UV map"),
     ("build_capture_scene:obj-without-faces", _set("capture", mesh_path=_noface),
      lambda d: bpy.ops.urushi.build_capture_scene(), r"the mesh has no faces"),
     ("fit_curved:text-renamed-exr", _set("capture", hdr_path=lambda d: str(_text(d, "p.exr", "text"))),
@@ -134,6 +136,23 @@ OPERATOR_CASES = [
     ("fit_curved:no-capture-scene", _set("capture", hdr_path=_photo),
      lambda d: bpy.ops.urushi.fit_curved(), r"no capture scene to render: press Build Capture Scene first"),
 ]
+
+
+def _maps_and_mesh_without_uv(d: Path) -> None:
+    """A good maps folder, and a selected mesh without a UV map to put it on."""
+    from urushi.core.heightmap import make_heightmap
+    from urushi.core.maps import files, make_maps
+    from urushi.core.synthetic.surfaces import random_surface
+
+    s = random_surface((24, 24), (2e-6, 2e-6), 0.04, 6e-6)
+    (d / "maps").mkdir()
+    files.write(make_maps(make_heightmap(s.z, s.pitch), window_m=10e-6), d / "maps")
+    mesh = bpy.data.meshes.new("no uv")
+    mesh.from_pydata([(0, 0, 0), (1, 0, 0), (0, 1, 0)], [], [(0, 1, 2)])
+    obj = bpy.data.objects.new("no uv", mesh)
+    bpy.context.scene.collection.objects.link(obj)
+    for other in bpy.context.scene.objects:
+        other.select_set(other == obj)
 
 
 def _zip_traversal(d: Path) -> None:
