@@ -121,3 +121,31 @@ def test_operator_material_from_maps(registered, tmp_path) -> None:
     with pytest.raises(RuntimeError, match=r"empty: holds no maps\.json"):
         bpy.ops.urushi.material_from_maps(directory=str(tmp_path / "empty"))
     assert len(bpy.data.materials) == before  # a refused folder makes no material
+
+
+def test_maps_repeat_at_the_scan_size_in_the_render(empty_scene, tmp_path) -> None:
+    """A tile whose left half faces away from the camera (tilted 1°) shows as dark stripes in the highlight:
+    their period in pixels is the tile's size over one pixel's footprint (real size through UV → Mapping)."""
+    n, period_px = 16, 8
+    footprint = D * math.tan(math.radians(DPP))
+    tilt = math.radians(1.0)
+    normals = np.zeros((n, n, 3))
+    normals[..., 2] = 1.0
+    normals[:, : n // 2] = (math.sin(tilt), 0.0, math.cos(tilt))
+    size = period_px * footprint
+    const = np.full((n, n), M)
+    ms = MapSet(pitch_m=(size / n, size / n), shape=(n, n), size_m=(size, size), tileable="periodic",
+                settings={"m_from": "geometric", "calibration": None},
+                separation={"window_m": [size, size], "R_micro": M, "R_meso": 0.0},
+                statistics={"m": {"mean": M}, "m_floored_points": 0}, height=np.zeros((n, n)), normals=normals,
+                R=const, m=const, roughness=np.sqrt(const), anisotropy=np.zeros((n, n, 3)))
+    files.write(ms, tmp_path)
+    mat = materials.build_material("stripes", M, ior=IOR, base_color=(0, 0, 0), maps=str(tmp_path),
+                                   maps_uv_unit_m=_capture_uv_unit())
+    img = _render(mat)
+    # the flat halves' highlight, ±20 px about the centre (the tilted halves light up 40 px to the left)
+    row = img[W // 2 - 4:W // 2 + 4, W // 2 - 20:W // 2 + 20].mean(axis=0)
+    dark = row < 0.05 * row.max()
+    starts = np.flatnonzero(dark[1:] & ~dark[:-1]) + 1  # where each dark stripe begins
+    assert len(starts) >= 4
+    assert np.diff(starts) == pytest.approx(period_px, abs=0.5)  # one tile per 8 px: the scan's real size
