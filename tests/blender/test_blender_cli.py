@@ -61,6 +61,8 @@ CASES: tuple[Case, ...] = (
     Case("calibrate", ("{pairs}", "-o", "{out}/calibration.json", "--plot", "{out}"), ("c0", "c1", "r", "r2", "n")),
     Case("predict", ("--R", "0.1"), ("m", "interval")),
     Case("material", ("--m", "0.01", "-o", "{out}/material.blend"), ("materials",)),
+    Case("maps", ("{heightmap}", "--pitch-um", "2", "--height-unit", "um", "--window-um", "20", "-o", "{out}/maps"),
+         ("separation.R_total", "separation.R_micro", "statistics.m.mean", "size_m")),
     Case("library", ("publish", "--presets", "--no-previews", "-o", "{out}/Measured.blend"), ("assets", "skipped")),
     Case("scene", ("--preset", "flat", "--deg-per-px", "0.1", "--width", "64", "--height", "64",
                    "-o", "{out}/scene.blend"), ()),
