@@ -55,11 +55,11 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core import heightmap
     from ..core.heightmap.pipeline import crop_map
     from ..core.maps import files, make_maps
-    from .roughness import check_work
+    from .roughness import check_pitch_ratio
 
     ctx.progress(0.0, f"reading {args.file}")
     hm = crop_map(heightmap.load(args.file, **scan_options(args)), args.crop)
-    check_work(argparse.Namespace(detrend=None), hm)  # the pitch ratio; maps remove only a form
+    check_pitch_ratio(hm)
     maps = make_maps(hm, window_m=args.window_um * 1e-6, tileable=args.tileable, detrend=args.detrend,
                      normals=args.normals, k=args.k, m_from=args.m_from, calibration=args.calibration,
                      builder=args.builder, coat_m=args.coat_m, progress=ctx.progress)

@@ -105,7 +105,14 @@ def check_work(args: argparse.Namespace, hm: Any) -> None:
     elif kind == "moving-average":
         width = param[1] if param[0] == "points" else param[1] / pitch
         check_window(width / 2.0, hm.shape, f"--detrend {args.detrend}")
-    if max(hm.pitch) > MAX_PITCH_RATIO * pitch:
+    check_pitch_ratio(hm)
+
+
+def check_pitch_ratio(hm: Any) -> None:
+    """Refuse pitches more than :data:`MAX_PITCH_RATIO` apart (a unit mistake in DX or DY) before any work."""
+    from ..core.util.errors import UrushiInputError
+
+    if max(hm.pitch) > MAX_PITCH_RATIO * min(hm.pitch):
         raise UrushiInputError(f"--pitch-um: the pitches {hm.pitch[0] * 1e6:g} and {hm.pitch[1] * 1e6:g} um differ by "
                                f"more than {MAX_PITCH_RATIO:g} times; check the units of DX and DY")
 

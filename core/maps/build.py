@@ -72,7 +72,7 @@ def _stats(a: np.ndarray) -> dict[str, float]:
     return {"min": float(a.min()), "mean": float(a.mean()), "max": float(a.max())}
 
 
-def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, tileable: str = "none",
+def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, tileable: str = "periodic",
               detrend: str = "plane", normals: str = "pca", k: int = 6, m_from: str = "calibration",
               calibration: Optional[str] = None, builder: str = "cook-torrance", coat_m: float = 0.0,
               progress: Optional[ProgressCallback] = None) -> MapSet:
@@ -85,7 +85,7 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
     window_m
         Window W of the scale separation, metres (default: the paper's 102 µm base window).
     tileable
-        ``none``, ``periodic`` or ``mirror`` (:data:`.tiling.TILE_METHODS`).
+        ``periodic`` (default, as ``urushi maps``), ``mirror`` or ``none`` (:data:`.tiling.TILE_METHODS`).
     detrend
         Form removed first: ``none``, ``plane`` (default) or ``poly:N``.
     normals, k
@@ -110,7 +110,7 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
     """
     method = tiling.tile_method(tileable)
     cal = load_calibration(calibration) if encode.m_from_method(m_from).uses_calibration else None
-    encode.roughness_map(np.array([0.01]), builder)  # an unknown builder fails before the work
+    encode.check_builder(builder)
     factor = 4 if tileable == "mirror" else 1
     check_memory(BYTES_PER_POINT * factor * hm.z.size, f"maps of the {hm.shape[1]} x {hm.shape[0]} height map")
     report(progress, 0.05, "removing the form")

@@ -135,12 +135,16 @@ ROUGHNESS_INPUT: dict[str, Callable[[np.ndarray], np.ndarray]] = {
 }
 
 
+def check_builder(builder: str) -> str:
+    """``builder`` if :data:`ROUGHNESS_INPUT` has it, else a one-line error naming the choices."""
+    if builder not in ROUGHNESS_INPUT:
+        raise UrushiInputError(f"--builder {builder!r} unknown; use one of {', '.join(ROUGHNESS_INPUT)}")
+    return builder
+
+
 def roughness_map(m: np.ndarray, builder: str) -> np.ndarray:
     """Cycles' Roughness input for ``builder`` at every point of the m map (module docstring)."""
-    try:
-        return ROUGHNESS_INPUT[builder](np.asarray(m, dtype=np.float64))
-    except KeyError:
-        raise UrushiInputError(f"--builder {builder!r} unknown; use one of {', '.join(ROUGHNESS_INPUT)}") from None
+    return ROUGHNESS_INPUT[check_builder(builder)](np.asarray(m, dtype=np.float64))
 
 
 def encode_normals(normals: np.ndarray) -> np.ndarray:

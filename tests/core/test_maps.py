@@ -28,7 +28,7 @@ def test_R_map_follows_roughness_that_changes_across_the_scan() -> None:
     # exact normals: the window's spread is a(x) within 3 % (the random texture's own scatter)
     assert np.max(np.abs(_column_R(sep.R_map) / truth - 1.0)) < 0.03
     # from the heights through pca normals: the same shape (the estimator's smoothing bias is one factor)
-    got = _column_R(make_maps(make_heightmap(s.z, s.pitch), m_from="geometric").R)
+    got = _column_R(make_maps(make_heightmap(s.z, s.pitch), tileable="none", m_from="geometric").R)
     ratio = got / truth
     assert np.max(np.abs(ratio / ratio.mean() - 1.0)) < 0.05
     assert np.polyfit(COLS, got, 1)[0] > 0.8 * np.polyfit(COLS, truth, 1)[0]
