@@ -52,7 +52,7 @@ def window_points(window_m: float, pitch: tuple[float, float]) -> tuple[int, int
     return tuple(max(3, 2 * int(round((window_m / p - 1.0) / 2.0)) + 1) for p in pitch)  # type: ignore[return-value]
 
 
-def _ARRAY():  # noqa: N802 (a field factory read as a type in the class body)
+def _array_field():
     return field(default=None, metadata={"json": False}, repr=False)
 
 
@@ -70,11 +70,11 @@ class Separation(ResultMixin):
     R_meso: float                    #: R of the mesoscale normals n̄(x) about their mean
     R_micro: float                   #: √(mean R_micro(x)²): the RMS spread within W
     conservation_defect: float       #: (R_meso² + R_micro²) / R_total² − 1
-    meso_normals: np.ndarray = _ARRAY()   #: (ny, nx, 3) unit normals n̄(x): the normal map
-    R_map: np.ndarray = _ARRAY()          #: R_micro(x) = √trace C(x)
-    R_u_map: np.ndarray = _ARRAY()        #: √λ1 of C(x)
-    R_v_map: np.ndarray = _ARRAY()        #: √λ2 of C(x)
-    angle_map_deg: np.ndarray = _ARRAY()  #: direction of R_u from u (the scan's +x), [0°, 180°)
+    meso_normals: np.ndarray = _array_field()   #: (ny, nx, 3) unit normals n̄(x): the normal map
+    R_map: np.ndarray = _array_field()          #: R_micro(x) = √trace C(x)
+    R_u_map: np.ndarray = _array_field()        #: √λ1 of C(x)
+    R_v_map: np.ndarray = _array_field()        #: √λ2 of C(x)
+    angle_map_deg: np.ndarray = _array_field()  #: direction of R_u from u (the scan's +x), [0°, 180°)
 
 
 def _box(values: np.ndarray, size: tuple[int, int], wrap: bool) -> np.ndarray:

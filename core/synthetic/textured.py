@@ -42,11 +42,7 @@ def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAP
     meso_slope, meso_wavelength
         Slope amplitude and wavelength (metres) of z += A sin(2πx/Λ), A = slope·Λ/2π.
 
-    Examples
-    --------
-    >>> s = graded((32, 64), R_left=0.02, R_right=0.06)
-    >>> s.description["R_of_column"](np.array([0, 63])).round(3).tolist()
-    [0.02, 0.06]
+    The truth at given columns: :func:`graded_truth`.
     """
     h = random_surface(shape, pitch, 1e-3, correlation_length, seed)
     unit = 1e3  # h scaled to R = 1 in the small-slope limit: its slopes times a give R ≈ a
@@ -64,9 +60,23 @@ def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAP
                    mask=np.ones(shape, bool),
                    description={"kind": "graded", "R_left": R_left, "R_right": R_right,
                                 "correlation_length_m": correlation_length, "meso_slope": meso_slope,
-                                "meso_wavelength_m": meso_wavelength, "seed": seed,
-                                "R_of_column": lambda col: R_left + (R_right - R_left) * np.asarray(col) / (shape[1] - 1),
-                                "meso_slope_x": lambda col: meso_slope * np.cos(k * np.asarray(col) * pitch[0])})
+                                "meso_wavelength_m": meso_wavelength, "seed": seed, "columns": shape[1],
+                                "pitch_x_m": float(pitch[0])})
+
+
+def graded_truth(surface: Surface, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The truth of a :func:`graded` surface at ``columns``: the fine texture's spread a(x) and the
+    mesoscale wave's slope along x.
+
+    Examples
+    --------
+    >>> graded_truth(graded((32, 64), R_left=0.02, R_right=0.06), np.array([0, 63]))[0].round(3).tolist()
+    [0.02, 0.06]
+    """
+    d, col = surface.description, np.asarray(columns, dtype=np.float64)
+    a = d["R_left"] + (d["R_right"] - d["R_left"]) * col / (d["columns"] - 1)
+    k = 2.0 * math.pi / d["meso_wavelength_m"]
+    return a, d["meso_slope"] * np.cos(k * col * d["pitch_x_m"])
 
 
 def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PAPER_PITCH, angle_deg: float = 30.0,

@@ -23,7 +23,7 @@ def _column_R(R_map: np.ndarray) -> np.ndarray:
 
 def test_R_map_follows_roughness_that_changes_across_the_scan() -> None:
     s = textured.graded(R_left=0.02, R_right=0.08)
-    truth = s.description["R_of_column"](COLS)
+    truth = textured.graded_truth(s, COLS)[0]
     sep = separation.separate(s.normals, s.mask, s.pitch, separation.DEFAULT_WINDOW_M)
     # exact normals: the window's spread is a(x) within 3 % (the random texture's own scatter)
     assert np.max(np.abs(_column_R(sep.R_map) / truth - 1.0)) < 0.03
@@ -41,7 +41,7 @@ def test_normal_map_holds_the_mesoscale_wave_attenuated_by_the_box() -> None:
     kh = 2 * math.pi * PITCH[0] / 256e-6
     dirichlet = math.sin(wx * kh / 2) / (wx * math.sin(kh / 2))  # box mean of cos over wx points
     slope_x = -sep.meso_normals[..., 0] / sep.meso_normals[..., 2]
-    truth = dirichlet * s.description["meso_slope_x"](COLS)
+    truth = dirichlet * textured.graded_truth(s, COLS)[1]
     got = slope_x[:, COLS].mean(axis=0)
     assert np.max(np.abs(got - truth)) < 0.002  # 4 % of the wave's slope; the fine texture's box mean
     # what the box passes is in the normal map (D² of the wave's slope variance S²/2), the rest within W
