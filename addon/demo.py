@@ -318,6 +318,10 @@ def _cup_report(run: DemoRun, cup: _Cup, fit) -> dict:
             "spectrum": "data/red_urushi.csv"}
 
 
+#: Pixels one tile of the textured sample spans in its demo render.
+TEXTURED_TILE_PX = 20
+
+
 def _textured(run: DemoRun, plots_dir: Path) -> tuple[bpy.types.Scene, dict]:
     """Sub-step 4b: the orange-peel lacquer from its maps (issue 19) beside one material of its mean m, in the
     flat capture: the normal map breaks the highlight up, the uniform material cannot."""
@@ -328,8 +332,12 @@ def _textured(run: DemoRun, plots_dir: Path) -> tuple[bpy.types.Scene, dict]:
     cap = scenes.build_flat_capture(scene, distance_m=run.cfg.distance_m, deg_per_px=run.cfg.deg_per_px,
                                     width=run.cfg.render_px, height=run.cfg.render_px, samples=run.cfg.render_samples)
     m_mean = maps.statistics["m"]["mean"]
+    # At its real size a 0.5 mm tile spans 2.5 of these 0.2 mm pixels and shows as moiré; enlarged to
+    # TEXTURED_TILE_PX pixels the picture shows what the maps hold (the caption says by how much).
+    pixel_m = run.cfg.distance_m * math.tan(math.radians(run.cfg.deg_per_px))
+    enlarge = TEXTURED_TILE_PX * pixel_m / maps.size_m[0]
     textured_mat = materials.build_material("Urushi orange peel (maps)", m_mean, maps=str(run.out / "maps"),
-                                            maps_uv_unit_m=cap.plane.dimensions.x,
+                                            maps_uv_unit_m=cap.plane.dimensions.x / enlarge,
                                             provenance={"R": maps.separation["R_micro"], "calibration": "paper",
                                                         "sample": "orange peel (synthetic)", "source_files": [str(scan)]})
     uniform = materials.build_material("Urushi orange peel (one m)", m_mean)
@@ -339,17 +347,17 @@ def _textured(run: DemoRun, plots_dir: Path) -> tuple[bpy.types.Scene, dict]:
         cap.plane.data.materials.append(mat)
         images.append(render.render_to_array(scene)[..., :3].astype(np.float64))
     uniform.use_fake_user = True
-    png = plots.montage(images, [f"one m = {m_mean:.3g}", "maps (normal + m), real size"],
+    png = plots.montage(images, [f"one m = {m_mean:.3g}", f"maps (normal + m), tile × {enlarge:.3g}"],
                         plots_dir / "textured.png")
     return scene, {"png": str(png.relative_to(run.out)), "maps": "maps/maps.json", "scan": "data/orange_peel.x3p",
                    "rows": textured.summary_rows(maps),
                    "caption": (f"Flat capture ({run.cfg.render_px}² px of {run.cfg.deg_per_px:g}°, pixel "
-                               f"{run.cfg.distance_m * math.tan(math.radians(run.cfg.deg_per_px)) * 1e3:.2g} mm; "
-                               f"tile {maps.size_m[0] * 1e3:.2g} mm at its real size): the synthetic orange-peel "
-                               "lacquer as one material of its mean m (left) and from its maps (right, urushi maps "
-                               "defaults, m by the paper's eq. 13): the orange peel in the normal map widens the "
-                               "highlight and breaks it up; where a pixel covers about a tile, its "
-                               f"{run.cfg.render_samples} samples show the tile's normals as speckle")}
+                               f"{pixel_m * 1e3:.2g} mm): the synthetic orange-peel lacquer as one material of its "
+                               "mean m (left) and from its maps (right, urushi maps defaults, m by the paper's "
+                               f"eq. 13), the {maps.size_m[0] * 1e3:.2g} mm tile enlarged {enlarge:.3g} times (the "
+                               "operator's Scale) so that it spans "
+                               f"{TEXTURED_TILE_PX} pixels: the orange peel in the normal map widens the highlight "
+                               "and breaks it up, which one m cannot")}
 
 
 def blender_step(run: DemoRun) -> None:
