@@ -1,4 +1,4 @@
-"""Operator "Measured Material from Maps": a measured material textured with the maps of ``urushi maps``."""
+"""Operator "Measured Material From Maps": a measured material textured with the maps of ``urushi maps``."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
     size on the selected objects' UV maps; builder, IOR and colour from the Measured Material section"""
 
     bl_idname = "urushi.material_from_maps"
-    bl_label = "Measured Material from Maps"
+    bl_label = "Measured Material From Maps"
     handled = UrushiOperator.handled + (ValueError,)
 
     directory: bpy.props.StringProperty(name="Maps Folder", subtype='DIR_PATH',
