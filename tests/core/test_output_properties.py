@@ -25,6 +25,8 @@ COMMANDS = {
     "merge": (["merge", "{IN}", "{IN2}", "-o", "{OUT}"], "a.exr"),
     "merge-variance": (["merge", "{IN}", "{IN2}", "-o", "{OUTDIR}/a.exr"], "a.variance.exr"),
     "roughness-plot": (["roughness", "{IN}", "--plot", "{OUTDIR}"], "shaded.png"),
+    # a scan named like one of the maps, in the output folder ("-plot": a folder the command names files in)
+    "maps-plot": (["maps", "{IN}", "--pitch-um", "2", "--height-unit", "um", "-o", "{OUTDIR}"], "height.exr"),
     "fit-flat-plot": (["fit-flat", "{IN}", "--deg-per-px", "0.0246", "--plot", "{OUTDIR}"], "fit_flat_profile.png"),
     "scene-capture": (["scene", "--capture", "{IN}", "--capture-out", "{OUT}", "-o", "{OUTDIR}/s.blend"], "c.json"),
     "scene-blend": (["scene", "--mesh", "{IN}", "-o", "{OUT}"], "cup.blend"),
