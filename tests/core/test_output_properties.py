@@ -25,12 +25,11 @@ COMMANDS = {
     "merge": (["merge", "{IN}", "{IN2}", "-o", "{OUT}"], "a.exr"),
     "merge-variance": (["merge", "{IN}", "{IN2}", "-o", "{OUTDIR}/a.exr"], "a.variance.exr"),
     "roughness-plot": (["roughness", "{IN}", "--plot", "{OUTDIR}"], "shaded.png"),
-    # a scan named like one of the maps, in the output folder ("-plot": a folder the command names files in)
-    "maps-plot": (["maps", "{IN}", "--pitch-um", "2", "--height-unit", "um", "-o", "{OUTDIR}"], "height.exr"),
     "fit-flat-plot": (["fit-flat", "{IN}", "--deg-per-px", "0.0246", "--plot", "{OUTDIR}"], "fit_flat_profile.png"),
     "scene-capture": (["scene", "--capture", "{IN}", "--capture-out", "{OUT}", "-o", "{OUTDIR}/s.blend"], "c.json"),
     "scene-blend": (["scene", "--mesh", "{IN}", "-o", "{OUT}"], "cup.blend"),
     "material": (["material", "--m", "0.01", "--calibration", "{IN}", "-o", "{OUT}"], "m.blend"),
+    "maps-plot": (["maps", "{IN}", "-o", "{OUTDIR}"], "height.exr"),  # a folder of maps: the -plot rule
     "fit-curved-plot": (["fit-curved", "--hdr", "{IN2}", "--mesh", "{IN}", "--plot", "{OUTDIR}"],
                         "second_fit_curved_auto.png"),  # the plot is named after the photo and --method
 }
