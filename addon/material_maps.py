@@ -87,6 +87,18 @@ def _roughness(nt: bpy.types.ShaderNodeTree, m_socket: Any, k: float, location: 
     return root.outputs[0]
 
 
+def pack_images(material: bpy.types.Material) -> list[str]:
+    """Pack the maps' images into the .blend (the material then travels without its maps folder, as an asset
+    must); returns the names of the images packed."""
+    packed = []
+    for name in (NODE_NORMAL_IMAGE, NODE_M_IMAGE):
+        node = material.node_tree.nodes.get(name)
+        if node is not None and node.image is not None and node.image.packed_file is None:
+            node.image.pack()
+            packed.append(node.image.name)
+    return packed
+
+
 def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1.0) -> dict[str, Any]:
     """Put the maps of ``folder`` on a material made by ``build_material`` (module docstring).
 

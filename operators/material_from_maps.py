@@ -21,6 +21,9 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
                                         description="Folder written by urushi maps (maps.json and the EXRs)")
     scale: bpy.props.FloatProperty(name="Scale", default=1.0, min=1e-3, soft_min=0.1, soft_max=100.0,
                                    description="Size of one tile relative to the scan's real size (1: as measured)")
+    pack: bpy.props.BoolProperty(name="Pack Images", default=False,
+                                 description="Keep the maps inside the .blend, so that the material (or an asset made "
+                                             "from it) works without the maps folder")
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         context.window_manager.fileselect_add(self)
@@ -45,6 +48,8 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
                         "warnings": [f"{floored} points of the m map are at its floor (eq. 13 below zero)"]
                         if floored else []},
             maps=str(folder), maps_uv_unit_m=uv_unit / self.scale)
+        if self.pack:
+            material_maps.pack_images(mat)
         assigned = materials.assign(mat, meshes)
         if not assigned:
             mat.use_fake_user = True

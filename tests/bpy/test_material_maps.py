@@ -114,6 +114,30 @@ def test_operator_material_from_maps(registered, tmp_path) -> None:
     mat = cap.plane.active_material
     scale = mat.node_tree.nodes[material_maps.NODE_MAPPING].inputs["Scale"].default_value
     assert scale[0] == pytest.approx(_capture_uv_unit() / (2.0 * SIZE), rel=1e-6)  # tiles of twice the scan
+    nodes = mat.node_tree.nodes
+    assert nodes[material_maps.NODE_NORMAL_IMAGE].image.packed_file is None  # linked to the folder by default
+
+
+def test_packed_maps_travel_without_their_folder(registered, tmp_path) -> None:
+    import shutil
+
+    folder = _folder(tmp_path / "maps", normal=(0.2, 0.0, 1.0))
+    cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=DPP, distance_m=D)
+    for obj in bpy.context.scene.objects:
+        obj.select_set(obj == cap.plane)
+    assert bpy.ops.urushi.material_from_maps(directory=str(folder), pack=True) == {'FINISHED'}
+    name = cap.plane.active_material.name
+    blend = tmp_path / "packed.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    shutil.rmtree(folder)
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    image = bpy.data.materials[name].node_tree.nodes[material_maps.NODE_NORMAL_IMAGE].image
+    assert image.packed_file is not None and tuple(image.size) == (16, 16)
+    pixel = np.array(image.pixels[:4])  # (0.2, 0, 1) normalized, encoded as (n + 1) / 2
+    assert pixel[:3] == pytest.approx(0.5 * np.array([0.2, 0.0, 1.0]) / math.hypot(0.2, 1.0) + 0.5, abs=1e-3)
+
+
+def test_operator_refuses_a_folder_without_maps(registered, tmp_path) -> None:
     before = len(bpy.data.materials)
     with pytest.raises(RuntimeError, match="not a folder; give the folder `urushi maps -o DIR` wrote"):
         bpy.ops.urushi.material_from_maps(directory=str(tmp_path / "nothing"))
