@@ -79,14 +79,22 @@ def test_uv_unit_of_the_capture_plane(empty_scene) -> None:
         1e-3 * _capture_uv_unit(), rel=1e-6)
 
 
-def test_flat_maps_render_the_measured_highlight(empty_scene, tmp_path) -> None:
-    mat = materials.build_material("flat maps", M, ior=IOR, base_color=(0, 0, 0), maps=str(_folder(tmp_path)),
-                                   maps_uv_unit_m=_capture_uv_unit())
+@pytest.mark.parametrize("builder", materials.BUILDERS)
+def test_flat_maps_render_the_measured_highlight(empty_scene, tmp_path, builder) -> None:
+    """Flat maps of one m: Beckmann √m for Cook–Torrance, GGX √(k·m) for Principled, as without maps."""
+    mat = materials.build_material("flat maps", M, builder=builder, ior=IOR, base_color=(0, 0, 0),
+                                   maps=str(_folder(tmp_path)), maps_uv_unit_m=_capture_uv_unit())
     img = _render(mat)
-    model = flat_capture_image(M, ior=IOR, base_color=(0, 0, 0), width=W, height=W)[..., 1]
+    if builder == "principled":
+        from urushi.core.optics.ggx_match import ggx_alpha_for_beckmann
+
+        model = flat_capture_image(ggx_alpha_for_beckmann(M)[0], ior=IOR, width=W, height=W,
+                                   distribution="ggx")[..., 1]
+    else:
+        model = flat_capture_image(M, ior=IOR, base_color=(0, 0, 0), width=W, height=W)[..., 1]
     row = W // 2
     rmse = float(np.sqrt(np.mean((img[row - 1:row + 1].mean(0) - model[row - 1:row + 1].mean(0)) ** 2)) / model.max())
-    print(f"flat maps: profile RMSE {100 * rmse:.3f} % of the peak (Blender {bpy.app.version_string})")
+    print(f"flat maps ({builder}): profile RMSE {100 * rmse:.3f} % of the peak (Blender {bpy.app.version_string})")
     assert rmse < 0.01
 
 
