@@ -66,6 +66,7 @@ def run(plot_dir: Path, repeats: int) -> str:
                     f"{100 * c['image_rmse']:.1f} | {geo.seconds:.2f} | {mp.seconds:.2f} | {1000 * t_maps:.0f} |")
         pictures = c
     figure = _plot(pictures, plot_dir / "maps_check.png")
+    sweep = _window_sweep()
     return "\n".join([
         "## Texture maps (`bench_maps`)", "",
         __doc__.split("\n\n", 1)[1].strip(), "",
@@ -75,7 +76,25 @@ def run(plot_dir: Path, repeats: int) -> str:
         "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|", *rows, "",
         "The RMSE is mostly the geometry's own sampling noise: each of its pixels averages a whole tile of "
         "micro-facets with a finite number of samples, while the maps render averages smooth lobes.", "",
-        f"![geometry vs maps]({plot_dir.name}/{figure.name})", ""])
+        f"![geometry vs maps]({plot_dir.name}/{figure.name})", "",
+        "What W does (the full-size scan, periodic): the split moves, the sum stays (docs/maps.md).", "",
+        "| W (µm) | R_meso | R_micro | R² defect (%) | mean m (eq. 13) |", "|---|---|---|---|---|", *sweep, ""])
+
+
+def _window_sweep() -> list[str]:
+    from urushi.core.heightmap import make_heightmap
+    from urushi.core.maps import make_maps
+    from urushi.core.synthetic import textured
+
+    s = textured.two_scale((256, 256), micro_length=12e-6, meso_length=120e-6)
+    hm = make_heightmap(s.z, s.pitch)
+    rows = []
+    for window_um in (10.0, 30.0, 102.0, 200.0, 400.0):
+        ms = make_maps(hm, window_m=window_um * 1e-6)
+        sep = ms.separation
+        rows.append(f"| {window_um:g} | {sep['R_meso']:.4f} | {sep['R_micro']:.4f} | "
+                    f"{100 * sep['conservation_defect']:+.3f} | {ms.statistics['m']['mean']:.5f} |")
+    return rows
 
 
 def _plot(c, path: Path) -> Path:
