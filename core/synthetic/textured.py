@@ -25,19 +25,7 @@ import math
 import numpy as np
 
 from ..heightmap.normals import slopes_to_normals
-from ..heightmap.statistics import spread
-from .surfaces import PAPER_PITCH, Surface, coordinates, random_surface
-
-
-def _scale_to(zx: np.ndarray, zy: np.ndarray, target_R: float) -> float:
-    """The factor s for which the normals of slopes s·(zx, zy) have R = ``target_R`` (fixed point)."""
-    s = 1.0
-    for _ in range(100):
-        r = spread(slopes_to_normals(s * zx, s * zy).reshape(-1, 3)).R
-        if abs(r / target_R - 1.0) < 1e-12:
-            break
-        s *= target_R / r
-    return s
+from .surfaces import PAPER_PITCH, Surface, coordinates, random_surface, scale_to_R
 
 
 def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAPER_PITCH,
@@ -54,11 +42,7 @@ def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAP
     meso_slope, meso_wavelength
         Slope amplitude and wavelength (metres) of z += A sin(2πx/Λ), A = slope·Λ/2π.
 
-    Examples
-    --------
-    >>> s = graded((32, 64), R_left=0.02, R_right=0.06)
-    >>> s.description["R_of_column"](np.array([0, 63])).round(3).tolist()
-    [0.02, 0.06]
+    The truth at given columns: :func:`graded_truth`.
     """
     h = random_surface(shape, pitch, 1e-3, correlation_length, seed)
     unit = 1e3  # h scaled to R = 1 in the small-slope limit: its slopes times a give R ≈ a
@@ -76,9 +60,23 @@ def graded(shape: tuple[int, int] = (128, 256), pitch: tuple[float, float] = PAP
                    mask=np.ones(shape, bool),
                    description={"kind": "graded", "R_left": R_left, "R_right": R_right,
                                 "correlation_length_m": correlation_length, "meso_slope": meso_slope,
-                                "meso_wavelength_m": meso_wavelength, "seed": seed,
-                                "R_of_column": lambda col: R_left + (R_right - R_left) * np.asarray(col) / (shape[1] - 1),
-                                "meso_slope_x": lambda col: meso_slope * np.cos(k * np.asarray(col) * pitch[0])})
+                                "meso_wavelength_m": meso_wavelength, "seed": seed, "columns": shape[1],
+                                "pitch_x_m": float(pitch[0])})
+
+
+def graded_truth(surface: Surface, columns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The truth of a :func:`graded` surface at ``columns``: the fine texture's spread a(x) and the
+    mesoscale wave's slope along x.
+
+    Examples
+    --------
+    >>> graded_truth(graded((32, 64), R_left=0.02, R_right=0.06), np.array([0, 63]))[0].round(3).tolist()
+    [0.02, 0.06]
+    """
+    d, col = surface.description, np.asarray(columns, dtype=np.float64)
+    a = d["R_left"] + (d["R_right"] - d["R_left"]) * col / (d["columns"] - 1)
+    k = 2.0 * math.pi / d["meso_wavelength_m"]
+    return a, d["meso_slope"] * np.cos(k * col * d["pitch_x_m"])
 
 
 def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PAPER_PITCH, angle_deg: float = 30.0,
@@ -119,7 +117,7 @@ def brushed(shape: tuple[int, int] = (192, 192), pitch: tuple[float, float] = PA
     wg, wf = math.sqrt(1.0 - fine_fraction) / rms_g, math.sqrt(fine_fraction) / rms_f
     zx = wg * s_g * -math.sin(b) + wf * fx
     zy = wg * s_g * math.cos(b) + wf * fy
-    s = _scale_to(zx, zy, target_R)
+    s = scale_to_R(zx, zy, target_R)
     z = s * (wg * z_g + wf * fine.z)
     return Surface(z=z, pitch=(float(pitch[0]), float(pitch[1])), normals=slopes_to_normals(s * zx, s * zy),
                    mask=np.ones(shape, bool),
