@@ -1,4 +1,4 @@
-"""Operator "Measured Material from Maps": a measured material textured with the maps of ``urushi maps``."""
+"""Operator "Measured Material From Maps": a measured material textured with the maps of ``urushi maps``."""
 
 from __future__ import annotations
 
@@ -14,13 +14,16 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
     size on the selected objects' UV maps; builder, IOR and colour from the Measured Material section"""
 
     bl_idname = "urushi.material_from_maps"
-    bl_label = "Measured Material from Maps"
+    bl_label = "Measured Material From Maps"
     handled = UrushiOperator.handled + (ValueError,)
 
     directory: bpy.props.StringProperty(name="Maps Folder", subtype='DIR_PATH',
                                         description="Folder written by urushi maps (maps.json and the EXRs)")
     scale: bpy.props.FloatProperty(name="Scale", default=1.0, min=1e-3, soft_min=0.1, soft_max=100.0,
                                    description="Size of one tile relative to the scan's real size (1: as measured)")
+    pack: bpy.props.BoolProperty(name="Pack Images", default=False,
+                                 description="Keep the maps inside the .blend, so that the material (or an asset made "
+                                             "from it) works without the maps folder")
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         context.window_manager.fileselect_add(self)
@@ -45,6 +48,8 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
                         "warnings": [f"{floored} points of the m map are at its floor (eq. 13 below zero)"]
                         if floored else []},
             maps=str(folder), maps_uv_unit_m=uv_unit / self.scale)
+        if self.pack:
+            material_maps.pack_images(mat)
         assigned = materials.assign(mat, meshes)
         if not assigned:
             mat.use_fake_user = True
