@@ -8,7 +8,7 @@ ENV_DEPS := requirements/pins.txt pyproject.toml tools/make_venv.sh
 # pytest exits 5 when it collected nothing: that is broken setup, never success.
 PYTEST = run_pytest() { "$$@" || { rc=$$?; [ $$rc -eq 5 ] && echo "urushi: no tests were collected: the test setup is broken" >&2; return $$rc; }; }; run_pytest
 
-.PHONY: all env test test-core test-bpy test-42 test-blender demo bench mutate fuzz extension release clean
+.PHONY: all env test test-core test-bpy test-42 test-blender demo bench bench-peers mutate fuzz extension release clean
 
 all: test
 
@@ -43,6 +43,11 @@ demo: $(VENV)/.urushi-ready
 ## bench: accuracy-versus-time benchmarks into docs/benchmarks.md
 bench: $(VENV)/.urushi-ready
 	$(PY) benchmarks/run.py
+
+## bench-peers: install the peers the bench compares against (Open3D, colour-hdri, HDRutils, Mitsuba 3)
+##              into .venv, pins of pins.txt kept; Open3D also needs the system's libusb-1.0-0
+bench-peers: $(VENV)/.urushi-ready
+	$(PY) -m pip install -r requirements/bench.txt -c requirements/pins.txt
 
 ## mutate: mutation testing of the core numerics (cosmic-ray), within MUTATE_BUDGET seconds
 ##         (default 1800; MUTATE_MODULES="microfacet regression" picks modules); scores in docs/testing.md
