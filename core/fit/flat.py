@@ -35,6 +35,7 @@ from ..util.progress import ProgressCallback, report
 from . import model as fm
 from .flat_lsq import AtBound, M_SEARCH, Problem, WidthProblem, coarse_then_brent, compare_models, integer_grid, \
     minimize_width
+from .flat_aniso import check_anisotropic_options, fit_anisotropic
 from .flat_result import DataUsed, FitCurves, FitRegion, FitSetup, FlatFit, GridSearch, LinearParameters
 from .light_bias import light_off_bias
 from .profile import Peak, find_peak, radial_profile
@@ -116,7 +117,8 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
              compare: bool = True, weights: str = "auto", channel: str = "Y",
              peak: Optional[Tuple[float, float]] = None, fit_radius_px: Optional[float] = None,
              bin_px: Optional[float] = None, ior: float = 1.5, white_reflectance: float = 1.0,
-             grid_full: bool = False, progress: Optional[ProgressCallback] = None) -> FlatFit:
+             grid_full: bool = False, anisotropic: bool = False,
+             progress: Optional[ProgressCallback] = None) -> FlatFit:
     """Fit the Beckmann roughness m to the highlight of a flat sample (paper §4.2).
 
     Parameters
@@ -167,6 +169,9 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
     grid_full
         Evaluate E(i) at every integer i between the bounds of the coarse scan (the paper's
         exhaustive search) instead of around the optimum.
+    anisotropic
+        Also fit m_u, m_v and the angle to every pixel of the disc (:mod:`.flat_aniso`,
+        ``FlatFit.anisotropic``); the isotropic result is unchanged.
     progress
         Optional progress callback.
 
@@ -181,6 +186,8 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         narrower than a pixel or wider than the image, or m at the limits of its range.
     """
     _check_options(amplitude, model, method, weights, deg_per_px, distance_m, light_radius_m, fit_radius_px)
+    if anisotropic:
+        check_anisotropic_options(model, amplitude)
     warnings: List[str] = []
     report(progress, 0.0, "reading image")
     intensity, valid, variance = load_intensity(image, channel)
@@ -215,9 +222,11 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
     grid = _grid_search(problem, m_prof, scan_m, grid_full, refine)
 
     report(progress, 0.6, "refining")
+    pixels = None if method != "2d" and not anisotropic else _pixel_problem(
+        intensity, valid, var_used, pk, r_fit, capture, normal, setup.quad, model, amplitude, offset, ior,
+        white_reflectance, slopes=anisotropic)
     if method == "2d":
-        fit_problem = _pixel_problem(intensity, valid, var_used, pk, r_fit, capture, normal, setup.quad, model,
-                                     amplitude, offset, ior, white_reflectance)
+        fit_problem = pixels
         n_pixels = int(fit_problem.data.size)
     else:
         fit_problem, n_pixels = problem, int(prof.count.sum())
@@ -236,6 +245,7 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         comparison, comp_fits = compare_models(prof, tables, offset, m_prof)
     prof_pred = problem.solve(p_fit)[4]
     light_bias = _light_bias(setup, m_prof, r_fit, light_radius_m, warnings)
+    aniso = fit_anisotropic(pixels, float(p_fit), progress) if anisotropic else None
     report(progress, 1.0, "done")
     return FlatFit(
         m=float(p_fit), m_stderr=p_err, rmse=rmse, grid=grid, model=model, amplitude_mode=amplitude, linear=linear,
@@ -244,7 +254,8 @@ def fit_flat(image: Any, deg_per_px: float, *, distance_m: float = 1.16, light_r
         setup=FitSetup(float(deg_per_px), float(distance_m), float(light_radius_m), setup.light_on, bool(footprint),
                        dataclasses.asdict(setup.quad), channel),
         comparison=tuple(comparison), light_bias_estimate=light_bias, warnings=tuple(warnings),
-        curves=FitCurves(prof, np.arctan(rho / geo.focal_px_from_deg_per_px(deg_per_px)), prof_pred, comp_fits))
+        curves=FitCurves(prof, np.arctan(rho / geo.focal_px_from_deg_per_px(deg_per_px)), prof_pred, comp_fits),
+        anisotropic=aniso)
 
 
 def _check_options(amplitude: str, model: str, method: str, weights: str, deg_per_px: float, distance_m: float,
@@ -365,8 +376,8 @@ def _grid_search(problem: Problem, m_prof: float, scan_m: np.ndarray, grid_full:
 
 def _pixel_problem(intensity: np.ndarray, valid: np.ndarray, var_used: Optional[np.ndarray], pk: Peak,
                    r_fit: float, capture: fm.FlatGeometry, normal: np.ndarray, quad: fm.Quadrature, model: str,
-                   amplitude: str, offset: bool, ior: float, white_reflectance: float) -> Problem:
-    """Method ``2d``: every valid pixel (with a usable variance) in the fitted disc."""
+                   amplitude: str, offset: bool, ior: float, white_reflectance: float, slopes: bool = False) -> Problem:
+    """Method ``2d``: every valid pixel (with a usable variance) in the fitted disc (``slopes``: for the anisotropic fit)."""
     samples_y, samples_x = np.nonzero(valid)
     inside = (samples_x - pk.x) ** 2 + (samples_y - pk.y) ** 2 <= r_fit * r_fit
     if var_used is not None:
@@ -375,7 +386,7 @@ def _pixel_problem(intensity: np.ndarray, valid: np.ndarray, var_used: Optional[
     data = intensity[sy, sx]
     wts = 1.0 / var_used[sy, sx] if var_used is not None else np.ones(data.size)
     tables = fm.build_tables(capture, sx.astype(np.float64), sy.astype(np.float64), normal, quad,
-                             amplitude == "physical", ior)
+                             amplitude == "physical", ior, slopes)
     return Problem(data, wts, tables, model, amplitude, offset, white_reflectance)
 
 

@@ -24,8 +24,9 @@ from ..util.progress import ProgressCallback, report
 from ..util.results import ResultMixin
 from . import encode, separation, tiling
 
-#: Peak bytes per point of the tile: normals, 9 moment maps, 5 output maps and their temporaries (float64).
-BYTES_PER_POINT = 600
+#: Peak bytes per point of the tile (normals, 9 moment maps, the output maps, temporaries; float64): 330 B
+#: measured with tracemalloc at 251² and 501², periodic and mirror alike (docs/maps.md), rounded up.
+BYTES_PER_POINT = 400
 #: Form removal allowed before the maps: a filter detrend would take the mesoscale away.
 FORMS = ("none", "plane", "poly:")
 
@@ -71,7 +72,7 @@ def _stats(a: np.ndarray) -> dict[str, float]:
     return {"min": float(a.min()), "mean": float(a.mean()), "max": float(a.max())}
 
 
-def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, tileable: str = "none",
+def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, tileable: str = "periodic",
               detrend: str = "plane", normals: str = "pca", k: int = 6, m_from: str = "calibration",
               calibration: Optional[str] = None, builder: str = "cook-torrance", coat_m: float = 0.0,
               progress: Optional[ProgressCallback] = None) -> MapSet:
@@ -84,7 +85,7 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
     window_m
         Window W of the scale separation, metres (default: the paper's 102 µm base window).
     tileable
-        ``none``, ``periodic`` or ``mirror`` (:data:`.tiling.TILE_METHODS`).
+        ``periodic`` (default, as ``urushi maps``), ``mirror`` or ``none`` (:data:`.tiling.TILE_METHODS`).
     detrend
         Form removed first: ``none``, ``plane`` (default) or ``poly:N``.
     normals, k
@@ -109,7 +110,7 @@ def make_maps(hm: HeightMap, *, window_m: float = separation.DEFAULT_WINDOW_M, t
     """
     method = tiling.tile_method(tileable)
     cal = load_calibration(calibration) if encode.m_from_method(m_from).uses_calibration else None
-    encode.roughness_map(np.array([0.01]), builder)  # an unknown builder fails before the work
+    encode.check_builder(builder)
     factor = 4 if tileable == "mirror" else 1
     check_memory(BYTES_PER_POINT * factor * hm.z.size, f"maps of the {hm.shape[1]} x {hm.shape[0]} height map")
     report(progress, 0.05, "removing the form")

@@ -61,6 +61,8 @@ CASES: tuple[Case, ...] = (
     Case("calibrate", ("{pairs}", "-o", "{out}/calibration.json", "--plot", "{out}"), ("c0", "c1", "r", "r2", "n")),
     Case("predict", ("--R", "0.1"), ("m", "interval")),
     Case("material", ("--m", "0.01", "-o", "{out}/material.blend"), ("materials",)),
+    Case("maps", ("{heightmap}", "--pitch-um", "2", "--height-unit", "um", "--window-um", "20", "-o", "{out}/maps"),
+         ("separation.R_total", "separation.R_micro", "statistics.m.mean", "size_m")),
     Case("library", ("publish", "--presets", "--no-previews", "-o", "{out}/Measured.blend"), ("assets", "skipped")),
     Case("scene", ("--preset", "flat", "--deg-per-px", "0.1", "--width", "64", "--height", "64",
                    "-o", "{out}/scene.blend"), ()),
@@ -148,7 +150,7 @@ def test_doctor_says_debians_openimageio_is_the_system_one(blender: RealBlender)
 
 def test_blender_prints_its_version_line_unless_quiet_comes_first(blender: RealBlender) -> None:
     """Blender prints "Blender X.Y.Z LTS" on stdout while it handles ``-b`` (at start; C stdio,
-    so on a pipe it shows after the JSON, when the buffer is flushed at exit); ``-q`` before
+    flushed by the runner before the command, so before the JSON); ``-q`` before
     ``-b`` suppresses it, ``-q`` after ``-b`` does not (docs/testing.md, README)."""
     expected = parse_json_stdout(blender.cli("version", "--json").stdout)
     for flags in (("-b",), ("-b", "-q")):
