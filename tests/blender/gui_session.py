@@ -172,12 +172,28 @@ def calibrate() -> bool:
     return True
 
 
-def material() -> bool:
+#: Mouse-wheel clicks that bring the sidebar's Measured Material section on screen (it lies
+#: below the 2800 px screen after the plots); the next step scrolls back.
+MATERIAL_SCROLL_CLICKS = 40
+
+
+def scroll_sidebar(clicks: int):
+    """Turn the mouse wheel over the sidebar: down for clicks > 0, up for clicks < 0."""
+    window, region = bpy.context.window_manager.windows[0], sidebar()
+    x, y = region.x + region.width // 2, window.height - (region.y + region.height // 2)
+    subprocess.run(["xdotool", "mousemove", str(x), str(y), "click", "--repeat", str(abs(clicks)),
+                    "--delay", "20", "5" if clicks > 0 else "4"], check=True)
+    yield SETTLE_S
+
+
+def material():
+    """A material from m = 0.01; the sidebar is scrolled to its panel for the screenshot."""
     if not has_op("create_material"):
         return False
     props = bpy.context.scene.urushi.material
     props.source, props.m, props.builder = "M", 0.01, "cook-torrance"
     call("create_material")
+    yield from scroll_sidebar(MATERIAL_SCROLL_CLICKS)
     return True
 
 
@@ -185,6 +201,7 @@ def material_warnings():
     """A material from R = 0.01: eq. 13 clamps m; the Material tab shows the warning it keeps."""
     if not has_op("create_material"):
         return False
+    yield from scroll_sidebar(-MATERIAL_SCROLL_CLICKS)
     props = bpy.context.scene.urushi.material
     props.source, props.R, props.builder = "R", 0.01, "cook-torrance"
     call("create_material")
