@@ -13,11 +13,15 @@ import contextlib
 import os
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Iterator
 
 #: At most this much of what a library printed is quoted in a message.
 QUOTE_CHARS = 240
+#: Descriptor 2 is one per process: two threads (two Blender jobs) capturing at once would restore
+#: each other's sink, leaving stderr in a deleted file. Captures take turns; nesting in one thread is fine.
+_TURN = threading.RLock()
 
 
 class Captured:
@@ -56,6 +60,7 @@ def c_stderr_captured() -> Iterator[Captured]:
 
     Where the process has no real descriptor 2 (an embedded interpreter) nothing is caught.
     Threads writing to stderr meanwhile are caught too: keep the block to the library call.
+    Captures in other threads wait for this one to end (:data:`_TURN`).
 
     Examples
     --------
@@ -66,12 +71,17 @@ def c_stderr_captured() -> Iterator[Captured]:
     True
     """
     caught = Captured()
-    try:
-        sys.stderr.flush()
-        saved = os.dup(2)
-    except (OSError, ValueError):
-        yield caught
-        return
+    with _TURN:
+        try:
+            sys.stderr.flush()
+            saved = os.dup(2)
+        except (OSError, ValueError):
+            yield caught
+            return
+        yield from _redirected(caught, saved)
+
+
+def _redirected(caught: Captured, saved: int) -> Iterator[Captured]:
     with tempfile.TemporaryFile() as sink:
         os.dup2(sink.fileno(), 2)
         caught._fd = sink.fileno()
