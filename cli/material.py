@@ -41,16 +41,17 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def files(args: argparse.Namespace):
-    """Inputs (library, calibration, spectrum, illuminant CSV) and the output .blend."""
+    """Inputs (library, calibration, spectrum, illuminant CSV) and outputs (the .blend, the MaterialX file)."""
     from ..core.util.paths import Output
 
     illuminant = args.illuminant if args.illuminant and args.illuminant.lower().endswith(".csv") else None
+    outputs = [Output("-o", Path(args.out))] + ([Output("--mtlx", Path(args.mtlx))] if args.mtlx else [])
     return ([("--library", args.library), ("--calibration", args.calibration), ("--spectrum", args.spectrum),
-             ("--illuminant", illuminant)], [Output("-o", Path(args.out))])
+             ("--illuminant", illuminant)], outputs)
 
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
-    from ..core.util.atomic import atomic_path, write_text_atomic
+    from ..core.util.atomic import atomic_path
     from ..core.util.errors import UrushiDependencyError, UrushiInputError
 
     out = Path(args.out)
@@ -59,8 +60,6 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     mtlx = Path(args.mtlx) if args.mtlx else None
     if mtlx is not None and mtlx.suffix.lower() != ".mtlx":
         raise UrushiInputError(f"{mtlx}: --mtlx must name a .mtlx file")
-    if mtlx is not None and mtlx.resolve() == out.resolve():
-        raise UrushiInputError("--mtlx and -o name the same file; give two paths")
     try:
         import bpy
     except ImportError as exc:
@@ -90,8 +89,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     ctx.progress(0.8, f"writing {out}")
     with atomic_path(ctx.output(out)) as tmp:
         bpy.data.libraries.write(str(tmp), {mat}, fake_user=True)
-    if mtlx is not None:
-        write_text_atomic(mtlx, document)
+    if mtlx is not None:  # staged like the .blend: both go in after the command succeeded, or neither
+        ctx.output(mtlx).write_text(document, encoding="utf-8")
     ctx.progress(1.0, "done")
     return {"materials": [mat.name], "out": str(out), "builder": args.builder, "m": inputs.m, "R": inputs.R,
             "ior": inputs.ior, "base_color": list(inputs.base_color), "roughness_input": prov["roughness_input"],

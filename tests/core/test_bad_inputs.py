@@ -440,6 +440,13 @@ ERRORS: tuple[Row, ...] = (
     Row("material:R-above-one", lambda d, k: ["material", "--R", "2", "-o", str(d / "m.blend")], r"R = 2(\.0)? .*at most 1"),
     Row("material:unknown-sample", lambda d, k: ["material", "--sample", "nosuch", "-o", str(d / "m.blend")],
         r"no sample named 'nosuch'; the library has: "),
+    Row("material:mtlx-is-the-blend", lambda d, k: ["material", "--m", "0.01", "-o", str(d / "m.blend"), "--mtlx",
+                                                    str(d / "m.blend")],
+        r"--mtlx .*m\.blend: is written twice; two outputs of one command would be one file"),
+    Row("material:mtlx-is-a-hard-link-of-the-library", lambda d, k: ["material", "--sample", "acrylic", "--library", str(
+        text(d / "lib.json", "{}")), "-o", str(d / "m.blend"), "--mtlx",
+        str((d / "m.mtlx").hardlink_to(d / "lib.json") or d / "m.mtlx")],
+        r"--mtlx .*m\.mtlx: is the input .*lib\.json \(--library\); an output never replaces an input"),
     Row("material:output-not-blend", lambda d, k: ["material", "--m", "0.01", "-o", str(d / "m.exr")],
         r"the output must be a \.blend file"),
     Row("material:ior-below-one", lambda d, k: ["material", "--m", "0.01", "--ior", "0.5", "-o", str(d / "m.blend")],
