@@ -141,7 +141,9 @@ def quadrature_orders(sigma_px: float, light_blur_px: float, footprint: bool, li
 class Tables:
     """Per-sample quadrature tables, shape (n, Q); weights (Q,) sum to 1.
 
-    ``tan2_h`` always; the rest only for the physical amplitude (else ``None``).
+    ``tan2_h`` always; ``tan2_l`` … ``inv_cos`` only for the physical amplitude and
+    ``slope_x``, ``slope_y`` (the half-vector's slopes ``h_x/h_z``, ``h_y/h_z`` in the
+    normal's frame, x towards world +x, for the anisotropic fit) only on request (else ``None``).
     """
 
     tan2_h: np.ndarray
@@ -150,14 +152,17 @@ class Tables:
     tan2_v: Optional[np.ndarray] = None
     fresnel_ratio: Optional[np.ndarray] = None
     inv_cos: Optional[np.ndarray] = None
+    slope_x: Optional[np.ndarray] = None
+    slope_y: Optional[np.ndarray] = None
 
 
 def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: ArrayLike, quad: Quadrature,
-                 physical: bool = False, ior: float = 1.5) -> Tables:
+                 physical: bool = False, ior: float = 1.5, slopes: bool = False) -> Tables:
     """Quadrature tables for sample positions ``x, y`` (px), each of shape (n,) or (n, D).
 
     A trailing axis D of ``x, y`` (e.g. several directions at one radius of a profile) is
-    averaged with equal weights, like the footprint and light points.
+    averaged with equal weights, like the footprint and light points. ``slopes``: also the
+    half-vector's slope components (:attr:`Tables.slope_x`, :attr:`Tables.slope_y`).
     """
     x = np.asarray(x, dtype=np.float64)
     y = np.asarray(y, dtype=np.float64)
@@ -174,11 +179,12 @@ def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: Arra
     # Everything in the normal's frame (e1, e2, n), rotated once: tan² is then (x² + y²)/z² of the
     # components and cos = z, with no per-entry rotation or cross product.
     e1, e2, _ = geo.camera_basis(-nrm, world_up=(0.0, 1.0, 0.0) if abs(nrm[1]) < 0.9 else (1.0, 0.0, 0.0))
-    frame = np.eye(3) if nrm[0] == 0.0 and nrm[1] == 0.0 else np.stack([e1, e2, nrm])
+    # −e1 ≈ +x for a normal near +z (camera_basis's right of −n is −x): the slopes keep world x.
+    frame = np.eye(3) if nrm[0] == 0.0 and nrm[1] == 0.0 else np.stack([-e1, e2, nrm])
     cam = frame @ geo.camera_position(capture.distance_m)
     lights_l = lights @ frame.T
-    out = {k: np.empty((n, q)) for k in (("tan2_h", "tan2_l", "tan2_v", "fresnel_ratio", "inv_cos")
-                                         if physical else ("tan2_h",))}
+    keys = ("tan2_h",) + (("tan2_l", "tan2_v", "fresnel_ratio", "inv_cos") if physical else ())
+    out = {k: np.empty((n, q)) for k in keys + (("slope_x", "slope_y") if slopes else ())}
     f0 = float(mf.f0_from_ior(ior))
     step = max(1, _BLOCK_ENTRIES // q)
     for a in range(0, n, step):
@@ -199,6 +205,9 @@ def build_tables(capture: FlatGeometry, x: ArrayLike, y: ArrayLike, normal: Arra
             h = [v[:, k:k + 1] + l[k] for k in range(3)]
         shape = (b - a, q)
         out["tan2_h"][a:b] = np.broadcast_to(mf.tan2_from_components(*h), (v.shape[0], wl.size)).reshape(shape)
+        if slopes:
+            out["slope_x"][a:b] = np.broadcast_to(h[0] / h[2], (v.shape[0], wl.size)).reshape(shape)
+            out["slope_y"][a:b] = np.broadcast_to(h[1] / h[2], (v.shape[0], wl.size)).reshape(shape)
         if physical:
             _physical_entries(out, slice(a, b), shape, [v[:, k:k + 1] for k in range(3)], l, ior, f0)
     return Tables(weights=weights, **out)
