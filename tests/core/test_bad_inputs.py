@@ -605,7 +605,7 @@ def test_units_that_do_not_match_are_warned_about(units: list[str], words: str, 
                                                  capfd) -> None:
     """The issue: pitch in mm for µm data. Both mistakes give an implausible slope, which is named."""
     res, err = _run_ok(["roughness", str(kit.grid(tmp_path)), *units], capfd)
-    assert any(words in w for w in res["warnings"]) and f"urushi: warning: " in err
+    assert any(words in w for w in res["warnings"]) and "urushi: warning: " in err
 
 
 @pytest.mark.parametrize("value", [np.nan, np.inf])
