@@ -62,8 +62,8 @@ CASES: tuple[Case, ...] = (
     Case("predict", ("--R", "0.1"), ("m", "interval")),
     Case("material", ("--m", "0.01", "-o", "{out}/material.blend"), ("materials",)),
     Case("library", ("publish", "--presets", "--no-previews", "-o", "{out}/Measured.blend"), ("assets", "skipped")),
-    Case("scene", ("--preset", "flat", "--deg-per-px", "0.1", "--width", "64", "--height", "64",
-                   "-o", "{out}/scene.blend"), ()),
+    Case("scene", ("--preset", "flat", "--deg-per-px", "0.1", "--width", "64", "--height", "64", "--mesh", "{mesh}",
+                   "--device", "auto", "-o", "{out}/scene.blend"), ("mesh.faces", "plan.glossy_bounces", "device.device")),
     Case("fit-curved", ("--hdr", "{curved_hdr}", "--mesh", "{mesh}", "--preset", CURVED_PRESET, "--plot", "{out}"),
          ("m", "m_stderr", "R", "rmse", "renders", "method", "profile"), rtol=RTOL_CYCLES),
     # Each step is `blender -q -b -c urushi …` in Blender and `python -m urushi …` in the venv.
