@@ -77,6 +77,7 @@ def quiet_output() -> Iterator[None]:
     failed" on stderr): stdout is the command's JSON, stderr its one error line."""
     sys.stdout.flush()
     sys.stderr.flush()
+    _flush_c_streams()
     saved = [os.dup(1), os.dup(2)]
     null = os.open(os.devnull, os.O_WRONLY)
     try:
@@ -84,10 +85,21 @@ def quiet_output() -> Iterator[None]:
         os.dup2(null, 2)
         yield
     finally:
+        _flush_c_streams()  # what C/C++ buffered (a pipe's stdout is block-buffered) goes to /dev/null too
         os.dup2(saved[0], 1)
         os.dup2(saved[1], 2)
         for fd in (*saved, null):
             os.close(fd)
+
+
+def _flush_c_streams() -> None:
+    """``fflush(NULL)``: the C library's buffered output (Blender's printf and std::cout share it)."""
+    import ctypes
+
+    try:
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to ask (Windows): nothing buffered to lose
+        pass
 
 
 # --------------------------------------------------------------------------- render device

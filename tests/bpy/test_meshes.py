@@ -105,7 +105,10 @@ def _fuzz_inputs():
 
     tools = Path(__file__).resolve().parents[2] / "tools"
     spec = importlib.util.spec_from_file_location("urushi_tools_fuzz_inputs", tools / "fuzz_inputs.py")
-    return sys.modules.get(spec.name) or spec.loader.load_module(spec.name)
+    if spec.name not in sys.modules:
+        module = sys.modules[spec.name] = importlib.util.module_from_spec(spec)  # its dataclasses look it up
+        spec.loader.exec_module(module)
+    return sys.modules[spec.name]
 
 
 def _read(reader, path):
