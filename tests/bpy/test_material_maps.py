@@ -79,14 +79,22 @@ def test_uv_unit_of_the_capture_plane(empty_scene) -> None:
         1e-3 * _capture_uv_unit(), rel=1e-6)
 
 
-def test_flat_maps_render_the_measured_highlight(empty_scene, tmp_path) -> None:
-    mat = materials.build_material("flat maps", M, ior=IOR, base_color=(0, 0, 0), maps=str(_folder(tmp_path)),
-                                   maps_uv_unit_m=_capture_uv_unit())
+@pytest.mark.parametrize("builder", materials.BUILDERS)
+def test_flat_maps_render_the_measured_highlight(empty_scene, tmp_path, builder) -> None:
+    """Flat maps of one m: Beckmann √m for Cook–Torrance, GGX √(k·m) for Principled, as without maps."""
+    mat = materials.build_material("flat maps", M, builder=builder, ior=IOR, base_color=(0, 0, 0),
+                                   maps=str(_folder(tmp_path)), maps_uv_unit_m=_capture_uv_unit())
     img = _render(mat)
-    model = flat_capture_image(M, ior=IOR, base_color=(0, 0, 0), width=W, height=W)[..., 1]
+    if builder == "principled":
+        from urushi.core.optics.ggx_match import ggx_alpha_for_beckmann
+
+        model = flat_capture_image(ggx_alpha_for_beckmann(M)[0], ior=IOR, width=W, height=W,
+                                   distribution="ggx")[..., 1]
+    else:
+        model = flat_capture_image(M, ior=IOR, base_color=(0, 0, 0), width=W, height=W)[..., 1]
     row = W // 2
     rmse = float(np.sqrt(np.mean((img[row - 1:row + 1].mean(0) - model[row - 1:row + 1].mean(0)) ** 2)) / model.max())
-    print(f"flat maps: profile RMSE {100 * rmse:.3f} % of the peak (Blender {bpy.app.version_string})")
+    print(f"flat maps ({builder}): profile RMSE {100 * rmse:.3f} % of the peak (Blender {bpy.app.version_string})")
     assert rmse < 0.01
 
 
@@ -114,6 +122,30 @@ def test_operator_material_from_maps(registered, tmp_path) -> None:
     mat = cap.plane.active_material
     scale = mat.node_tree.nodes[material_maps.NODE_MAPPING].inputs["Scale"].default_value
     assert scale[0] == pytest.approx(_capture_uv_unit() / (2.0 * SIZE), rel=1e-6)  # tiles of twice the scan
+    nodes = mat.node_tree.nodes
+    assert nodes[material_maps.NODE_NORMAL_IMAGE].image.packed_file is None  # linked to the folder by default
+
+
+def test_packed_maps_travel_without_their_folder(registered, tmp_path) -> None:
+    import shutil
+
+    folder = _folder(tmp_path / "maps", normal=(0.2, 0.0, 1.0))
+    cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=DPP, distance_m=D)
+    for obj in bpy.context.scene.objects:
+        obj.select_set(obj == cap.plane)
+    assert bpy.ops.urushi.material_from_maps(directory=str(folder), pack=True) == {'FINISHED'}
+    name = cap.plane.active_material.name
+    blend = tmp_path / "packed.blend"
+    bpy.ops.wm.save_as_mainfile(filepath=str(blend), copy=True)
+    shutil.rmtree(folder)
+    bpy.ops.wm.open_mainfile(filepath=str(blend))
+    image = bpy.data.materials[name].node_tree.nodes[material_maps.NODE_NORMAL_IMAGE].image
+    assert image.packed_file is not None and tuple(image.size) == (16, 16)
+    pixel = np.array(image.pixels[:4])  # (0.2, 0, 1) normalized, encoded as (n + 1) / 2
+    assert pixel[:3] == pytest.approx(0.5 * np.array([0.2, 0.0, 1.0]) / math.hypot(0.2, 1.0) + 0.5, abs=1e-3)
+
+
+def test_operator_refuses_a_folder_without_maps(registered, tmp_path) -> None:
     before = len(bpy.data.materials)
     with pytest.raises(RuntimeError, match="not a folder; give the folder `urushi maps -o DIR` wrote"):
         bpy.ops.urushi.material_from_maps(directory=str(tmp_path / "nothing"))
@@ -121,3 +153,31 @@ def test_operator_material_from_maps(registered, tmp_path) -> None:
     with pytest.raises(RuntimeError, match=r"empty: holds no maps\.json"):
         bpy.ops.urushi.material_from_maps(directory=str(tmp_path / "empty"))
     assert len(bpy.data.materials) == before  # a refused folder makes no material
+
+
+def test_maps_repeat_at_the_scan_size_in_the_render(empty_scene, tmp_path) -> None:
+    """A tile whose left half faces away from the camera (tilted 1°) shows as dark stripes in the highlight:
+    their period in pixels is the tile's size over one pixel's footprint (real size through UV → Mapping)."""
+    n, period_px = 16, 8
+    footprint = D * math.tan(math.radians(DPP))
+    tilt = math.radians(1.0)
+    normals = np.zeros((n, n, 3))
+    normals[..., 2] = 1.0
+    normals[:, : n // 2] = (math.sin(tilt), 0.0, math.cos(tilt))
+    size = period_px * footprint
+    const = np.full((n, n), M)
+    ms = MapSet(pitch_m=(size / n, size / n), shape=(n, n), size_m=(size, size), tileable="periodic",
+                settings={"m_from": "geometric", "calibration": None},
+                separation={"window_m": [size, size], "R_micro": M, "R_meso": 0.0},
+                statistics={"m": {"mean": M}, "m_floored_points": 0}, height=np.zeros((n, n)), normals=normals,
+                R=const, m=const, roughness=np.sqrt(const), anisotropy=np.zeros((n, n, 3)))
+    files.write(ms, tmp_path)
+    mat = materials.build_material("stripes", M, ior=IOR, base_color=(0, 0, 0), maps=str(tmp_path),
+                                   maps_uv_unit_m=_capture_uv_unit())
+    img = _render(mat)
+    # the flat halves' highlight, ±20 px about the centre (the tilted halves light up 40 px to the left)
+    row = img[W // 2 - 4:W // 2 + 4, W // 2 - 20:W // 2 + 20].mean(axis=0)
+    dark = row < 0.05 * row.max()
+    starts = np.flatnonzero(dark[1:] & ~dark[:-1]) + 1  # where each dark stripe begins
+    assert len(starts) >= 4
+    assert np.diff(starts) == pytest.approx(period_px, abs=0.5)  # one tile per 8 px: the scan's real size
