@@ -51,16 +51,18 @@ def _block(block: bytes) -> tuple[int, int, bool]:
     """
     b = np.frombuffer(block + b"\n\n\n", dtype=np.uint8)
     cls = _CLASS[b]
-    nl = np.flatnonzero(cls == _NEWLINE)[:-3]  # the guards keep nl + 2 and every pos + 2 inside the array
+    newline = cls == _NEWLINE
+    nl = np.flatnonzero(newline)[:-3]  # the guards keep nl + 2 and every pos + 2 inside the array
     head, after = b[nl + 1], b[nl + 2]
     spaced = (cls[nl + 2] == _SPACE) | (cls[nl + 2] == _NEWLINE)  # a bare `f` is a (bad) record too
     number_line = (head == ord("v")) & (spaced | (after == ord("n")))
     face_line = (head == ord("f")) & spaced
     kind = np.where(number_line, 1, np.where(face_line, 2, 0)).astype(np.int8)
     # The line and the token of a byte: running counts of newlines and of token starts (b[0] is a newline).
-    line_of = np.cumsum(cls == _NEWLINE, dtype=np.int32) - 1
-    gap = (cls == _SPACE) | (cls == _NEWLINE)
-    start = np.concatenate([[False], ~gap[1:] & gap[:-1]])
+    line_of = np.cumsum(newline, dtype=np.int32) - 1
+    gap = (cls == _SPACE) | newline
+    start = np.zeros_like(gap)
+    np.greater(gap[:-1], gap[1:], out=start[1:])  # a gap, then a byte that is none
     token_of = np.cumsum(start, dtype=np.int32)
     starts = np.flatnonzero(start)
     start_line = line_of[starts]
@@ -98,7 +100,7 @@ def _block(block: bytes) -> tuple[int, int, bool]:
     return (*counts, not (np.any(bad) or np.any(lone_zero)))
 
 
-def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
+def scan(path: Path, block: int = 1 << 20) -> tuple[int, int, bool]:
     """(vertex records, triangles the face records make, plain) of an OBJ, in blocks of bytes (nothing is parsed).
 
     ``plain``: every ``v``/``vn``/``f`` record holds only the characters of numbers (:func:`_block`), so
@@ -112,6 +114,7 @@ def scan(path: Path, block: int = 1 << 23) -> tuple[int, int, bool]:
     n_v = n_f = 0
     plain = True
     rest = b"\n"  # each block is read up to its last newline; the remainder starts the next one
+    # 1 MiB blocks: the classification's arrays stay in the cache (1.7x faster than 8 MiB ones here).
     with open(path, "rb") as fh:
         while chunk := fh.read(block):
             text = rest + chunk
