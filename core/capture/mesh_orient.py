@@ -76,6 +76,30 @@ def _shared_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray
     return face[pair], face[pair + 1], forward[pair] == forward[pair + 1], bool(np.all(counts == 2))
 
 
+def _pieces(n: int, f1: np.ndarray, f2: np.ndarray, same: np.ndarray) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """Edge-connected pieces of the faces, the faces to flip for a consistent winding, and which pieces can
+    be oriented at all, from the face pairs sharing an edge (``same``: traversed the same way)."""
+    if not np.any(same):  # consistent already (most files): the pieces alone, from the face graph
+        graph = sparse.coo_matrix((np.ones(f1.size), (f1, f2)), shape=(n, n))
+        n_pieces, piece = csgraph.connected_components(graph, directed=False)
+        return piece, int(n_pieces), np.zeros(n, dtype=bool), np.ones(n_pieces, dtype=bool)
+    # Doubled graph: node f is "f as wound", f + n "f reversed"; a same-direction edge makes the two
+    # faces' consistent windings opposite ones, an opposite-direction edge equal ones.
+    rows = np.concatenate([f1, f1 + n])
+    cols = np.concatenate([np.where(same, f2 + n, f2), np.where(same, f2, f2 + n)])
+    doubled = sparse.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(2 * n, 2 * n))
+    _, label2 = csgraph.connected_components(doubled, directed=False)
+    # A piece's nodes form two mirror components (orientable) or one: the smaller label of f and f + n names
+    # f's piece, so the doubled graph's one labelling gives the pieces too.
+    _, piece = np.unique(np.minimum(label2[:n], label2[n:]), return_inverse=True)
+    n_pieces = int(piece.max()) + 1
+    root = np.full(n_pieces, -1)
+    root[piece[::-1]] = np.arange(n)[::-1]                 # first face of each piece
+    orientable = label2[root] != label2[root + n]
+    flip = orientable[piece] & (label2[np.arange(n)] != label2[root[piece]])
+    return piece, n_pieces, flip, orientable
+
+
 def orient_consistently(vertices: np.ndarray, faces: np.ndarray, up: Optional[np.ndarray] = None,
                         source: str = "mesh") -> tuple[np.ndarray, list[str]]:
     """Consistent winding across shared edges, each piece outwards (closed) or towards ``up`` (open).
@@ -97,20 +121,7 @@ def orient_consistently(vertices: np.ndarray, faces: np.ndarray, up: Optional[np
     up = np.array([0.0, 0.0, 1.0]) if up is None else np.asarray(up, dtype=np.float64)
     n = faces.shape[0]
     f1, f2, same, closed = _shared_edges(faces)
-    # Doubled graph: node f is "f as wound", f + n "f reversed"; a same-direction edge makes the two
-    # faces' consistent windings opposite ones, an opposite-direction edge equal ones.
-    rows = np.concatenate([f1, f1 + n])
-    cols = np.concatenate([np.where(same, f2 + n, f2), np.where(same, f2, f2 + n)])
-    doubled = sparse.coo_matrix((np.ones(rows.size), (rows, cols)), shape=(2 * n, 2 * n))
-    _, label2 = csgraph.connected_components(doubled, directed=False)
-    # A piece's nodes form two mirror components (orientable) or one: the smaller label of f and f + n names
-    # f's piece, so the doubled graph's one labelling gives the pieces too.
-    _, piece = np.unique(np.minimum(label2[:n], label2[n:]), return_inverse=True)
-    n_pieces = int(piece.max()) + 1
-    root = np.full(n_pieces, -1)
-    root[piece[::-1]] = np.arange(n)[::-1]                 # first face of each piece
-    orientable = label2[root] != label2[root + n]
-    flip = orientable[piece] & (label2[np.arange(n)] != label2[root[piece]])
+    piece, n_pieces, flip, orientable = _pieces(n, f1, f2, same)
     out = faces.copy()
     out[flip] = out[flip][:, [0, 2, 1]]
     # Each piece outwards: signed volume (closed) or mean normal towards `up` (open).
