@@ -150,8 +150,9 @@ Stages in one process after `import bpy` (one run):
 Blender's BVH for {100 * stages['agree_numpy_blender']:.1f} % of them and as brute force for
 {100 * stages['agree_numpy_brute']:.0f} % of the 16.
 
-Where the time beyond Blender's import goes (`import mesh` above): the byte scan that decides whether Blender reads
-the file as the core reader would (`core/capture/mesh_obj.scan`, about 1.5× the importer: NumPy passes over the
-bytes), the consistent winding of a file without normals (`mesh_orient`, about 1×), reading Blender's arrays back;
-then the plan (candidate faces on a 65k-face subset, Blender's BVH from the object, 1024 rays) and the .blend.
+Where the time beyond Blender's import goes: inside `import mesh`, the byte scan that decides whether Blender reads
+the file as the core reader would (`core/capture/mesh_obj.scan`, about 0.7× the importer in a cProfile of the
+command), the consistent winding of a file without normals (`mesh_orient`, about 0.5×), reading Blender's arrays
+back; the plan (candidate faces on a 65k-face subset, Blender's BVH from the object, 1024 rays); outside them the
+command's own start (building the parser imports every command's module: about 0.8 s) and the 1 M-face .blend.
 """
