@@ -85,17 +85,18 @@ def _as_declared(data: bpy.types.Mesh, path: Path, n_vertices: int, n_faces: int
 
 def _arrays(data: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
     """Vertices, loop triangles and (when the file had normals) their corners' normals, from a Blender mesh."""
-    v = np.empty(len(data.vertices) * 3, dtype=np.float64)
+    # Buffers of Blender's own types (float32, int32) are copied as they are, not converted value by value.
+    v = np.empty(len(data.vertices) * 3, dtype=np.float32)
     data.vertices.foreach_get("co", v)
     data.calc_loop_triangles()
-    tris = np.empty(len(data.loop_triangles) * 3, dtype=np.int64)
+    tris = np.empty(len(data.loop_triangles) * 3, dtype=np.int32)
     data.loop_triangles.foreach_get("vertices", tris)
     normals = None
     if data.has_custom_normals:
-        normals = np.empty(len(data.loop_triangles) * 9, dtype=np.float64)
+        normals = np.empty(len(data.loop_triangles) * 9, dtype=np.float32)
         data.loop_triangles.foreach_get("split_normals", normals)
-        normals = normals.reshape(-1, 3, 3)
-    return v.reshape(-1, 3), tris.reshape(-1, 3), normals
+        normals = normals.reshape(-1, 3, 3).astype(np.float64)
+    return v.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64), normals
 
 
 def fill_mesh_data(data: bpy.types.Mesh, mesh: Mesh, corner_normals: Optional[np.ndarray] = None) -> None:
