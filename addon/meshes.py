@@ -54,6 +54,22 @@ def survey(path: Path) -> tuple[int, int, bool]:
     return n_v, n_f, plain
 
 
+def check_importable(path: str | os.PathLike, units: str = "mm") -> None:
+    """Refuse what :func:`import_mesh` would refuse, before anything in Blender's data changes.
+
+    A command that replaces the open file (``urushi scene`` starts an empty one) must fail before
+    that step, so that a failed command changes nothing. The survey (counts, memory) is cheap; the
+    core reader runs only for a file Blender would not read as declared, or one without faces.
+    """
+    path = Path(path)
+    unit_scale(units, str(path))
+    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
+        read_mesh(path, units)
+    _, n_faces, blender_reads = survey(path)
+    if n_faces == 0 or not blender_reads:
+        read_mesh(path, units)
+
+
 def _blender_import(path: Path) -> Optional[bpy.types.Object]:
     """The one mesh object Blender's importer makes of ``path`` in the file's own units and axes, or None."""
     before = set(bpy.data.objects)

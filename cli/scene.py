@@ -146,6 +146,8 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..addon import meshes, render, scenes
 
     device = render.choose_device(args.device)  # saved in the .blend's render settings
+    if args.mesh:
+        meshes.check_importable(args.mesh, args.mesh_units)  # before the open file is replaced
     # A new file whose only scene is the capture scene (no factory Cube/Light/Camera in the renders).
     scene = scenes.fresh_capture_file()
     obj = mesh = None
