@@ -39,7 +39,8 @@ from ..core.synthetic import shapes
 from ..core.synthetic import spectra as synthetic_spectra
 from . import curved, materials, node_compat, render, scenes
 
-PAPER_CUP_PX = 512
+#: The towel holder's true m: the paper's fit to its front (Fig. 19a, §6.2).
+TOWEL_HOLDER_M_TRUE = 0.030
 
 
 def _material_for(s) -> bpy.types.Material:
@@ -55,11 +56,40 @@ def _new_scene(name: str) -> bpy.types.Scene:
     return bpy.data.scenes.new(name)
 
 
-def _cup_capture(run: DemoRun) -> capture_mod.Capture:
-    """The paper's sake-cup capture (§6.1) with its field of view at ``cup_px`` pixels."""
-    px = run.cfg.cup_px
-    return capture_mod.preset("sake-cup", width=px, height=px,
-                              deg_per_px=capture_mod.PAPER_DEG_PER_PX * PAPER_CUP_PX / px)
+def _cup_capture(run: DemoRun, preset: str = "sake-cup") -> capture_mod.Capture:
+    """The paper's ``preset`` capture (§6) with the paper's camera (0.0246°/px), ``cup_px``² px about the
+    object's centre: the highlight spans the pixels it spans in the paper (at the paper's field of
+    view on 128² px it is one pixel wide, and m is ±5 %; tests/bpy/test_demo.py)."""
+    return capture_mod.preset(preset, width=run.cfg.cup_px, height=run.cfg.cup_px)
+
+
+def _direct_vs_interreflection(name: str, scene: bpy.types.Scene, cap: capture_mod.Capture, obj: bpy.types.Object,
+                               shot: hdr.HDRImage, mesh: "mesh_io.Mesh", m_true: float) -> list[dict]:
+    """fit-curved with direct light only (analytic) and interreflection-aware on one photo: the demo's rows."""
+    rows = []
+    for method, label in (("analytic", "direct light only (analytic)"), ("interreflection", "interreflection-aware")):
+        f = curved.fit_curved(scene, cap, obj, shot.rgb, shot.valid, method=method, mesh=mesh, verify=False)
+        rows.append({"object": name, "method": label, "m true": m_true, "m": f.m, "±": f.m_stderr,
+                     "error": f.m / m_true - 1, "interreflection share": f.indirect_share,
+                     "renders": " + ".join(f"{e.kind} {e.samples} spp {e.seconds:.2f} s" for e in f.render_log),
+                     "seconds": f.seconds})
+    return rows
+
+
+def _towel_holder_rows(run: DemoRun) -> tuple[list[dict], bpy.types.Scene]:
+    """The towel holder (concave grooved front) in the paper's towel-holder capture: photo with every
+    light path at the paper's m, then both fits. Returns (rows, its capture scene)."""
+    mesh = shapes.towel_holder()
+    cap = _cup_capture(run, "towel-holder")
+    scene = _new_scene("Urushi Demo Towel Holder Capture")
+    true_mat = curved.specular_material(TOWEL_HOLDER_M_TRUE, spectra.URUSHI_IOR)
+    built = scenes.build_capture_scene(scene, cap, mesh=mesh, material=true_mat, samples=run.cfg.cup_samples)
+    render.apply_plan(scene, sp.all_effects_plan(cap, run.cfg.cup_samples))
+    photo = render.render_passes(scene, ("combined",))["combined"][..., :3].astype(np.float32)
+    shot = hdr.HDRImage(rgb=photo, valid=np.ones(photo.shape[:2], bool), variance=np.full_like(photo, np.nan),
+                        meta={"synthetic": True})
+    return _direct_vs_interreflection("towel holder (front)", scene, cap, built.object, shot, mesh,
+                                      TOWEL_HOLDER_M_TRUE), scene
 
 
 # The presentation render (not a measurement): a tray and strip softboxes whose reflections
@@ -226,10 +256,14 @@ def blender_step(run: DemoRun) -> None:
                               meta={"synthetic": True, "software": "urushi demo (Cycles)",
                                     "truth": {"m": m_true, "R": SAKE_CUP_R_TRUE}}).write(
         data_dir / "sake_cup_photo.exr", variance=False)
-    clock.tick(0.35, "sake cup: fit-curved (analytic: 1 geometry render, numpy model, 1 verification render)")
+    clock.tick(0.35, "sake cup: fit-curved (default method: the plan picks analytic or interreflection-aware)")
     shot = hdr.read(photo_file)
-    fit = curved.fit_curved(cup_scene, cap, built.object, shot.rgb, shot.valid, method="analytic", mesh=mesh,
-                            calibration=run.calibration, progress=clock.scaled(0.35, 0.6, "fit-curved"))
+    fit = curved.fit_curved(cup_scene, cap, built.object, shot.rgb, shot.valid, mesh=mesh,
+                            calibration=run.calibration, progress=clock.scaled(0.35, 0.5, "fit-curved"))
+    clock.tick(0.5, "sake cup and towel holder: direct light only vs interreflection-aware")
+    concave = _direct_vs_interreflection("sake cup", cup_scene, cap, built.object, shot, mesh, m_true)
+    towel_rows, towel_scene = _towel_holder_rows(run)
+    concave += towel_rows
     R_paper = float(regression.PAPER.predict_R(fit.m).R)
     cup_mat = materials.build_material("Urushi sake cup (fit-curved)", fit.m, base_color=red,
                                        provenance={"R": fit.R, "calibration": "urushi demo (synthetic)",
@@ -240,7 +274,7 @@ def blender_step(run: DemoRun) -> None:
     built.object.data.materials.clear()
     built.object.data.materials.append(cup_mat)
     core_curved.plot_profiles(fit, plots_dir / "sake_cup_profile.png",
-                              title=f"Sake cup: fit-curved (analytic), m = {fit.m:.4g} (true {m_true:.4g})")
+                              title=f"Sake cup: fit-curved ({fit.method}), m = {fit.m:.4g} (true {m_true:.4g})")
     plots.save_rgb(photo, plots_dir / "sake_cup_photo.png")
 
     # Renders of the cup with every measured material and its own fitted one.
@@ -265,7 +299,7 @@ def blender_step(run: DemoRun) -> None:
 
     clock.tick(0.97, "saving demo.blend")
     for scene in list(bpy.data.scenes):
-        if scene not in (flat, cup_scene, look) and not scene.objects:
+        if scene not in (flat, cup_scene, towel_scene, look) and not scene.objects:
             bpy.data.scenes.remove(scene)
     blend = out / "demo.blend"
     with atomic_path(blend) as tmp:
@@ -285,8 +319,7 @@ def blender_step(run: DemoRun) -> None:
                                 f"from the synthetic spectrum under D65: linear RGB "
                                 f"({red[0]:.3f}, {red[1]:.3f}, {red[2]:.3f}). The photo is a Cycles render at the true m "
                                 f"with every light path (12 bounces, {run.cfg.cup_samples} spp, {t_photo:.1f} s); "
-                                f"fit-curved's analytic model has direct light only, so interreflection inside the "
-                                f"cup is a model error the fit must live with."),
+                                f"fit-curved's default method ran {fit.method} ({fit.method_reason})."),
                 "m_true": m_true, "R_true": SAKE_CUP_R_TRUE, "m_fit": fit.m, "m_stderr": fit.m_stderr,
                 "R_from_recovered": fit.R, "R_from_paper": R_paper, "renders": fit.renders,
                 "fit_seconds": fit.seconds, "verify_rmse_rel": fit.verify_rmse_rel,
@@ -294,13 +327,14 @@ def blender_step(run: DemoRun) -> None:
                 "photo_png": "plots/sake_cup_photo.png", "profile_png": "plots/sake_cup_profile.png",
                 "photo_exr": "data/sake_cup_photo.exr", "mesh": "data/sake_cup.obj",
                 "spectrum": "data/red_urushi.csv"},
+        "concave": concave,
         "renders": [{"png": str(montage.relative_to(out)),
                      "caption": (f"The cup on a tray of the same material, rendered (Cycles, {run.cfg.render_px}² px, "
                                  f"{run.cfg.render_samples} spp, denoised, {LOOK_VIEW_TRANSFORM} view transform, one "
                                  "exposure for all) with each sample's measured material, glossiest first, and with "
                                  "its own fitted red lacquer: the edges of the softbox and strip reflections in the "
                                  "tray blur as m grows")}],
-        "blend": "demo.blend", "scenes": [flat.name, cup_scene.name, look.name],
+        "blend": "demo.blend", "scenes": [flat.name, cup_scene.name, towel_scene.name, look.name],
         "seconds": time.perf_counter() - started,
     }
     clock.tick(1.0, run.blender["summary"])

@@ -206,6 +206,12 @@ def _blender_section(run: DemoRun) -> Section:
                              ("profile_png", "fit-curved: photo profile across the highlight and the fitted model")):
             if cup.get(key):
                 sec.figure(run.out / cup[key], caption, run.out)
+    if b.get("concave"):
+        sec.paragraph("Concave objects (issue 21): the same photo fitted with direct light only (the analytic "
+                      "model) and interreflection-aware (analytic direct light plus a rendered correction, "
+                      "docs/capture.md). The interreflection share is that of the light in the fitted region "
+                      "which reached the camera after more than one reflection; every render is listed.")
+        sec.table(b["concave"])
     for r in b.get("renders", []):
         sec.figure(run.out / r["png"], r["caption"], run.out)
     return sec

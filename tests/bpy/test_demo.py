@@ -17,17 +17,25 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     run = demo.run(tmp_path, quick=True, blender=blender_step)
     b = run.blender
     cup = b["cup"]
-    # 128² px photo rendered with every light path at the true m; the analytic fit has direct
-    # light only (interreflection inside the cup is a model error) and sees a highlight a few
-    # pixels wide: measured 0.02001 vs 0.01897, +5.5 % on bpy 5.2 and 4.2 alike. The window
-    # holds that known bias and nothing else: an unbiased, low or worse fit is a change to explain.
-    assert 0.03 < cup["m_fit"] / cup["m_true"] - 1 < 0.08, cup
-    assert cup["m_stderr"] < 0.1 * cup["m_fit"]
+    # 128² px photo rendered with every light path at the true m, with the paper's camera (0.0246°/px):
+    # the default method recovers m within 1 % (issue 21; at the paper's field of view on 128² px the
+    # highlight was one pixel wide and every method, the render method too, gave +5.5 … +6 % ± 4.5 %).
+    assert cup["m_fit"] == pytest.approx(cup["m_true"], rel=0.01), cup
+    assert cup["m_stderr"] < 0.01 * cup["m_fit"]
+    assert cup["fit"]["method"] in ("analytic", "interreflection") and cup["fit"]["method_reason"].startswith("auto")
     # R through eq. 13 inverted, with the demo's own calibration and with the paper's (exactly)
     assert cup["R_from_recovered"] == pytest.approx((cup["m_fit"] - run.calibration.c0) / run.calibration.c1, rel=1e-9)
     assert cup["R_from_paper"] == pytest.approx((cup["m_fit"] + 0.0023) / 0.0831, rel=1e-9)
-    # the paper's line maps m_true back to R_true, so the +5.5 % of m shows as +5 % of R there
-    assert 0.03 < cup["R_from_paper"] / cup["R_true"] - 1 < 0.08, cup
+    # Direct light only vs interreflection-aware, on the cup and the towel holder: both within 1 % here,
+    # every render listed, the interreflection share reported.
+    rows = b["concave"]
+    assert [(r["object"], r["method"][:6]) for r in rows] == [
+        ("sake cup", "direct"), ("sake cup", "interr"), ("towel holder (front)", "direct"),
+        ("towel holder (front)", "interr")]
+    for r in rows:
+        assert abs(r["error"]) < 0.01 and r["renders"], r
+        assert (r["interreflection share"] is None) == r["method"].startswith("direct"), r
+    assert "Concave objects" in (tmp_path / "report.html").read_text(encoding="utf-8")
     assert [row["material"] for row in b["materials"]] == [f"Urushi {s.sample.name}" for s in run.samples]
     for row, s in zip(b["materials"], run.samples):
         assert row["m"] == pytest.approx(s.fit.m, rel=1e-9)
@@ -45,6 +53,6 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     names = set(bpy.data.materials.keys())
     assert {f"Urushi {s.sample.name}" for s in run.samples} <= names
     assert "Urushi sake cup (fit-curved)" in names
-    assert set(b["scenes"]) <= set(bpy.data.scenes.keys())
+    assert set(b["scenes"]) <= set(bpy.data.scenes.keys()) and "Urushi Demo Towel Holder Capture" in b["scenes"]
     cup_scene = bpy.data.scenes["Urushi Demo Sake Cup Capture"]
     assert cup_scene.camera is not None and any(o.type == 'LIGHT' for o in cup_scene.objects)
