@@ -213,15 +213,8 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
     """
     if method not in curved.METHODS:
         raise UrushiInputError(f"method {method!r}: use one of {', '.join(curved.METHODS)}")
-    obj = obj if obj is not None else scenes.capture_object(scene)
-    if obj is None or obj.name not in scene.objects:
-        raise UrushiInputError(f"scene '{scene.name}' has no capture object to fit: build the capture scene first")
     started = time.perf_counter()
-    img = np.asarray(photo)
-    if img.shape[:2] != (capture.height, capture.width):
-        raise UrushiInputError(f"the photo is {img.shape[1]} x {img.shape[0]} px but the capture camera is "
-                               f"{capture.width} x {capture.height}; give --width/--height of the photo")
-    meas = curved.prepare(img, valid, border_px=border_px)
+    obj, meas = _object_and_measurement(scene, capture, obj, photo, valid, border_px)
     report(progress, 0.02, f"highlight at ({meas.peak_xy[0]:.1f}, {meas.peak_xy[1]:.1f}) px, region {meas.border_px}")
     if plan is None:
         variance = sp.single_sample_variance(meas.image, capture)
@@ -230,36 +223,82 @@ def fit_curved(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object],
                             variance=variance, peak=meas.peak - meas.floor, border_px=meas.border_px)
     method, why = curved.choose_method(method, plan.glossy_bounces, plan.reasons.get("bounces", ""))
     report(progress, 0.04, f"method {method} ({why})")
-    renders = _Renders(on_main or (lambda fn: fn()), scene, capture, plan, obj)
-    opts = dict(amplitude=amplitude, background=background, profile=profile, register=register,
-                white=curved.white_reference(capture) if amplitude == "absolute" else None)
-    need_lambert = (background == "diffuse") or (background == "auto" and meas.has_diffuse_floor)
-    extra: dict[str, Any] = {"warnings": [], "method_reason": why}
-    if method == "interreflection":
-        fit, extra["indirect_share"], extra["supersample"] = _interreflection(
-            renders, meas, ior, need_lambert, bounds, opts, extra["warnings"], _scaled(progress, 0.1, 0.95))
-    elif method == "analytic":
-        if plan.glossy_bounces > 0:
-            extra["warnings"].append("the plan found glossy interreflection, which the analytic model (direct light "
-                                     "only) leaves out; use --method auto or interreflection (or render)")
-        fit, spec, s, _ = _analytic(renders, meas, ior, need_lambert, bounds, supersample, opts,
-                                    _scaled(progress, 0.1, 0.85))
-        extra["supersample"] = s
-        if verify:
-            report(progress, 0.9, f"verification render at m = {fit.m:.5g}")
-            check = renders.specular("verification", fit.m, ior)
-            extra["seconds_verify"] = renders.log[-1].seconds
-            extra["verify_rmse_rel"] = curved.verify(check, spec(fit.m))
-            if extra["verify_rmse_rel"] > 3.0 * noise_target:
-                extra["warnings"].append(f"the verification render differs from the analytic model by "
-                                         f"{100 * extra['verify_rmse_rel']:.1f} % of the peak (more than 3x the "
-                                         "noise target); prefer --method render for this scene")
-    else:
-        fit, extra["search"] = _render_method(renders, meas, ior, need_lambert, bounds, bracket, opts, progress)
-    report(progress, 1.0, f"m = {fit.m:.5g} ({len(renders.log)} renders)")
-    return curved.make_result(fit, method=method, amplitude=amplitude, renders=len(renders.log),
+    job = _Job(renders=_Renders(on_main or (lambda fn: fn()), scene, capture, plan, obj), meas=meas, ior=ior,
+               need_lambert=(background == "diffuse") or (background == "auto" and meas.has_diffuse_floor),
+               bounds=bounds, opts=dict(amplitude=amplitude, background=background, profile=profile, register=register,
+                                        white=curved.white_reference(capture) if amplitude == "absolute" else None),
+               extra={"warnings": [], "method_reason": why}, progress=progress, supersample=supersample,
+               verify=verify, noise_target=noise_target, bracket=bracket)
+    fit = _METHOD_RUNNERS[method](job)
+    report(progress, 1.0, f"m = {fit.m:.5g} ({len(job.renders.log)} renders)")
+    return curved.make_result(fit, method=method, amplitude=amplitude, renders=len(job.renders.log),
                               seconds=time.perf_counter() - started, plan=plan.to_dict(), calibration=calibration,
-                              render_log=renders.log, **extra)
+                              render_log=job.renders.log, **job.extra)
+
+
+def _object_and_measurement(scene: bpy.types.Scene, capture, obj: Optional[bpy.types.Object], photo: np.ndarray,
+                            valid: Optional[np.ndarray], border_px: Optional[tuple[int, int, int, int]]
+                            ) -> tuple[bpy.types.Object, curved.Measurement]:
+    """The object to fit (given or the scene's capture object) and the photo's measurement; refuses a
+    scene without one or a photo of another size than the camera's."""
+    obj = obj if obj is not None else scenes.capture_object(scene)
+    if obj is None or obj.name not in scene.objects:
+        raise UrushiInputError(f"scene '{scene.name}' has no capture object to fit: build the capture scene first")
+    img = np.asarray(photo)
+    if img.shape[:2] != (capture.height, capture.width):
+        raise UrushiInputError(f"the photo is {img.shape[1]} x {img.shape[0]} px but the capture camera is "
+                               f"{capture.width} x {capture.height}; give --width/--height of the photo")
+    return obj, curved.prepare(img, valid, border_px=border_px)
+
+
+@dataclasses.dataclass
+class _Job:
+    """One fit's inputs for a method runner; ``extra`` collects what :func:`curved.make_result` reports."""
+
+    renders: _Renders
+    meas: curved.Measurement
+    ior: float
+    need_lambert: bool
+    bounds: tuple[float, float]
+    opts: dict
+    extra: dict
+    progress: Optional[ProgressCallback]
+    supersample: Optional[int]
+    verify: bool
+    noise_target: float
+    bracket: bool
+
+
+def _run_analytic(job: _Job) -> curved.ProfileFit:
+    """The analytic method, then the verification render (``job.verify``)."""
+    warnings = job.extra["warnings"]
+    if job.renders.plan.glossy_bounces > 0:
+        warnings.append("the plan found glossy interreflection, which the analytic model (direct light "
+                        "only) leaves out; use --method auto or interreflection (or render)")
+    fit, spec, job.extra["supersample"], _ = _analytic(job.renders, job.meas, job.ior, job.need_lambert, job.bounds,
+                                                       job.supersample, job.opts, _scaled(job.progress, 0.1, 0.85))
+    if job.verify:
+        report(job.progress, 0.9, f"verification render at m = {fit.m:.5g}")
+        check = job.renders.specular("verification", fit.m, job.ior)
+        job.extra["seconds_verify"] = job.renders.log[-1].seconds
+        rmse = job.extra["verify_rmse_rel"] = curved.verify(check, spec(fit.m))
+        if rmse > 3.0 * job.noise_target:
+            warnings.append(f"the verification render differs from the analytic model by {100 * rmse:.1f} % of "
+                            "the peak (more than 3x the noise target); prefer --method render for this scene")
+    return fit
+
+
+def _run_interreflection(job: _Job) -> curved.ProfileFit:
+    fit, job.extra["indirect_share"], job.extra["supersample"] = _interreflection(
+        job.renders, job.meas, job.ior, job.need_lambert, job.bounds, job.opts, job.extra["warnings"],
+        _scaled(job.progress, 0.1, 0.95))
+    return fit
+
+
+def _run_render(job: _Job) -> curved.ProfileFit:
+    fit, job.extra["search"] = _render_method(job.renders, job.meas, job.ior, job.need_lambert, job.bounds,
+                                              job.bracket, job.opts, job.progress)
+    return fit
 
 
 def _analytic(renders: _Renders, meas: curved.Measurement, ior: float, need_lambert: bool,
@@ -342,6 +381,11 @@ def _render_method(renders: _Renders, meas: curved.Measurement, ior: float, need
         return fit, "brent"
     fell_back = any("searched the whole interval" in w for w in fit.warnings)
     return fit, "bracket, then brent" if fell_back else "bracket"
+
+
+#: The methods fit_curved dispatches to (``auto`` is resolved to one of them by the plan).
+_METHOD_RUNNERS: dict[str, Callable[[_Job], curved.ProfileFit]] = {
+    "analytic": _run_analytic, "interreflection": _run_interreflection, "render": _run_render}
 
 
 def _scaled(progress: Optional[ProgressCallback], lo: float, hi: float) -> Optional[ProgressCallback]:

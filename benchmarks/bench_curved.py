@@ -14,6 +14,14 @@ method cannot reuse the photo's noise), zero outside a box around the highlight.
 
 Equal accuracy: the cheapest render-method row whose |m error| is at most the analytic
 (``auto``) error; if no row reaches it, the most expensive row gives a lower bound (≥).
+
+Concave objects (issue 21, :func:`concave_section`): a hemispherical bowl seen from above in
+the sake-cup geometry, the demo's sake cup, the V-grooved plate and the towel holder, each
+photographed with every light path (12 bounces, caustics) at 1024 spp and another seed;
+fitted with direct light only (analytic), interreflection-aware (the default where the plan
+finds interreflection) and the render method at the plan's samples and 4× them, in turn,
+``repeats`` times (median time). The ratio render / interreflection is measured in the same run.
+``python benchmarks/bench_curved.py --concave`` runs that part alone.
 Needs bpy (skipped with a note otherwise).
 """
 
@@ -165,4 +173,129 @@ def run(plot_dir: Path, repeats: int) -> str:
         lines.append(f"| {shape} | {m_true} | {100 * ana['err']:.3f} % | {ana['time']:.3f} | {ana['verify']:.2f} | "
                      + " | ".join(cells) + " |")
     lines += ["", f"Whole benchmark: {time.perf_counter() - started:.0f} s."]
+    return "\n".join(lines) + "\n" + concave_section(plot_dir, repeats)
+
+
+CONCAVE_PHOTO_SPP = 1024
+
+
+def _concave_cases(np, capture, shapes):
+    """(name, mesh, capture, true m, fit border or None): the four concave targets of issue 21."""
+    theta = np.linspace(0.0, np.pi / 2, 24)
+    bowl = shapes.revolve(0.02 * np.sin(theta), 0.02 * (1 - np.cos(theta)), 96, name="bowl")
+    return [
+        ("bowl", bowl, capture.preset("sake-cup", width=96, height=96), 0.02, None),
+        ("sake cup", shapes.sake_cup(), capture.preset("sake-cup", width=128, height=128), 0.01897, None),
+        ("V-grooved plate", shapes.v_grooved_plate(0.16, 0.16, 0.5e-3, land_fraction=0.3),
+         capture.preset("flat", width=40, height=40, deg_per_px=0.12), 0.02, (0, 0, 40, 40)),
+        ("towel holder", shapes.towel_holder(), capture.preset("towel-holder", width=128, height=128), 0.03, None),
+    ]
+
+
+def concave_section(plot_dir: Path, repeats: int) -> str:
+    """The concave rows (module docstring) as Markdown, and ``concave_accuracy_vs_time.png``."""
+    try:
+        import bpy
+    except ImportError:
+        return "\n## Concave objects (`bench_curved`)\n\nNot run: needs the bpy module.\n"
+    import numpy as np
+
+    from urushi.addon import curved as fit, render, scenes
+    from urushi.core.capture import description as capture, simulation_plan as sp
+    from urushi.core.fit import curved
+    from urushi.core.synthetic import shapes
+
+    rows, started = [], time.perf_counter()
+    for name, mesh, cap, m_true, border in _concave_cases(np, capture, shapes):
+        bpy.ops.wm.read_factory_settings(use_empty=True)
+        scene = bpy.context.scene
+        obj = scenes.build_capture_scene(scene, cap, mesh=mesh).object
+        render.apply_plan(scene, sp.all_effects_plan(cap, CONCAVE_PHOTO_SPP))
+        scene.cycles.seed = PHOTO_SEED
+        with fit._MaterialSwap(obj, fit.specular_material(m_true, 1.5)):
+            photo = render.render_passes(scene)["combined"][..., :3]
+        kw = dict(mesh=mesh, border_px=border, profile="mask" if border else "line")
+        # The plan as fit_curved makes it from the photo (noise target 1 %), and the same at 4x the samples.
+        meas = curved.prepare(photo, border_px=border)
+        base = sp.make_plan(cap, mesh, has_diffuse_floor=meas.has_diffuse_floor, noise_target=0.01,
+                            variance=sp.single_sample_variance(meas.image, cap), peak=meas.peak - meas.floor,
+                            border_px=meas.border_px)
+        cases = [("analytic", base), ("interreflection", base), ("render", base),
+                 ("render", base.with_changes(samples=4 * base.samples))]
+        found: dict[int, list] = {i: [] for i in range(len(cases))}
+        for _ in range(max(1, repeats)):        # interleaved, so that load changes hit every method alike
+            for i, (method, plan) in enumerate(cases):
+                found[i].append(fit.fit_curved(scene, cap, obj, photo, method=method, verify=False, plan=plan, **kw))
+        for i, (method, _) in enumerate(cases):
+            res = found[i][-1]
+            rows.append({"object": name, "method": method, "spp": res.plan["samples"], "renders": res.renders,
+                         "err": res.m / m_true - 1, "sigma": res.m_stderr / res.m, "share": res.indirect_share,
+                         "time": statistics.median(r.seconds for r in found[i]),
+                         "log": ", ".join(f"{e.kind} {e.samples} spp {e.seconds:.2f} s" for e in res.render_log)})
+    _plot_concave(rows, plot_dir / "concave_accuracy_vs_time.png")
+    return _concave_markdown(rows, repeats, time.perf_counter() - started)
+
+
+
+def _concave_markdown(rows: list, repeats: int, seconds: float) -> str:
+    lines = ["", "## Concave objects: interreflection-aware vs render method (`bench_curved`, issue 21)", "",
+             f"Photos with every light path (12 bounces, caustics, {CONCAVE_PHOTO_SPP} spp, seed {PHOTO_SEED}); fits "
+             f"at the plan's samples (noise target 1 %) or 4x, median time of {max(1, repeats)} interleaved run(s), no "
+             "verification render. *share*: the light in the fitted region that arrived after more than one "
+             "reflection (interreflection method). Plot: `concave_accuracy_vs_time.png`.", "",
+             "| object | method | spp | renders | m error | σ(m) | share | time (s) | renders (what, samples, seconds) |",
+             "|---|---|---|---|---|---|---|---|---|"]
+    for r in rows:
+        share = "" if r["share"] is None else f"{100 * r['share']:.1f} %"
+        lines.append(f"| {r['object']} | {r['method']} | {r['spp']} | {r['renders']} | {100 * r['err']:+.2f} % | "
+                     f"{100 * r['sigma']:.2f} % | {share} | {r['time']:.2f} | {r['log']} |")
+    lines += ["", "Equal accuracy: the cheapest render row whose |m error| is at most the interreflection "
+              "method's, else the costliest (≥). Ratio = its time / the interreflection time, same run.", "",
+              "| object | interreflection error, time | render row | ratio |", "|---|---|---|---|"]
+    for name in dict.fromkeys(r["object"] for r in rows):
+        ir = next(r for r in rows if r["object"] == name and r["method"] == "interreflection")
+        ren = sorted((r for r in rows if r["object"] == name and r["method"] == "render"), key=lambda r: r["time"])
+        hit = next((r for r in ren if abs(r["err"]) <= abs(ir["err"])), None)
+        row, bound = (hit, "") if hit is not None else (ren[-1], "≥ ")
+        lines.append(f"| {name} | {100 * ir['err']:+.2f} %, {ir['time']:.2f} s | {row['spp']} spp, "
+                     f"{100 * row['err']:+.2f} %, {row['time']:.2f} s | {bound}{row['time'] / ir['time']:.1f}x |")
+    lines += ["", f"Concave part: {seconds:.0f} s."]
     return "\n".join(lines) + "\n"
+
+
+def _plot_concave(rows: list, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from urushi.core.util.atomic import atomic_path
+
+    names = list(dict.fromkeys(r["object"] for r in rows))
+    marks = {"analytic": "s", "interreflection": "o", "render": "D"}
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.3), sharey=True)
+    for ax, name in zip(axes, names):
+        for method, mark in marks.items():
+            sel = [r for r in rows if r["object"] == name and r["method"] == method]
+            ax.loglog([r["time"] for r in sel], [max(abs(r["err"]), 1e-4) for r in sel], mark, label=method)
+            for r in sel:
+                ax.annotate(f"{r['renders']}r", (r["time"], max(abs(r["err"]), 1e-4)), fontsize=7)
+        ax.axhline(0.01, color="0.6", lw=0.8, ls="--")
+        ax.set_title(name, fontsize=9)
+        ax.set_xlabel("time [s]")
+        ax.grid(True, which="both", lw=0.3)
+    axes[0].set_ylabel("|m / m_true − 1|  (dashed: 1 %)")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    with atomic_path(path) as tmp:
+        fig.savefig(tmp, dpi=110)
+    plt.close(fig)
+
+
+if __name__ == "__main__":
+    import sys
+
+    if "--concave" in sys.argv:
+        out = Path(sys.argv[sys.argv.index("--concave") + 1]) if len(sys.argv) > sys.argv.index("--concave") + 1 \
+            else Path("docs/benchmarks")
+        print(concave_section(out, 2))
