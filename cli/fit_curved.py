@@ -23,7 +23,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--method", choices=curved.METHODS, default="auto",
                         help="auto (default): interreflection where the plan finds glossy interreflection, else "
                              "analytic; analytic: one geometry render + numpy model (direct light); "
-                             "interreflection: analytic + rendered indirect light (3-4 renders); "
+                             "interreflection: analytic direct light + a rendered all-paths correction "
+                             "(1 geometry + at most 3 renders); "
                              "render: a render per step")
     parser.add_argument("--amplitude", choices=curved.AMPLITUDES, default="free",
                         help="free (default) or absolute (photo normalized by a white reference)")
@@ -125,6 +126,6 @@ def _output(path: str, result, args: argparse.Namespace, ctx: Any, notes: tuple[
     if args.plot:
         name = f"{Path(path).stem}_fit_curved_{args.method}.png"
         curved.plot_profiles(result, ctx.output_folder(args.plot) / name,  # staged: moved in on success
-                             title=f"{Path(path).name}: {args.method} fit")
+                             title=f"{Path(path).name}: {result.method} fit")
         out["plot"] = str(Path(args.plot) / name)
     return out

@@ -149,6 +149,25 @@ def test_bowl_auto_runs_analytic_when_its_interreflections_miss_the_fit_region(e
     assert res.plan["concave_fraction"] > 0
 
 
+def test_towel_holder_front_recovers_m_with_the_default_method(empty_scene) -> None:
+    """issue 21: the towel holder (grooved concave front, convex back) in the paper's towel-holder capture
+    (camera 300 mm, light 1160 mm, 0.0246°/px; 96² px about the centre), photo with every light path at
+    the paper's m = 0.030: the default method is within 1 %, its renders and reason reported."""
+    cap = capture.preset("towel-holder", width=96, height=96)
+    mesh = shapes.towel_holder()
+    built = scenes.build_capture_scene(empty_scene, cap, mesh=mesh)
+    render.apply_plan(empty_scene, sp.all_effects_plan(cap, 64))
+    empty_scene.cycles.seed = 7
+    with fit._MaterialSwap(built.object, fit.specular_material(0.03, 1.5)):
+        photo = render.render_passes(empty_scene)["combined"][..., :3]
+    res = fit.fit_curved(empty_scene, cap, built.object, photo, mesh=mesh)
+    assert res.m == pytest.approx(0.03, rel=0.01), res.m
+    assert res.method_reason.startswith("auto") and res.renders == len(res.render_log) <= 4
+    assert res.method in ("analytic", "interreflection") and res.m_stderr < 0.01 * res.m
+    back = shapes.towel_holder(side="back")
+    assert sp.make_plan(cap, back).glossy_bounces == 0      # the convex back: direct light only
+
+
 def test_cli_fits_several_photos_in_one_call(empty_scene, tmp_path, capfd) -> None:
     """issue 17: `fit-curved --hdr A B`: Blender and the scene once, one result per photo, in order."""
     import json
