@@ -140,10 +140,10 @@ class _Renders:
         return self._timed("lambert", None, self.plan.samples, 1,
                            lambda: render_luminance(self.scene, self.plan, self.obj, _white_material()))
 
-    def all_paths(self, m: float, ior: float) -> tuple[np.ndarray, np.ndarray]:
-        """(H, W) luminance of the specular material at m with the plan's bounces, and of its part that
-        reached the camera after more than one reflection (Glossy Indirect × Glossy Color)."""
-        plan = self.plan.with_changes(passes=("combined", "glossy_indirect", "glossy_color"))
+    def all_paths(self, m: float, ior: float, samples: int) -> tuple[np.ndarray, np.ndarray]:
+        """(H, W) luminance of the specular material at m with the plan's bounces and ``samples``, and of
+        its part that reached the camera after more than one reflection (Glossy Indirect × Glossy Color)."""
+        plan = self.plan.with_changes(passes=("combined", "glossy_indirect", "glossy_color"), samples=int(samples))
 
         def run() -> tuple[np.ndarray, np.ndarray]:
             render.apply_plan(self.scene, plan)
@@ -339,12 +339,18 @@ def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, ne
     fit, spec, s, geom = _analytic(renders, meas, ior, need_lambert, bounds, FIRST_SUPERSAMPLE, opts, progress)
     lambert = geom.lambert() if need_lambert else None
     plan = renders.plan
+    # One sample's scatter in each pixel, from the geometry's sub-samples: the renders' samples and noise.
+    scatter = spec.sample_variance(fit.m)
+    samples = curved.correction_samples(scatter, float(np.max(spec(fit.m))), plan.noise_target, plan.samples)
+    if samples > plan.samples:
+        warnings.append(f"interreflection: {samples} samples per render instead of the plan's {plan.samples}: "
+                        "the highlight has texture below a pixel")
     points: list[tuple[float, np.ndarray, float]] = []
     m_render = fit.m
     for k in range(curved.INDIRECT_ROUNDS):
-        report(progress, 0.3 + 0.2 * k, f"all-paths render {k + 1} at m = {m_render:.5g} ({plan.samples} samples)")
-        total, indirect = renders.all_paths(m_render, ior)
-        points.append((m_render, total - spec(m_render), curved.render_noise(total, renders.capture, plan.samples)))
+        report(progress, 0.3 + 0.2 * k, f"all-paths render {k + 1} at m = {m_render:.5g} ({samples} samples)")
+        total, indirect = renders.all_paths(m_render, ior, samples)
+        points.append((m_render, total - spec(m_render), curved.render_noise(scatter, samples)))
         correction = curved.Correction(tuple(points[-2:]))
         fit = curved.fit_profile(meas, curved.WithIndirect(spec, correction), lambert=lambert, bounds=bounds,
                                  xatol=ANALYTIC_XATOL, progress=progress, **opts)

@@ -231,6 +231,14 @@ def test_interreflection_pieces() -> None:
     assert np.allclose(close(0.025), 2 * extra)
     assert curved.converged(0.02004, 1e-6, [0.018, 0.02]) and not curved.converged(0.0201, 1e-6, [0.02])
     assert curved.converged(0.0201, 2e-4, [0.02])          # moved less than σ(m)
+    # The renders' samples: the plan's where one sample scatters little, more for texture below a pixel.
+    assert curved.correction_samples(np.zeros(4), 1.0, 0.01, 35) == 35
+    assert curved.correction_samples(np.array([0.0, 0.32]), 1.0, 0.01, 35) == 400
+    assert curved.render_noise(np.full(4, 0.04), 100) == pytest.approx(0.02)
+    # The scatter of one sample within a pixel: zero for a pixel of equal sub-samples, the sub-samples'
+    # variance otherwise (exact sphere, 2x2 sub-samples per pixel).
+    var = spec.sample_variance(0.02)
+    assert var.shape == spec.shape_px and np.all(var >= 0) and var.max() > 0
     # σ(m) grows with the rendered correction's noise, not at all without it.
     assert curved.stderr_with_render_noise(1e-4, 0.01, 0.0) == 1e-4
     assert curved.stderr_with_render_noise(1e-4, 0.01, 0.02) == pytest.approx(1e-4 * 5 ** 0.5)

@@ -35,6 +35,7 @@ profile), :mod:`.search` (the 1-D fit), :mod:`.result` (:class:`CurvedFit`) and
 
 from .geometry import Geometry, geometry_from_passes, white_reference
 from .interreflection import (INDIRECT_RERENDER, INDIRECT_ROUNDS, Correction, WithIndirect, choose_method, converged,
+                              correction_samples,
                               indirect_share, render_noise, stderr_with_render_noise)
 from .measurement import (LUMA, PROFILES, Measurement, ProfileSampler, highlight_centre, luminance,
                           make_sampler, prepare)
@@ -48,7 +49,7 @@ from .specular import SpecularModel
 __all__ = ["AMPLITUDES", "BACKGROUNDS", "BRACKET_STEP", "INDIRECT_RERENDER", "INDIRECT_ROUNDS", "LUMA", "METHODS",
            "M_BOUNDS", "PROFILES", "QUADRATURE_BIAS_K", "Correction", "CurvedFit", "Evaluation", "Geometry",
            "Measurement", "ProfileFit", "ProfileSampler", "RenderRecord", "SpecularModel", "WithIndirect",
-           "choose_method", "converged", "indirect_share", "render_noise", "stderr_with_render_noise",
+           "choose_method", "converged", "correction_samples", "indirect_share", "render_noise", "stderr_with_render_noise",
            "bracket_log_m", "calibration_R", "fit_profile", "geometry_from_passes", "highlight_centre", "luminance",
            "make_result", "make_sampler", "pixel_footprint", "pixel_weights", "plot_profiles", "prepare",
            "search_log_m", "supersample_for", "verify", "white_reference"]

@@ -42,12 +42,15 @@ from typing import Any, Optional
 
 import numpy as np
 
-from ...capture.simulation_plan import single_sample_variance
-
 #: Render again while the refit moved m by more than this in ln m (0.3 %) and more than σ(m);
 #: at most INDIRECT_ROUNDS all-paths renders.
 INDIRECT_RERENDER = 3e-3
 INDIRECT_ROUNDS = 3
+#: The correction's RMS noise may be this many times the plan's per-pixel target. Measured on the
+#: V-grooves (40², 1024-spp all-paths photo, docs/capture.md): 13 spp (the plan's) −8.8 %, 32 spp
+#: −0.27 %, 64 −0.36 %, 128 +0.18 %, 576 (factor 1) −0.06 %; factor 4 asks 36 spp there (−1.28 %
+#: ± 0.95 %), factor 2 144 spp (+0.13 % ± 0.47 %).
+CORRECTION_RMS_FACTOR = 2.0
 #: Two renders closer than this in ln m give no slope (their noise would dominate it): Δ is the last one.
 MIN_SLOPE_SPAN = 5e-3
 
@@ -109,14 +112,29 @@ def converged(m_fit: float, m_stderr: float, rendered: list[float]) -> bool:
     return move <= max(INDIRECT_RERENDER, m_stderr / m_fit if math.isfinite(m_stderr) else 0.0)
 
 
-def render_noise(image: np.ndarray, capture: Any, samples: int) -> float:
-    """RMS over the region of a render's per-pixel Monte-Carlo noise (image units).
+def correction_samples(sample_variance: np.ndarray, peak: float, noise_target: float, plan_samples: int) -> int:
+    """Samples of the all-paths renders: the plan's, or more where the scatter of one sample
+    (:meth:`~.specular.SpecularModel.sample_variance`, which sees texture below a pixel) needs them
+    for an RMS noise of CORRECTION_RMS_FACTOR × the plan's target over the region,
+    ``⌈mean σ₁² / (k τ peak)²⌉`` (at most 4096). The RMS, not the worst pixel (the plan's rule): a
+    pixel holding one bright facet among dark ones scatters by several times its mean, and the
+    fit weighs every pixel.
 
-    One sample's variance from the image gradient (:func:`core.capture.simulation_plan.single_sample_variance`,
-    the model the plan chose its samples from), divided by the samples. RMS, not the peak's: the
-    noise sits where the highlight is steep, and σ(m) weighs every fitted pixel.
+    Examples
+    --------
+    >>> correction_samples(np.array([0.0, 0.32]), 1.0, 0.01, 35)
+    400
     """
-    return float(np.sqrt(np.mean(single_sample_variance(image, capture)) / max(int(samples), 1)))
+    mean = float(np.mean(sample_variance)) if np.size(sample_variance) else 0.0
+    need = math.ceil(mean / (CORRECTION_RMS_FACTOR * noise_target * peak) ** 2) if peak > 0 else 0
+    return int(min(max(plan_samples, need), 4096))
+
+
+def render_noise(sample_variance: np.ndarray, samples: int) -> float:
+    """RMS over the region of a render's per-pixel Monte-Carlo noise (image units): √(mean σ₁² / spp),
+    σ₁² the scatter of one sample (:meth:`~.specular.SpecularModel.sample_variance`). RMS, not the
+    worst pixel's: σ(m) weighs every fitted pixel."""
+    return float(np.sqrt(np.mean(sample_variance) / max(int(samples), 1)))
 
 
 def stderr_with_render_noise(m_stderr: float, rmse: float, render_noise: float) -> float:

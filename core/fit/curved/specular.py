@@ -45,7 +45,7 @@ class SpecularModel:
     Examples
     --------
     >>> model = geometry.specular_model(lobe="ggx")          # doctest: +SKIP
-    >>> image = model(0.02)                                   # (H, W), light of 1 W/sr
+    >>> image = model(0.02)                                   # doctest: +SKIP
     """
 
     shape_px: tuple[int, int]
@@ -108,6 +108,19 @@ class SpecularModel:
             vals[shadowed] *= mf.smith_g2_height_correlated(lb.smith_lambda(self.tan2_l[shadowed], m),
                                                             lb.smith_lambda(self.tan2_v[shadowed], m))
         return vals
+
+    def sample_variance(self, m: float) -> np.ndarray:
+        """(H, W) variance of one sample placed uniformly in each pixel: what a 1-spp box-filtered Cycles
+        render of this (direct) image scatters by, E[x²] − E[x]² over the pixel's sub-samples.
+
+        Unlike the gradient estimate of the simulation plan it sees texture below a pixel (grooves,
+        facets): on the 0.5 mm V-grooves at 2.4 mm pixels the plan asked 13 spp and the renders'
+        noise biased m by −8.8 % (docs/capture.md).
+        """
+        x = self.samples(m)
+        out = np.zeros(self.shape_px[0] * self.shape_px[1])
+        out[self.pixels] = np.maximum(self.pooling @ (x * x) - (self.pooling @ x) ** 2, 0.0)
+        return out.reshape(self.shape_px)
 
     def __call__(self, m: float) -> np.ndarray:
         """(H, W) box-averaged specular image at roughness m (0 outside :attr:`pixels`)."""
