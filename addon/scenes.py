@@ -86,15 +86,17 @@ def preview_rendering() -> str | None:
 
 
 def configure_direct_light_cycles(scene: bpy.types.Scene, *, samples: int = 16) -> None:
-    """Cycles on the CPU with direct light only and nothing that alters a pixel's value.
+    """Cycles (on the CPU unless ``--device`` chose a GPU) with direct light only and nothing that alters a pixel's value.
 
     No bounces (a pixel sees one BSDF evaluation per light), a 1-pixel box filter (a pixel
     is the mean over its own footprint), no denoiser, no adaptive sampling, no glossy
     filter (``blur_glossy`` would widen narrow lobes), no clamping, Standard view transform.
     """
+    from .render import current_device
+
     use_cycles(scene)
     cycles = scene.cycles
-    cycles.device = 'CPU'
+    cycles.device = current_device()  # the CPU unless a command chose --device auto/gpu
     cycles.samples = int(samples)
     cycles.use_adaptive_sampling = False
     cycles.use_denoising = False
@@ -129,6 +131,10 @@ def _plane_mesh(name: str, half_size_m: float) -> bpy.types.Mesh:
     mesh = bpy.data.meshes.new(name)
     h = half_size_m
     mesh.from_pydata([(-h, -h, 0.0), (h, -h, 0.0), (h, h, 0.0), (-h, h, 0.0)], [], [(0, 1, 2, 3)])
+    uv = mesh.uv_layers.new(name="UVMap")  # u along +X, v along +Y: texture maps (docs/maps.md) lie as scanned,
+    # and an anisotropic material's tangent (the UV u, addon/material_nodes.py) is the sample's +x
+    for loop, corner in zip(uv.data, ((0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0))):
+        loop.uv = corner
     mesh.update()
     return mesh
 
@@ -240,10 +246,10 @@ def look_at_matrix(position, target=(0.0, 0.0, 0.0)):
 
 def mesh_object(name: str, mesh) -> bpy.types.Object:
     """A smooth-shaded Blender object from a :class:`urushi.core.capture.mesh_io.Mesh` (metres)."""
+    from .meshes import fill_mesh_data
+
     data = bpy.data.meshes.new(name)
-    data.from_pydata(mesh.vertices.tolist(), [], mesh.faces.tolist())
-    data.update()
-    data.shade_smooth()  # the scanner's surface is smooth; Cycles interpolates the normals
+    fill_mesh_data(data, mesh)
     return bpy.data.objects.new(name, data)
 
 

@@ -9,6 +9,7 @@ import logging
 import os
 import signal
 import sys
+import tempfile
 import traceback
 import warnings
 from pathlib import Path
@@ -42,6 +43,8 @@ SHARED_FLAGS: tuple[tuple[str, str], ...] = (
     ("--json", "print the result as one JSON object on stdout (errors too)"),
     ("--quiet", "no progress lines on stderr (warnings and errors still)"),
     ("--force", "replace an existing output of a different kind (e.g. a library where a calibration goes)"),
+    ("--progress", "progress lines on stderr even when it is not a terminal (a log); by default only a "
+                   "terminal shows progress, redrawn in place"),
 )
 
 
@@ -70,27 +73,55 @@ def build_parser(prog: str, commands: list[ModuleType]) -> argparse.ArgumentPars
     return parser
 
 
+class _Held:
+    """What C code printed on stdout during a command (Blender's "Info: Saved copy as …", Cycles'
+    log): shown on stderr after a command that succeeded or crashed, dropped after a refusal, whose
+    stderr is its one error line (issue 15)."""
+
+    show = True
+
+
+def _flush_c_stdio() -> None:
+    """``fflush(NULL)``: C's buffered stdout reaches the held file before descriptor 1 is restored."""
+    try:
+        import ctypes
+
+        ctypes.CDLL(None).fflush(None)
+    except (OSError, AttributeError, TypeError):  # no C library to ask (some embedded builds)
+        pass
+
+
 @contextlib.contextmanager
-def _stdout_reserved() -> Iterator[TextIO]:
-    """Send everything written to stdout (Python *and* C level, e.g. Blender's own logging)
-    to stderr while a command runs, and yield a stream to the real stdout for the result."""
+def _stdout_reserved() -> Iterator[tuple[TextIO, _Held]]:
+    """While a command runs, Python's stdout goes to stderr and C-level stdout (file descriptor 1)
+    to a private file (see :class:`_Held`); yield a stream to the real stdout for the result."""
+    held = _Held()
     sys.stdout.flush()
+    _flush_c_stdio()  # what C printed before the command (Blender's version line) stays on stdout
     try:
         saved_fd = os.dup(1)
     except OSError:  # no real file descriptor (embedded interpreter without stdout)
-        yield sys.stdout
+        yield sys.stdout, held
         return
     real = os.fdopen(saved_fd, "w", encoding="utf-8", closefd=True)
     py_stdout = sys.stdout
-    os.dup2(2, 1)
+    sink = tempfile.TemporaryFile()
+    os.dup2(sink.fileno(), 1)
     sys.stdout = sys.stderr
     try:
-        yield real
+        yield real, held
     finally:
+        _flush_c_stdio()
         sys.stdout.flush()
         sys.stderr.flush()
         os.dup2(saved_fd, 1)
         sys.stdout = py_stdout
+        sink.seek(0)
+        printed = sink.read().decode(errors="replace")
+        sink.close()
+        if held.show and printed.strip():
+            sys.stderr.write(printed if printed.endswith("\n") else printed + "\n")
+            sys.stderr.flush()
         real.flush()
         real.close()
 
@@ -180,9 +211,12 @@ def _run_module(args: argparse.Namespace, ctx: Context) -> dict[str, Any]:
             result = dict(args._module.run(args, ctx))
             with _signals_deferred():  # all outputs move into place, or none: no signal in between
                 ctx.staging.commit()
+        except BaseException:
+            ctx.clear_progress()  # the error line stands alone
+            raise
         finally:
             ctx.staging.abort()
-            ctx.end_progress()
+        ctx.end_progress()
     return result
 
 
@@ -205,7 +239,7 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
     """Parse ``argv``, run the command, print the result; return the exit status."""
     want_json = "--json" in argv
     parser = build_parser(prog, commands)
-    with _stdout_reserved() as out, _signals_unwind():
+    with _stdout_reserved() as (out, held), _signals_unwind():
         try:
             if not argv or argv in (["-h"], ["--help"]):
                 out.write(parser.format_help())
@@ -219,21 +253,24 @@ def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
                 sys.stdout = sys.stderr
             if getattr(args, "_module", None) is None:
                 raise UsageError(f"no command given (see `{prog} --help`)")
-            ctx = Context(json=args.json, quiet=args.quiet, force=args.force)
+            ctx = Context(json=args.json, quiet=args.quiet, force=args.force, progress_lines=args.progress)
             payload = _payload(_run_module(args, ctx), args._module.NAME, ctx)
             out.write(json.dumps(payload, indent=2, sort_keys=False) + "\n" if ctx.json
                       else _format_text(payload) + "\n")
             return ctx.exit_status
         except (UsageError, UrushiInputError, UrushiDependencyError, *INPUT_OS_ERRORS) as exc:
             message = _error_message(exc)
+            held.show = False  # the error line is all of stderr
             sys.stderr.write(f"{prog}: error: {message}\n")
             if want_json:
                 out.write(json.dumps({"error": message, "status": 2}) + "\n")
             return 2
         except Terminated as exc:
+            held.show = False
             sys.stderr.write(f"{prog}: terminated by {exc}\n")
             return 128 + exc.signum
         except KeyboardInterrupt:
+            held.show = False
             sys.stderr.write(f"{prog}: interrupted\n")
             return 130
         except Exception as exc:  # an internal error: show everything, ask for a report

@@ -41,7 +41,8 @@ import numpy as np
 
 from .description import Capture
 from ..util.errors import UrushiInputError
-from .mesh_io import Mesh, ray_hits
+from .mesh import Mesh
+from .raycast import RayCaster, make_caster
 from ..util.results import ResultMixin
 
 #: Glossy bounces used when the plan finds glossy interreflection (two wall-to-wall hits
@@ -115,7 +116,15 @@ class SimulationPlan(ResultMixin):
         return dataclasses.replace(self, **changes)
 
 
-def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500) -> np.ndarray:
+def _unit_normals(tri: np.ndarray) -> np.ndarray:
+    """(F, 3) unit normals of (F, 3, 3) triangles from their corner order (0 for degenerate ones)."""
+    cross = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    norm = np.linalg.norm(cross, axis=1, keepdims=True)
+    return np.divide(cross, norm, out=np.zeros_like(cross), where=norm > 0)
+
+
+def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500,
+                     max_hull_points: int = 8192, max_faces: int = 65_536) -> np.ndarray:
     """Faces whose mirror rays might hit the mesh: off the convex hull, or on it but facing inwards.
 
     A face on the hull whose normal points out of the hull cannot send a ray back onto the
@@ -125,32 +134,47 @@ def _candidate_faces(mesh: Mesh, rel_tol: float = 1e-3, max_vertices: int = 1500
     Interreflection is scale-free (a 0.2 mm V-groove on a 16 cm plate reflects like a 2 cm
     one), so the size is capped by the mesh's own detail: 20 × the median shortest edge of
     a face; a scanner's noise, well below its edge length, stays below the tolerance.
+    The ray test uses a few hundred candidates, so a mesh of more than ``max_faces`` faces is
+    judged on a seeded subset of them (a scan of 1 M faces: 65k, 16× less work).
     """
     from scipy.spatial import ConvexHull, QhullError
 
     v = mesh.vertices
-    tri = v[mesh.faces]
+    rng = np.random.default_rng(0)
+    faces = np.arange(mesh.n_faces) if mesh.n_faces <= max_faces else \
+        np.sort(rng.choice(mesh.n_faces, max_faces, replace=False))
+    corners = mesh.faces[faces]
+    tri = v[corners]
     shortest = np.min(np.linalg.norm(tri - np.roll(tri, 1, axis=1), axis=2), axis=1)
     size = min(float(np.linalg.norm(np.ptp(v, axis=0))), 20.0 * float(np.median(shortest)))
-    centred = v - v.mean(axis=0)
-    if np.linalg.svd(centred, compute_uv=False)[-1] <= rel_tol * size * math.sqrt(len(v)):
+    # A scan's hull has as many facets as it has vertices (a 1 M-face cup: 500k): the hull of a seeded
+    # subset (with each axis' extremes) lies inside the true one and decides the same at scanner detail.
+    pool = np.arange(len(v)) if len(v) <= max_hull_points else np.unique(np.concatenate(
+        [rng.choice(len(v), max_hull_points, replace=False), np.argmin(v, axis=0), np.argmax(v, axis=0)]))
+    centred = v[pool] - v[pool].mean(axis=0)
+    if np.linalg.svd(centred, compute_uv=False)[-1] <= rel_tol * size * math.sqrt(len(pool)):
         return np.zeros(0, dtype=np.int64)  # (nearly) planar: a flat sample is convex
     try:
-        hull = ConvexHull(v)
+        hull = ConvexHull(v[pool])
     except QhullError:
         return np.zeros(0, dtype=np.int64)
     # Hull vertices are on the hull; test a seeded subset of the others (enough to decide,
     # and the ray test only needs some of the concave faces).
-    others = np.setdiff1d(np.arange(len(v)), hull.vertices)
+    on_hull = pool[hull.vertices]
+    off_hull = np.zeros(len(v), dtype=bool)
+    off_hull[corners] = True  # the vertices of the faces judged
+    off_hull[on_hull] = False
+    others = np.flatnonzero(off_hull)
     if others.size > max_vertices:
-        others = np.random.default_rng(0).choice(others, max_vertices, replace=False)
-    depth = -np.max(v[others] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
+        others = rng.choice(others, max_vertices, replace=False)
+    depth = np.concatenate([-np.max(v[k] @ hull.equations[:, :3].T + hull.equations[:, 3], axis=1)  # ≥ 0 inside
+                            for k in np.array_split(others, max(1, others.size // 128))]) if others.size else others
     inside = np.zeros(len(v), dtype=bool)
     inside[others[depth > rel_tol * size]] = True
     # Facing inwards: the face normal points towards the hull's centre (beyond the tolerance).
-    centre = v[hull.vertices].mean(axis=0)
-    inward = np.sum(mesh.face_normals() * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
-    return np.flatnonzero(inside[mesh.faces].any(axis=1) | inward)
+    centre = v[on_hull].mean(axis=0)
+    inward = np.sum(_unit_normals(tri) * (centre - tri.mean(axis=1)), axis=1) > rel_tol * size
+    return faces[inside[corners].any(axis=1) | inward]
 
 
 def project_to_pixels(points: np.ndarray, capture: Capture) -> np.ndarray:
@@ -185,19 +209,23 @@ class MirrorPaths(ResultMixin):
 
 def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: Optional[Capture] = None,
                  border_px: Optional[Sequence[int]] = None, max_faces: int = 512, chunk: int = 64,
-                 seed: int = 0) -> MirrorPaths:
+                 seed: int = 0, caster: Optional[RayCaster] = None) -> MirrorPaths:
     """Ray-test the mirror directions of lit, seen candidate faces (:func:`_candidate_faces`).
 
     Up to ``max_faces`` faces (seeded random order; those whose centre projects inside
     ``border_px`` first, when a capture and a border are given) are tested in chunks, stopping
     after the first chunk with a hit inside the border (or anywhere, without one). A hit means
-    light can reach the camera after two glossy reflections.
+    light can reach the camera after two glossy reflections. ``caster`` answers the ray queries
+    (:mod:`~urushi.core.capture.raycast`; Blender's BVH inside Blender); by default a NumPy BVH
+    is built, only when there are candidate faces.
     """
     candidates = _candidate_faces(mesh)
     if candidates.size == 0:
         return MirrorPaths(0, 0, 0, 0)
-    n = mesh.face_normals()[candidates]
-    c = mesh.triangles()[candidates].mean(axis=1)
+    caster = caster if caster is not None else make_caster(mesh)
+    tri = mesh.vertices[mesh.faces[candidates]]
+    n = _unit_normals(tri)
+    c = tri.mean(axis=1)
     v = camera[None, :] - c
     l = light[None, :] - c
     v /= np.linalg.norm(v, axis=1, keepdims=True)
@@ -218,8 +246,8 @@ def mirror_paths(mesh: Mesh, camera: np.ndarray, light: np.ndarray, *, capture: 
         k = keep[s:s + chunk]
         mirror_v = 2.0 * nv[k, None] * n[k] - v[k]
         mirror_l = 2.0 * nl[k, None] * n[k] - l[k]
-        hit, _ = ray_hits(mesh, np.vstack([c[k], c[k]]), np.vstack([mirror_v, mirror_l]),
-                          skip_faces=np.concatenate([candidates[k], candidates[k]]), t_min=1e-9 * scale)
+        hit = caster.cast(np.vstack([c[k], c[k]]), np.vstack([mirror_v, mirror_l]),
+                          skip_faces=np.concatenate([candidates[k], candidates[k]]), t_min=1e-9 * scale).hit
         hit = hit[:k.size] | hit[k.size:]
         hits += int(np.count_nonzero(hit))
         tested += k.size
@@ -290,7 +318,7 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
               has_diffuse_floor: bool = False, noise_target: float = 0.01,
               variance: Optional[np.ndarray] = None, peak: Optional[float] = None,
               highlight_sigma_px: float = 3.0, border_px: Optional[Sequence[int]] = None,
-              geometry_passes: bool = False) -> SimulationPlan:
+              geometry_passes: bool = False, caster: Optional[RayCaster] = None) -> SimulationPlan:
     """Decide what Cycles must simulate for this capture and measurement (see module docstring).
 
     Parameters
@@ -312,13 +340,15 @@ def make_plan(capture: Capture, mesh: Optional[Mesh] = None, *, concave: Optiona
         ``(x0, y0, x1, y1)`` render region around the highlight, or None for the whole frame.
     geometry_passes
         Also write Normal, Position and Diffuse Direct (the analytic method's geometry render).
+    caster
+        Ray queries against ``mesh`` for the concavity test (:func:`mirror_paths`); default a NumPy BVH.
     """
     reasons: dict[str, str] = {}
     if concave is None:
         if mesh is None:
             raise UrushiInputError("the plan needs the mesh or an explicit `concave` flag to decide on bounces")
         found = mirror_paths(mesh, capture.camera_position_m(), capture.light_position_m(), capture=capture,
-                             border_px=border_px)
+                             border_px=border_px, caster=caster)
         fraction = found.fraction
         how = (f"{found.hits} of {found.tested} lit, visible faces tested ({100 * fraction:.1f} %) reflect the view "
                "or light direction onto the mesh")

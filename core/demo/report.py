@@ -21,6 +21,12 @@ from . import plots
 from .pipeline import FIT_OPTIONS, ROUGHNESS_OPTIONS, DemoRun
 
 
+def _tie_range(roughness: Any) -> str:
+    """``R_tie_range`` as "lo … hi" (or a dash where the estimator has no ties)."""
+    tie = getattr(roughness, "R_tie_range", None)
+    return "—" if tie is None else f"{tie[0]:.5f} … {tie[1]:.5f}"
+
+
 def _rel(value: float, truth: float) -> str:
     return f"{100 * (value / truth - 1):+.2f} %"
 
@@ -56,6 +62,7 @@ def results_dict(run: DemoRun, seconds_total: float) -> dict[str, Any]:
         "white_reference": [p.relative_to(run.out) for p in run.white_files],
         "calibration": {"recovered": cal.to_dict(), "from_true_pairs": true_cal.to_dict(),
                         "paper": regression.PAPER.to_dict()},
+        "anisotropic_sample": run.anisotropic,
         "blender": run.blender,
         "step_seconds": run.clock.seconds, "seconds_total": seconds_total,
         "warnings": run.warnings,
@@ -80,17 +87,9 @@ def _figures(run: DemoRun) -> dict[str, Path]:
     }
 
 
-def write_report(run: DemoRun, started: float) -> dict[str, Path]:
-    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
-
-    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
-    """
-    out = run.out
-    figs = _figures(run)
+def _intro_section(run: DemoRun, started: float) -> Section:
+    """What the demo is (synthetic data), its samples and the time of each step."""
     cfg = run.cfg
-    cal, paper = run.calibration, regression.PAPER
-    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
-
     intro = Section("What this is")
     intro.paragraph("SYNTHETIC DATA. Every laser scan, RAW photograph and rendering in this report was generated "
                     "by Urushi's own code (urushi.core.demo, urushi.core.synthetic) with fixed seeds; none is a "
@@ -109,7 +108,12 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     intro.paragraph(f"Run: {'--quick' if cfg.quick else 'full'}; Urushi {__version__}; Python "
                     f"{platform.python_version()}; {platform.machine()}.")
     intro.table(timing, digits=3)
+    return intro
 
+
+def _roughness_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 1: the laser height maps and R recovered from them."""
+    cfg, out = run.cfg, run.out
     s1 = Section("1. Laser height maps → R")
     s1.paragraph(f"Each sample is a periodic Gaussian random surface scaled to its true R, scanned on a "
                  f"{cfg.laser_px} × {cfg.laser_px} grid at {cfg.laser_pitch_m * 1e6:g} µm pitch (the paper's Keyence "
@@ -118,14 +122,22 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  f"{cfg.tilt_deg:g}° mounting tilt, stored as x3p with {cfg.height_step_m * 1e9:g} nm height steps. "
                  f"R from the files: plane detrend, PCA normals with k = 6 (the paper's pcnormals), eq. 7. "
                  f"The R error is the PCA estimator's known smoothing bias (it grows as the correlation length "
-                 f"approaches the pitch; docs/benchmarks.md) plus the noise.")
+                 f"approaches the pitch; docs/benchmarks.md) plus the noise. The PCA tie range is R over the four "
+                 f"equally near diagonals a 6th neighbour can be on a square grid (a systematic uncertainty of "
+                 f"the estimator; docs/roughness.md).")
     s1.table([{"sample": s.sample.name, "R true": s.R_true, "R recovered": s.roughness.R,
-               "error": _rel(s.roughness.R, s.R_true), "noise-corrected R": s.roughness.R_noise_corrected,
+               "error": _rel(s.roughness.R, s.R_true), "PCA tie range": _tie_range(s.roughness),
+               "noise-corrected R": s.roughness.R_noise_corrected,
                "Sdq": s.roughness.Sdq, "Sq (nm)": s.roughness.Sq_m * 1e9, "valid normals": s.roughness.n_valid,
                "invalid heights": s.roughness.n_invalid_heights} for s in run.samples])
     s1.figure(figs["height_maps"], "Height deviation after plane detrend (drop-outs blank)", out)
     s1.figure(figs["normals"], "Normals about their mean n0 (equal-area, log counts); cyan ring at θ = asin R", out)
+    return s1
 
+
+def _hdr_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 2: the RAW brackets, their HDR merge and m fitted to it."""
+    cfg, out = run.cfg, run.out
     s2 = Section("2. RAW brackets → HDR → m")
     s2.paragraph(f"The flat capture of the paper's Fig. 9: camera and point light co-located at "
                  f"{cfg.distance_m * 1000:g} mm, {cfg.hdr_px} × {cfg.hdr_px} HDR pixels of {cfg.deg_per_px:g}° "
@@ -146,7 +158,14 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
     s2.figure(figs["hdr_images"], "Merged HDR images, log10 luminance relative to the white standard", out)
     s2.figure(figs["hdr_profiles"], "HDR profiles (black) and Beckmann fits (red) against φ", out)
     s2.figure(figs["grid"], "E(i) of the paper's grid m = 1/i (eq. 12), minimum in red", out)
+    return s2
 
+
+def _calibration_section(run: DemoRun, figs: dict[str, Path]) -> Section:
+    """Step 3: the recovered calibration line beside the true pairs' and the paper's (eq. 13)."""
+    out = run.out
+    cal, paper = run.calibration, regression.PAPER
+    true_cal = regression.fit([s.R_true for s in run.samples], [s.m_true for s in run.samples])
     s3 = Section("3. R–m calibration")
     s3.paragraph("Ordinary least squares of m on R over the recovered pairs (eq. 13), beside the paper's line and "
                  "the line through the true pairs (which differs from the paper's only by the stated scatter). "
@@ -158,9 +177,11 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                "r²": paper.r2, "n": paper.n}], digits=5)
     s3.figure(figs["calibration"], "R–m: recovered points and line with prediction band, the paper's line, true points", out)
     s3.figure(figs["errors"], "Recovered / true − 1 per sample", out)
+    return s3
 
-    sections = [intro, s1, s2, s3]
-    sections.append(_blender_section(run))
+
+def _files_section() -> Section:
+    """The files of the run's folder."""
     files = Section("Files")
     files.paragraph("All paths relative to this report's folder.")
     files.table([{"file": "results.json", "what": "every number of this report, truth and settings"},
@@ -170,7 +191,18 @@ def write_report(run: DemoRun, started: float) -> dict[str, Path]:
                  {"file": "data/laser/*.x3p", "what": "synthetic laser scans"},
                  {"file": "data/raw/*/*.dng", "what": "synthetic RAW brackets and the white reference"},
                  {"file": "data/hdr/*.exr", "what": "merged HDR images (+ variance side files)"}])
-    sections.append(files)
+    return files
+
+
+def write_report(run: DemoRun, started: float) -> dict[str, Path]:
+    """Write the figures, ``report.html`` and ``results.json`` into the run's folder.
+
+    ``started``: ``time.perf_counter()`` at the start of the run (for the total time).
+    """
+    out = run.out
+    figs = _figures(run)
+    sections = [_intro_section(run, started), _roughness_section(run, figs), _hdr_section(run, figs),
+                _calibration_section(run, figs), _anisotropic_section(run), _blender_section(run), _files_section()]
     if run.warnings:
         w = Section("Warnings")
         for line in run.warnings:
@@ -214,4 +246,29 @@ def _blender_section(run: DemoRun) -> Section:
         sec.table(b["concave"])
     for r in b.get("renders", []):
         sec.figure(run.out / r["png"], r["caption"], run.out)
+    tex = b.get("textured") or {}
+    if tex:
+        sec.paragraph("A textured material (issue 19, docs/maps.md): a synthetic orange-peel lacquer scan "
+                      f"({tex['scan']}) through `urushi maps` ({tex['maps']}): the spread of its normals over the "
+                      "102 µm window goes into the normal map, the spread within it into the m map.")
+        sec.table(tex["rows"])
+        sec.figure(run.out / tex["png"], tex["caption"], run.out)
+    return sec
+
+
+def _anisotropic_section(run: DemoRun) -> Section:
+    a = run.anisotropic
+    sec = Section(f"3b. Anisotropic sample ({a['name']})")
+    sec.paragraph("A brushed-lacquer-like scan: plane waves whose slopes differ per axis (grooves along ~30°, a weaker "
+                  "ripple across them), scanned and read back like the others; R_u, R_v and the angle of R_u from the "
+                  "scan (urushi roughness). Its true m_u, m_v are the paper's line applied per axis at the true "
+                  "R_u, R_v (m_axis = c0 + c1·√2·R_axis, docs/calibration.md); its HDR image comes straight from the "
+                  "anisotropic forward model (0.2 % read noise, a diffuse floor; no RAW bracket) and is fitted with "
+                  "fit-flat --anisotropic. The last two rows predict m_u, m_v from the recovered R_u, R_v through this "
+                  "run's calibration, per axis.")
+    sec.table(a["rows"], columns=("quantity", "true", "recovered", "±", "error"), digits=5)
+    sec.paragraph(f"Isotropic fit of the same image: m = {a['isotropic_m']:.5g}; ΔAIC (isotropic − anisotropic) = "
+                  f"{a['delta_aic']:.4g}: anisotropy {'supported' if a['supported'] else 'not supported'} by the data. "
+                  f"The isotropic line applied per axis does not conserve the total spread by "
+                  f"{100 * a['isotropic_consistency']:+.1f} % (isotropic_consistency).")
     return sec

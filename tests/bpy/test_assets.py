@@ -67,6 +67,12 @@ def test_published_blend_has_assets_with_catalog_tags_description_preview(empty_
     # The warning travels: in the provenance, the asset metadata and the description.
     assert "clamped" in materials.material_provenance(tray)["input_warnings"][0]
     assert "WARNING:" in tray.asset_data.description and "clamped" in tray.asset_data["urushi"]["warnings"]
+    # Nothing Blender 5.2.2's asset indexer segfaults on (NaN, lists of strings: provenance.asset_metadata).
+    for mat in mats.values():
+        for key, value in mat.asset_data["urushi"].to_dict().items():
+            values = value if isinstance(value, list) else [value]
+            assert all(isinstance(v, str) or np.isfinite(v) for v in values), (mat.name, key, value)
+    assert "R" not in pvc.asset_data["urushi"] and tray.asset_data["urushi"]["R"] == pytest.approx(0.01)
     # Previews: rendered swatches, the red cup is red, the black PVC dark.
     assert tuple(cup.preview.icon_size) == (assets.ICON_SIZE, assets.ICON_SIZE)
     red, black = _preview(cup), _preview(pvc)
@@ -74,6 +80,18 @@ def test_published_blend_has_assets_with_catalog_tags_description_preview(empty_
     centre = (slice(16, 32), slice(16, 32))
     assert red[centre][..., 0].mean() > 2 * red[centre][..., 1].mean()
     assert black[centre][..., :3].mean() < red[centre][..., 0].mean()
+
+
+def test_assets_keep_their_names_when_the_open_file_has_materials_of_those_names(empty_scene, tmp_path):
+    """A scene where a sample was applied already holds "Urushi PVC": the asset is still "Urushi PVC"
+    (not "Urushi PVC.001"), and the scene's material keeps its name and its users."""
+    mine = bpy.data.materials.new("Urushi PVC")
+    mine.use_fake_user = True
+    out = tmp_path / "lib.blend"
+    result = assets.publish(core_library.presets(), out, previews=False)
+    assert "Urushi PVC" in result.assets and not any(name.endswith(".001") for name in result.assets)
+    assert [m.name for m in bpy.data.materials] == ["Urushi PVC"] and bpy.data.materials[0] == mine
+    assert "Urushi PVC" in _load_assets(out)
 
 
 def test_republishing_keeps_catalog_ids(empty_scene, tmp_path):
