@@ -19,7 +19,8 @@ Concave objects (issue 21, :func:`concave_section`): a hemispherical bowl seen f
 the sake-cup geometry, the demo's sake cup, the V-grooved plate and the towel holder, each
 photographed with every light path (12 bounces, caustics) at 1024 spp and another seed;
 fitted with direct light only (analytic), interreflection-aware (the default where the plan
-finds interreflection) and the render method at the plan's samples and 4× them, in turn,
+finds interreflection) and the render method at the plan's samples and at the interreflection
+method's own (which it raises for texture below a pixel; else 4× the plan's), in turn,
 ``repeats`` times (median time). The ratio render / interreflection is measured in the same run.
 ``python benchmarks/bench_curved.py --concave`` runs that part alone.
 Needs bpy (skipped with a note otherwise).
@@ -232,8 +233,12 @@ def concave_section(plot_dir: Path, repeats: int) -> str:
         base = sp.make_plan(cap, mesh, has_diffuse_floor=meas.has_diffuse_floor, noise_target=0.01,
                             variance=sp.single_sample_variance(meas.image, cap), peak=meas.peak - meas.floor,
                             border_px=meas.border_px)
+        # Render rows at the plan's samples and at the interreflection method's own (it raises them for
+        # texture below a pixel; else 4x the plan's): equal samples is equal accuracy (docs/capture.md).
+        warm = fit.fit_curved(scene, cap, obj, photo, method="interreflection", verify=False, plan=base, **kw)
+        ir_spp = max(e.samples for e in warm.render_log if e.kind == "all paths")
         cases = [("analytic", base), ("interreflection", base), ("render", base),
-                 ("render", base.with_changes(samples=4 * base.samples))]
+                 ("render", base.with_changes(samples=ir_spp if ir_spp > base.samples else 4 * base.samples))]
         found: dict[int, list] = {i: [] for i in range(len(cases))}
         for _ in range(max(1, repeats)):        # interleaved, so that load changes hit every method alike
             for i, (method, plan) in enumerate(cases):
@@ -252,7 +257,7 @@ def concave_section(plot_dir: Path, repeats: int) -> str:
 def _concave_markdown(rows: list, repeats: int, seconds: float) -> str:
     lines = ["", "## Concave objects: interreflection-aware vs render method (`bench_curved`, issue 21)", "",
              f"Photos with every light path (12 bounces, caustics, {CONCAVE_PHOTO_SPP} spp, seed {PHOTO_SEED}); fits "
-             f"at the plan's samples (noise target 1 %) or 4x, median time of {max(1, repeats)} interleaved run(s), no "
+             f"at the plan's samples (noise target 1 %) or the interreflection method's own (else 4x), median time of {max(1, repeats)} interleaved run(s), no "
              "verification render. *share*: the light in the fitted region that arrived after more than one "
              "reflection (interreflection method). Plot: `concave_accuracy_vs_time.png`.", "",
              "| object | method | spp | renders | m error | σ(m) | share | time (s) | renders (what, samples, seconds) |",
