@@ -285,6 +285,7 @@ def _plot_concave(rows: list, path: Path) -> None:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    import matplotlib.ticker
 
     from urushi.core.util.atomic import atomic_path
 
@@ -298,6 +299,7 @@ def _plot_concave(rows: list, path: Path) -> None:
             for r in sel:
                 ax.annotate(f"{r['renders']}r", (r["time"], max(abs(r["err"]), 1e-4)), fontsize=7)
         ax.axhline(0.01, color="0.6", lw=0.8, ls="--")
+        ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_title(name, fontsize=9)
         ax.set_xlabel("time [s]")
         ax.grid(True, which="both", lw=0.3)
