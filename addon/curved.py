@@ -356,9 +356,10 @@ def _interreflection(renders: _Renders, meas: curved.Measurement, ior: float, ne
                                  xatol=ANALYTIC_XATOL, progress=progress, **opts)
         if curved.converged(fit.m, fit.m_stderr, [p[0] for p in points]):
             break
+        move = min(abs(math.log(fit.m / p[0])) for p in points)
         m_render = fit.m
     else:
-        warnings.append(f"interreflection: m still moved {100 * abs(math.log(fit.m / m_render)):.2g} % after "
+        warnings.append(f"interreflection: m still moved {100 * move:.2g} % after "
                         f"{curved.INDIRECT_ROUNDS} all-paths renders; --method render searches with renders only")
     # σ(m) also counts the correction's Monte-Carlo noise, in photo units (× the amplitude A).
     noise = correction.noise(fit.m) * abs(float(fit.coef[0]))
