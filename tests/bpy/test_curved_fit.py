@@ -42,6 +42,10 @@ def test_both_methods_recover_m_within_3_percent(empty_scene, shape) -> None:
         assert res.m == pytest.approx(M_TRUE, rel=0.03), (method, res.m)
         assert res.plan["glossy_bounces"] == 0
     a, r = results["analytic"], results["render"]
+    # issue 21: on a convex object the default (auto) is today's analytic fit: same m, same renders.
+    auto = fit.fit_curved(empty_scene, CAP, built.object, photo[..., :3], mesh=mesh)
+    assert auto.method == "analytic" and auto.m == a.m and auto.m_stderr == a.m_stderr
+    assert [(e.kind, e.samples) for e in auto.render_log] == [(e.kind, e.samples) for e in a.render_log]
     # issue 17: the render method starts from the analytic m: 1 geometry + 4 specular renders.
     print("\n", [(e.kind, e.m) for e in r.render_log])
     assert a.renders == 2 and [e.kind for e in a.render_log] == ["geometry", "verification"]
