@@ -257,7 +257,8 @@ def concave_section(plot_dir: Path, repeats: int) -> str:
 def _concave_markdown(rows: list, repeats: int, seconds: float) -> str:
     lines = ["", "## Concave objects: interreflection-aware vs render method (`bench_curved`, issue 21)", "",
              f"Photos with every light path (12 bounces, caustics, {CONCAVE_PHOTO_SPP} spp, seed {PHOTO_SEED}); fits "
-             f"at the plan's samples (noise target 1 %) or the interreflection method's own (else 4x), median time of {max(1, repeats)} interleaved run(s), no "
+             "at the plan's samples (noise target 1 %) or the interreflection method's own (else 4x), "
+             f"median time of {max(1, repeats)} interleaved run(s), no "
              "verification render. *share*: the light in the fitted region that arrived after more than one "
              "reflection (interreflection method). Plot: `concave_accuracy_vs_time.png`.", "",
              "| object | method | spp | renders | m error | σ(m) | share | time (s) | renders (what, samples, seconds) |",
