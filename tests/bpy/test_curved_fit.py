@@ -136,8 +136,9 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     assert len(spp) == 1 and spp.pop() >= planned.samples
     # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
     assert 0.1 < auto.indirect_share < 0.3
-    # Measured −0.45 % (render method −0.4 %, analytic direct only −2.0 %): the rendered correction
-    # absorbs the indirect light and the analytic model's error on facets far below a pixel.
+    # Measured +0.05 % at the samples it chose (−0.45 % at the given 64 spp; render method −0.4 %, analytic
+    # direct only −2.0 %): the rendered correction absorbs the indirect light and the analytic model's
+    # error on facets far below a pixel.
     assert err_i < 0.01
 
 
