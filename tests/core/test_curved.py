@@ -259,3 +259,24 @@ def test_bracket_from_a_close_start_takes_four_evaluations_else_falls_back() -> 
     calls.clear()
     m, why = curved.bracket_log_m(objective, 0.01, curved.M_BOUNDS)   # 70 % off: the bracket cannot hold
     assert "steps of 4 %" in why and len(calls) > 4 and m == pytest.approx(0.0203, rel=5e-3)
+
+
+def test_towel_holder_shape() -> None:
+    """issue 21: a closed panel with outward faces, grooves cut into the concave front, a smooth convex back."""
+    from urushi.core.util.errors import UrushiInputError
+
+    for side in ("front", "back"):
+        m = shapes.towel_holder(side=side)
+        v, f = m.vertices, m.faces
+        a, b, c = v[f[:, 0]], v[f[:, 1]], v[f[:, 2]]
+        volume = np.sum(np.einsum("ij,ij->i", a, np.cross(b, c))) / 6.0     # > 0: outward faces, closed
+        shell = (0.066 ** 2 - 0.06 ** 2) / 2 * np.radians(60.0) * 0.12         # annulus sector × length
+        grooves = 3 * 0.12 * (0.006 ** 2 * np.arccos(4 / 6) - 4e-3 * np.sqrt(0.006 ** 2 - 0.004 ** 2))
+        assert volume == pytest.approx(shell - grooves, rel=0.02), side
+    front = shapes.towel_holder(n_profile=101)
+    centre = front.vertices[np.abs(front.vertices[:, 0]) < 1e-12, 2]
+    assert sorted({round(float(z), 6) for z in centre}) == [-0.006, -0.002]   # back, centre groove bottom
+    back = shapes.towel_holder(side="back", n_profile=101)
+    assert back.vertices[:, 2].max() == pytest.approx(0.0, abs=1e-12)        # the convex crest at z = 0
+    with pytest.raises(UrushiInputError):
+        shapes.towel_holder(groove_depth=0.01)
