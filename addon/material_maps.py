@@ -14,6 +14,17 @@ glossy (Cycles' α = r², α = m) and the GGX match of the map's mean m for Prin
 Principled builder and the export twin); k varies by < 0.1 % over the m of a map. The m map,
 not the builder's roughness.exr, feeds the nodes so that both BSDFs of a Cook–Torrance tree get
 their own exact input from one map.
+
+Anisotropic (``anisotropic=True``): anisotropy.exr (R_u, R_v, angle of u from +x in degrees) replaces
+the m map. Per pixel m_axis is eq. 13 on each axis as :mod:`urushi.core.calibration.anisotropic`
+applies the isotropic line, m_axis = c0 + c1·√2·R_axis (an isotropic pixel, R_u = R_v = R/√2, gets
+m_u = m_v = m(R) exactly); for ``--m-from geometric`` m_axis = √2·R_axis, Beckmann's small-slope
+limit of :func:`~urushi.core.maps.encode.m_geometric` (relative error ≈ R², 0.1 % at R = 0.03).
+The coating adds in quadrature and m is floored at 1e-5, as the m map. Then α_axis = k·m_axis and
+the BSDF's Roughness = (α_u α_v)^¼ with Anisotropy √(α_v/α_u) − 1 (Glossy) or (1 − α_v/α_u)/0.9
+(Principled) and Rotation = angle/360 (:mod:`urushi.core.optics.anisotropic`), on a tangent along
+the UV map's u. The anisotropy image is sampled Closest: linear filtering would average angles
+across the ±90° wrap (89° and −89° are one axis, their mean 0° is the other).
 """
 
 from __future__ import annotations
@@ -24,14 +35,27 @@ from typing import Any
 import bpy
 
 from ..core.maps import files
+from ..core.maps.encode import M_FLOOR
+from ..core.optics.anisotropic import GLOSSY_ANISOTROPY_LIMIT
 from ..core.optics.ggx_match import ggx_alpha_for_beckmann
 from ..core.util.errors import UrushiInputError
+from .material_nodes import link_uv_tangent
 
 NODE_COORD = "Urushi Map Coordinates"
 NODE_MAPPING = "Urushi Map Mapping"
 NODE_NORMAL_IMAGE = "Urushi Normal Image"
 NODE_M_IMAGE = "Urushi m Image"
 NODE_NORMAL_MAP = "Urushi Normal Map"
+NODE_ANISOTROPY_IMAGE = "Urushi Anisotropy Image"
+NODE_ANISOTROPY_AXES = "Urushi Anisotropy R_u R_v Angle"
+_SQRT2 = 2.0 ** 0.5
+#: maps.json's ``m_from`` → (a, b) of m_axis = a·R_axis + b from its calibration (module docstring).
+AXIS_M_FROM_R = {
+    "calibration": lambda cal: (_SQRT2 * float(cal["c1"]), float(cal["c0"])),
+    "geometric": lambda cal: (_SQRT2, 0.0),
+}
+#: BSDF node → its (Anisotropy, Rotation) inputs: the Glossy BSDF's or the Principled BSDF's.
+_ANISO_INPUTS = {False: ("Anisotropy", "Rotation"), True: ("Anisotropic", "Anisotropic Rotation")}
 #: BSDF node name (addon.materials) → whether its Roughness is GGX-matched (Principled) or Beckmann.
 _BSDFS = {"Urushi Specular": False, "Urushi Principled": True, "Urushi Export Twin": True, "Urushi Diffuse": None}
 
@@ -87,11 +111,76 @@ def _roughness(nt: bpy.types.ShaderNodeTree, m_socket: Any, k: float, location: 
     return root.outputs[0]
 
 
+def _math(nt: bpy.types.ShaderNodeTree, op: str, a: Any, b: Any = None, c: Any = None,
+          location: tuple[float, float] = (0.0, 0.0)):
+    """A Math node ``op`` on sockets or numbers (None: input unused); its output socket."""
+    node = nt.nodes.new("ShaderNodeMath")
+    node.operation = op
+    node.label = f"Urushi {op.lower()}"
+    node.location = location
+    for i, value in enumerate((a, b, c)):
+        if value is None:
+            continue
+        if isinstance(value, (int, float)):
+            node.inputs[i].default_value = float(value)
+        else:
+            nt.links.new(value, node.inputs[i])
+    return node.outputs[0]
+
+
+def _axis_m(nt: bpy.types.ShaderNodeTree, R_axis: Any, line: tuple[float, float], coat_m: float, y: float):
+    """m_axis = max(√((a·R_axis + b)² + coat²), 1e-5), clamped to 1 (module docstring)."""
+    m = _math(nt, 'MULTIPLY_ADD', R_axis, line[0], line[1], (-700, y))
+    if coat_m:
+        m = _math(nt, 'SQRT', _math(nt, 'MULTIPLY_ADD', m, m, coat_m * coat_m, (-550, y)), location=(-400, y))
+    return _math(nt, 'MINIMUM', _math(nt, 'MAXIMUM', m, M_FLOOR, location=(-250, y)), 1.0, location=(-100, y))
+
+
+def _anisotropic_inputs(nt: bpy.types.ShaderNodeTree, folder: Path, mapping: Any, desc: dict[str, Any]):
+    """The anisotropy image → (m_u, m_v, Rotation) sockets, per pixel (module docstring)."""
+    settings = desc.get("settings") or {}
+    method = settings.get("m_from", "calibration")
+    if method not in AXIS_M_FROM_R:
+        raise UrushiInputError(f"{folder / files.JSON_NAME}: m_from {method!r} has no per-axis form; use one of "
+                               f"{', '.join(AXIS_M_FROM_R)} (urushi maps --m-from)")
+    line = AXIS_M_FROM_R[method](settings.get("calibration") or {})
+    img = _image(nt, folder / files.FILES["anisotropy"][0], NODE_ANISOTROPY_IMAGE, (-1250, -950))
+    img.interpolation = 'Closest'  # no averaging of angles across the ±90° wrap (module docstring)
+    nt.links.new(mapping.outputs["Vector"], img.inputs["Vector"])
+    axes = _node(nt, "ShaderNodeSeparateXYZ", NODE_ANISOTROPY_AXES, (-950, -950))
+    nt.links.new(img.outputs["Color"], axes.inputs["Vector"])
+    coat = float(settings.get("coat_m") or 0.0)
+    m_u, m_v = (_axis_m(nt, axes.outputs[i], line, coat, -950 - 150 * i) for i in (0, 1))
+    rotation = _math(nt, 'FRACT', _math(nt, 'DIVIDE', axes.outputs[2], 360.0, location=(-700, -1250)),
+                     location=(-550, -1250))
+    return m_u, m_v, rotation
+
+
+def _link_anisotropic(nt: bpy.types.ShaderNodeTree, bsdf: bpy.types.Node, ggx: bool, k: float, axes: tuple,
+                      uv_map: str, y: float) -> None:
+    """Roughness, Anisotropy and Rotation of ``bsdf`` from the per-pixel m_u, m_v and rotation."""
+    m_u, m_v, rotation = axes
+    ratio = _math(nt, 'DIVIDE', m_v, m_u, location=(50, y))  # α_v/α_u: k cancels
+    alpha_uv = _math(nt, 'MULTIPLY', _math(nt, 'MULTIPLY', m_u, m_v, location=(50, y - 40)), k * k,
+                     location=(200, y - 40))
+    nt.links.new(_math(nt, 'POWER', alpha_uv, 0.25, location=(350, y - 40)), bsdf.inputs["Roughness"])
+    if ggx:
+        aniso = _math(nt, 'MINIMUM', _math(nt, 'MULTIPLY_ADD', ratio, -1.0 / 0.9, 1.0 / 0.9, (200, y)), 1.0,
+                      location=(350, y))
+    else:
+        aniso = _math(nt, 'MAXIMUM', _math(nt, 'SUBTRACT', _math(nt, 'SQRT', ratio, location=(200, y)), 1.0,
+                                           location=(350, y)), -GLOSSY_ANISOTROPY_LIMIT, location=(500, y))
+    names = _ANISO_INPUTS[ggx]
+    nt.links.new(aniso, bsdf.inputs[names[0]])
+    nt.links.new(rotation, bsdf.inputs[names[1]])
+    link_uv_tangent(nt, bsdf, uv_map)
+
+
 def pack_images(material: bpy.types.Material) -> list[str]:
     """Pack the maps' images into the .blend (the material then travels without its maps folder, as an asset
     must); returns the names of the images packed."""
     packed = []
-    for name in (NODE_NORMAL_IMAGE, NODE_M_IMAGE):
+    for name in (NODE_NORMAL_IMAGE, NODE_M_IMAGE, NODE_ANISOTROPY_IMAGE):
         node = material.node_tree.nodes.get(name)
         if node is not None and node.image is not None and node.image.packed_file is None:
             node.image.pack()
@@ -99,7 +188,8 @@ def pack_images(material: bpy.types.Material) -> list[str]:
     return packed
 
 
-def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1.0) -> dict[str, Any]:
+def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1.0, *, anisotropic: bool = False,
+          tangent_uv_map: str = "") -> dict[str, Any]:
     """Put the maps of ``folder`` on a material made by ``build_material`` (module docstring).
 
     Parameters
@@ -110,6 +200,9 @@ def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1
         A folder written by ``urushi maps`` (``maps.json`` and the EXRs).
     uv_unit_m
         Metres one UV unit covers on the object (:func:`uv_unit_length_m`); 1 for a 1 m UV square.
+    anisotropic, tangent_uv_map
+        Per-pixel anisotropic roughness from anisotropy.exr (module docstring) on a tangent along the
+        u of this UV map ("" = the active one; it should be the one the maps are mapped with).
 
     Returns
     -------
@@ -136,17 +229,21 @@ def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1
     nt.links.new(normal_img.outputs["Color"], nmap.inputs["Color"])
     m_mean = float(desc["statistics"]["m"]["mean"])
     k_ggx = ggx_alpha_for_beckmann(m_mean)[0] / m_mean
+    axes = _anisotropic_inputs(nt, folder, mapping, desc) if anisotropic else None
     for i, (name, ggx) in enumerate(_BSDFS.items()):
         bsdf = nt.nodes.get(name)
         if bsdf is None:
             continue
         nt.links.new(nmap.outputs["Normal"], bsdf.inputs["Normal"])
-        if ggx is not None:
-            nt.links.new(_roughness(nt, m_img.outputs["Color"], k_ggx if ggx else 1.0, (-950, -600 - 150 * i)),
-                         bsdf.inputs["Roughness"])
+        k = k_ggx if ggx else 1.0
+        if ggx is not None and axes is not None:
+            _link_anisotropic(nt, bsdf, ggx, k, axes, tangent_uv_map, -950 - 300 * i)
+        elif ggx is not None:
+            nt.links.new(_roughness(nt, m_img.outputs["Color"], k, (-950, -600 - 150 * i)), bsdf.inputs["Roughness"])
     group = material["urushi"]
     group["maps"] = str(folder.resolve())
     group["maps_size_m"] = [float(size_x), float(size_y)]
     group["maps_uv_unit_m"] = float(uv_unit_m)
     group["maps_window_m"] = [float(v) for v in desc["separation"]["window_m"]]
+    group["maps_anisotropic"] = bool(anisotropic)
     return desc

@@ -42,10 +42,16 @@ def _anisotropy(nt: bpy.types.ShaderNodeTree, bsdf: bpy.types.Node, rough: "Roug
         return
     bsdf.inputs[inputs[0]].default_value = rough.anisotropy
     bsdf.inputs[inputs[1]].default_value = rough.rotation
+    link_uv_tangent(nt, bsdf, uv_map)
+
+
+def link_uv_tangent(nt: bpy.types.ShaderNodeTree, bsdf: bpy.types.Node, uv_map: str) -> bpy.types.Node:
+    """Link ``bsdf``'s Tangent to the tree's one Tangent node along the UV map's u ("" = the active UV map)."""
     tangent = nt.nodes.get(NODE_TANGENT) or new_node(nt, "ShaderNodeTangent", NODE_TANGENT, (-700, 250))
     tangent.direction_type = 'UV_MAP'
-    tangent.uv_map = uv_map  # "" = the object's active UV map
+    tangent.uv_map = uv_map
     nt.links.new(tangent.outputs["Tangent"], bsdf.inputs["Tangent"])
+    return tangent
 
 
 def new_node(nt: bpy.types.ShaderNodeTree, type_name: str, name: str, location: tuple[float, float]) -> bpy.types.Node:

@@ -196,7 +196,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
                    provenance: Mapping[str, Any] | None = None,
                    update_existing: bpy.types.Material | None = None,
                    maps: str | None = None, maps_uv_unit_m: float = 1.0, m_v: float | None = None,
-                   anisotropy_angle_deg: float = 0.0, tangent_uv_map: str = "") -> bpy.types.Material:
+                   anisotropy_angle_deg: float = 0.0, tangent_uv_map: str = "",
+                   anisotropic: bool = False) -> bpy.types.Material:
     """Build a measured material from Beckmann roughness ``m``.
 
     Parameters
@@ -224,6 +225,9 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     maps, maps_uv_unit_m
         A folder of ``urushi maps`` and the metres one UV unit covers on the object: normal
         and m maps at the scan's real size (:func:`urushi.addon.material_maps.apply`).
+    anisotropic
+        With ``maps``: per-pixel anisotropic roughness from the folder's anisotropy.exr (R_u, R_v,
+        angle; eq. 13 per axis), replacing the m map and any scalar ``m_v``.
     m_v, anisotropy_angle_deg, tangent_uv_map
         Anisotropic material: Beckmann m along v (≤ m), the angle of u from the scan's +x axis in
         degrees (``fit-flat --anisotropic``'s ``angle_deg`` or ``roughness``'s
@@ -241,6 +245,8 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
             return roughness_mapping(m, kind)
         return anisotropic_mapping(m, m_v, anisotropy_angle_deg, kind)
 
+    if anisotropic and not maps:
+        raise UrushiInputError("anisotropic maps need a maps folder (maps=DIR, urushi maps -o DIR)")
     rough = mapping(builder)
     ior, base, spec, extra = _checked(ior, base_color, specular_color, provenance)
     material = _target_material(name, update_existing, extra)
@@ -264,7 +270,7 @@ def build_material(name: str, m: float, *, builder: str = "cook-torrance", ior: 
     if maps:
         from . import material_maps
 
-        material_maps.apply(material, maps, maps_uv_unit_m)
+        material_maps.apply(material, maps, maps_uv_unit_m, anisotropic=anisotropic, tangent_uv_map=uv_map)
     return material
 
 
@@ -339,7 +345,8 @@ def rebuild(material: bpy.types.Material, *, builder: str | None = None) -> bpy.
                           update_existing=material, maps=prov.get("maps") or None,
                           maps_uv_unit_m=prov.get("maps_uv_unit_m", 1.0), m_v=prov.get("m_v"),
                           anisotropy_angle_deg=prov.get("anisotropy_angle_deg", 0.0),
-                          tangent_uv_map=prov.get("tangent_uv_map", ""))
+                          tangent_uv_map=prov.get("tangent_uv_map", ""),
+                          anisotropic=bool(prov.get("maps_anisotropic", False)))
 
 
 def assign(material: bpy.types.Material, objects: Sequence[bpy.types.Object]) -> list[str]:

@@ -24,6 +24,10 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
     pack: bpy.props.BoolProperty(name="Pack Images", default=False,
                                  description="Keep the maps inside the .blend, so that the material (or an asset made "
                                              "from it) works without the maps folder")
+    anisotropic: bpy.props.BoolProperty(name="Anisotropic", default=False,
+                                        description="Per-pixel anisotropic roughness from the folder's anisotropy.exr "
+                                                    "(R_u, R_v and angle; eq. 13 per axis) on a tangent along the "
+                                                    "UV map's u, the scan's +x")
 
     def invoke(self, context: bpy.types.Context, event: bpy.types.Event) -> set[str]:
         context.window_manager.fileselect_add(self)
@@ -47,7 +51,7 @@ class URUSHI_OT_material_from_maps(UrushiOperator, bpy.types.Operator):
                         "source_files": [str(desc.get("scan") or folder)],
                         "warnings": [f"{floored} points of the m map are at its floor (eq. 13 below zero)"]
                         if floored else []},
-            maps=str(folder), maps_uv_unit_m=uv_unit / self.scale)
+            maps=str(folder), maps_uv_unit_m=uv_unit / self.scale, anisotropic=self.anisotropic)
         if self.pack:
             material_maps.pack_images(mat)
         assigned = materials.assign(mat, meshes)
