@@ -38,7 +38,7 @@ from ..core.demo.pipeline import DemoRun
 from ..core.demo.samples import SAKE_CUP_R_TRUE
 from ..core.synthetic import shapes
 from ..core.synthetic import spectra as synthetic_spectra
-from . import curved, materials, node_compat, render, scenes
+from . import curved, demo_anisotropic, materials, node_compat, render, scenes
 
 PAPER_CUP_PX = 512
 
@@ -382,9 +382,11 @@ def blender_step(run: DemoRun) -> None:
     look, montage, n_renders = _render_montage(run, cup, mats, fit, cup_mat, plots_dir)
     clock.tick(0.95, "orange-peel lacquer from its texture maps")
     textured_scene, textured = _textured(run, plots_dir)
+    brushed_scene = _new_scene("Urushi Demo Brushed Lacquer")
+    brushed = demo_anisotropic.brushed_lacquer(run, brushed_scene, plots_dir)
 
     clock.tick(0.97, "saving demo.blend")
-    _save_blend(out / "demo.blend", (flat, cup.scene, look, textured_scene))
+    _save_blend(out / "demo.blend", (flat, cup.scene, look, textured_scene, brushed_scene))
     run.warnings.extend(f"sake cup fit: {w}" for w in fit.warnings)
     run.blender = {
         "summary": (f"{len(mats)} materials, sake cup m = {fit.m:.4g} (true {cup.m_true:.4g}), "
@@ -399,7 +401,8 @@ def blender_step(run: DemoRun) -> None:
                                  "its own fitted red lacquer: the edges of the softbox and strip reflections in the "
                                  "tray blur as m grows")}],
         "textured": textured,
-        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name, textured_scene.name],
+        "anisotropic": brushed,
+        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name, textured_scene.name, brushed_scene.name],
         "seconds": time.perf_counter() - started,
     }
     clock.tick(1.0, run.blender["summary"])

@@ -247,6 +247,9 @@ def _blender_section(run: DemoRun) -> Section:
                       "102 µm window goes into the normal map, the spread within it into the m map.")
         sec.table(tex["rows"])
         sec.figure(run.out / tex["png"], tex["caption"], run.out)
+    brushed = b.get("anisotropic") or {}
+    if brushed:
+        sec.figure(run.out / brushed["png"], brushed["caption"], run.out)
     return sec
 
 

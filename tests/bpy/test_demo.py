@@ -11,6 +11,7 @@ import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 
 
 def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_path: Path) -> None:
+    from urushi.addon import materials
     from urushi.addon.demo import blender_step
     from urushi.core import demo
 
@@ -38,8 +39,12 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     tex = b["textured"]  # the orange-peel lacquer from its maps (docs/maps.md)
     assert (tmp_path / tex["png"]).is_file() and (tmp_path / tex["maps"]).is_file()
     assert 0.0 < tex["rows"][0]["R_meso (normal map)"] < tex["rows"][0]["R_micro (R map)"]
+    brushed = b["anisotropic"]  # the brushed lacquer's anisotropic material, rendered (addon/demo_anisotropic.py)
+    assert (tmp_path / brushed["png"]).is_file()
+    assert brushed["m_u"] == run.anisotropic["fit"]["m_u"] and brushed["m_v"] < brushed["m_u"]
     html = (tmp_path / "report.html").read_text(encoding="utf-8")
     assert "fit-curved" in html and "plots/renders.png" in html and "plots/textured.png" in html
+    assert "plots/brushed.png" in html
     assert json.loads((tmp_path / "results.json").read_text())["blender"]["cup"]["m_true"] == cup["m_true"]
     assert not list(tmp_path.glob(".*")), "temporary or backup files left behind"
 
@@ -48,6 +53,8 @@ def test_blender_step_fits_the_sake_cup_and_saves_the_blend(empty_scene, tmp_pat
     names = set(bpy.data.materials.keys())
     assert {f"Urushi {s.sample.name}" for s in run.samples} <= names
     assert "Urushi sake cup (fit-curved)" in names and "Urushi orange peel (maps)" in names
+    assert materials.material_provenance(bpy.data.materials[brushed["material"]])["m_v"] == pytest.approx(
+        brushed["m_v"], rel=1e-6)
     assert set(b["scenes"]) <= set(bpy.data.scenes.keys())
     cup_scene = bpy.data.scenes["Urushi Demo Sake Cup Capture"]
     assert cup_scene.camera is not None and any(o.type == 'LIGHT' for o in cup_scene.objects)
