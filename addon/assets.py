@@ -31,7 +31,7 @@ from ..core.calibration.resolve import resolve_m
 from ..core.export import asset_catalog, provenance
 from ..core.util.atomic import Staging
 from ..core.util.errors import UrushiInputError
-from . import materials
+from . import material_maps, materials
 
 #: Preview size in pixels (Blender's large previews are 256², the Asset Browser shows them scaled).
 PREVIEW_SIZE = 128
@@ -145,8 +145,11 @@ def publish(library: Library, out: str | Path, *, builder: str = "cook-torrance"
         for i, (sample, inputs) in enumerate(planned):
             if progress:
                 progress(i / len(planned), f"publishing {sample.name}")
+            maps = material_maps.sample_maps(sample)  # packed: an asset travels without its maps folder
             material = materials.build_material(inputs.name, inputs.m, builder=builder, ior=inputs.ior,
-                                                base_color=inputs.base_color, provenance=inputs.provenance())
+                                                base_color=inputs.base_color, provenance=inputs.provenance(), maps=maps)
+            if maps:
+                material_maps.pack_images(material)
             made.append(material)
             _take_name(material, inputs.name, lent)
             _mark(material, sample, ids[asset_catalog.catalog_path(sample.kind)])

@@ -34,6 +34,7 @@ from typing import Any
 
 import bpy
 
+from ..core.calibration.library import Sample, sha256_file
 from ..core.maps import files
 from ..core.maps.encode import M_FLOOR
 from ..core.optics.anisotropic import GLOSSY_ANISOTROPY_LIMIT
@@ -186,6 +187,27 @@ def pack_images(material: bpy.types.Material) -> list[str]:
             node.image.pack()
             packed.append(node.image.name)
     return packed
+
+
+def library_fields(folder: str | Path) -> dict[str, str]:
+    """A library sample's maps fields for ``folder`` (checked as a maps folder): ``maps_dir`` (absolute) and
+    ``maps_sha256`` (SHA-256 of its maps.json), e.g. ``make_sample("cup", R=0.25, **library_fields(DIR))``."""
+    folder = Path(folder).resolve()
+    files.read_description(folder)
+    return {"maps_dir": str(folder), "maps_sha256": sha256_file(folder / files.JSON_NAME)}
+
+
+def sample_maps(sample: Sample) -> str | None:
+    """The maps folder of a library sample (None without one), refused when its maps.json changed since the
+    sample recorded its hash (the maps would not be the ones measured)."""
+    if not sample.maps_dir:
+        return None
+    folder = Path(sample.maps_dir)
+    files.read_description(folder)
+    if sample.maps_sha256 and sha256_file(folder / files.JSON_NAME) != sample.maps_sha256:
+        raise UrushiInputError(f"sample {sample.name!r}: {folder / files.JSON_NAME} changed since the sample recorded "
+                               "its maps_sha256; record the sample again with these maps, or restore them")
+    return str(folder)
 
 
 def apply(material: bpy.types.Material, folder: str | Path, uv_unit_m: float = 1.0, *, anisotropic: bool = False,

@@ -26,6 +26,7 @@ CSV_COLUMNS: tuple[str, ...] = (
     "name", "kind", "source", "R", "R_stderr", "m", "m_stderr", "ior", "F0",
     "color_r", "color_g", "color_b", "color_spectrum", "R_settings", "m_settings",
     "R_input_sha256", "m_input_sha256", "use_in_calibration", "notes", "created", "modified",
+    "maps_dir", "maps_sha256",
 )
 
 
@@ -54,6 +55,7 @@ def to_csv_text(library: Library) -> str:
         row["m_settings"] = json.dumps(s.m_settings) if s.m_settings else ""
         row["R_input_sha256"] = s.R_input_sha256 or ""
         row["m_input_sha256"] = s.m_input_sha256 or ""
+        row["maps_dir"], row["maps_sha256"] = s.maps_dir, s.maps_sha256 or ""
         row["use_in_calibration"] = "true" if s.use_in_calibration else "false"
         writer.writerow(row)
     return buf.getvalue()
@@ -116,7 +118,7 @@ def _row_record(row: dict[str, str], line_no: int, origin: str) -> dict[str, Any
             except json.JSONDecodeError:
                 raise field_error(origin, f"{where} column {k}", "is not valid JSON") from None
             d[target] = {"spectrum": value} if k == "color_spectrum" else value
-    for k in ("R_input_sha256", "m_input_sha256"):
+    for k in ("R_input_sha256", "m_input_sha256", "maps_dir", "maps_sha256"):
         if row.get(k):
             d[k] = row[k]
     if row.get("use_in_calibration"):

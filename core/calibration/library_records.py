@@ -65,6 +65,8 @@ class Sample(ResultMixin):
     created: str = ""
     modified: str = ""
     use_in_calibration: bool = True
+    maps_dir: str = ""                         #: folder of ``urushi maps`` for this sample ("" = none)
+    maps_sha256: str | None = None             #: SHA-256 of that folder's maps.json when it was recorded
 
     def content(self) -> dict[str, Any]:
         """The record without its dates (two samples with equal content are the same sample)."""
@@ -184,7 +186,7 @@ def sample_from_dict(d: Any, origin: str = "library", where: str = "sample") -> 
         if not isinstance(v, Mapping):
             raise field_error(origin, f"{where}.{key}", "must be a JSON object of settings")
         kw[key] = json.loads(json.dumps(v))  # plain JSON types, a private copy
-    for key in ("R_input_sha256", "m_input_sha256"):
+    for key in ("R_input_sha256", "m_input_sha256", "maps_sha256"):
         v = d.get(key) or None
         if v is not None and (not isinstance(v, str) or not _SHA256.match(v.lower())):
             raise field_error(origin, f"{where}.{key}", f"{v!r} is not a hex SHA-256 (64 hex digits)")
@@ -194,7 +196,17 @@ def sample_from_dict(d: Any, origin: str = "library", where: str = "sample") -> 
     if not isinstance(use, bool):
         raise field_error(origin, f"{where}.use_in_calibration", "must be true or false")
     kw["use_in_calibration"] = use
+    kw["maps_dir"] = _maps_dir(origin, where, d.get("maps_dir") or "", kw["maps_sha256"])
     return Sample(**kw)
+
+
+def _maps_dir(origin: str, where: str, value: Any, sha: str | None) -> str:
+    """The optional maps folder: text; its maps.json hash needs the folder it belongs to."""
+    if not isinstance(value, str):
+        raise field_error(origin, f"{where}.maps_dir", f"{value!r} must be text (a folder of urushi maps)")
+    if sha and not value.strip():
+        raise field_error(origin, f"{where}.maps_sha256", "is given without maps_dir; give the maps folder too")
+    return value.strip()
 
 
 @dataclass(frozen=True)
