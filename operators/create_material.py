@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import bpy
 
 from ..addon.material_props import BUILDER_ITEMS
@@ -14,6 +16,20 @@ class URUSHI_OT_create_material(UrushiOperator, bpy.types.Operator):
     bl_idname = "urushi.create_material"
     bl_label = "Create Measured Material"
     handled = UrushiOperator.handled + (ValueError,)
+
+    # Anisotropic (docs/materials.md): m (from m, R or the sample) is then the rougher axis m_u.
+    # SKIP_SAVE: each call starts isotropic; a remembered m_v would make the next material anisotropic unasked.
+    m_v: bpy.props.FloatProperty(name="m_v", default=0.0, min=0.0, max=1.0, precision=5, step=0.01,
+                                 options={'SKIP_SAVE'},
+                                 description="Beckmann m along v, the smoother axis (≤ m; fit-flat --anisotropic's "
+                                             "m_v): 0 makes an isotropic material")
+    anisotropy_angle: bpy.props.FloatProperty(name="Anisotropy Angle", default=0.0, subtype='ANGLE',
+                                              options={'SKIP_SAVE'},
+                                              description="Angle of the rougher axis u from the scan's +x, along the "
+                                                          "UV map's u on the object (fit-flat --anisotropic's angle)")
+    tangent_uv_map: bpy.props.StringProperty(name="Tangent UV Map", default="", options={'SKIP_SAVE'},
+                                             description="UV map whose u is the scan's +x on the object (empty: the "
+                                                         "active UV map)")
 
     def run(self, context: bpy.types.Context) -> None:
         from ..addon import materials
@@ -29,7 +45,9 @@ class URUSHI_OT_create_material(UrushiOperator, bpy.types.Operator):
             spectrum_path=bpy.path.abspath(props.spectrum_path) or None,
             illuminant=props.illuminant or "D65", base_color=tuple(props.base_color), scene=context.scene)
         mat = materials.build_material(inputs.name, inputs.m, builder=props.builder, ior=inputs.ior,
-                                       base_color=inputs.base_color, provenance=inputs.provenance())
+                                       base_color=inputs.base_color, provenance=inputs.provenance(),
+                                       m_v=self.m_v or None, anisotropy_angle_deg=math.degrees(self.anisotropy_angle),
+                                       tangent_uv_map=self.tangent_uv_map)
         assigned = materials.assign(mat, context.selected_objects)
         self.warn(materials.material_provenance(mat)["warnings"])   # the input warnings included
         where = f" on {', '.join(assigned)}" if assigned else " (no mesh selected: kept with a fake user)"

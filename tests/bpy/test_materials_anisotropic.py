@@ -95,3 +95,23 @@ def test_cli_material_builds_the_anisotropic_material(tmp_path, empty_scene):
     bad = subprocess.run([sys.executable, "-m", "urushi", "material", "--R", "0.1", "--m-v", "0.01",
                           "-o", str(tmp_path / "x.blend")], capture_output=True, text=True, timeout=120)
     assert bad.returncode == 2 and "--m-v needs --m" in bad.stderr and not (tmp_path / "x.blend").exists()
+
+
+def _created(**kw) -> bpy.types.Material:
+    """Run Create Measured Material; the one material it made."""
+    before = set(bpy.data.materials)
+    assert bpy.ops.urushi.create_material(**kw) == {'FINISHED'}
+    (made,) = set(bpy.data.materials) - before
+    return made
+
+
+def test_create_material_operator_takes_m_v_and_the_angle(registered):
+    props = bpy.context.scene.urushi.material
+    props.source, props.m, props.builder = 'M', M_U, 'cook-torrance'
+    mat = _created(m_v=M_V, anisotropy_angle=math.radians(ANGLE), tangent_uv_map="Scan")
+    prov = materials.material_provenance(mat)
+    assert prov["m_v"] == pytest.approx(M_V, rel=1e-6) and prov["anisotropy_angle_deg"] == pytest.approx(ANGLE, rel=1e-6)
+    assert mat.node_tree.nodes[materials.NODE_TANGENT].uv_map == "Scan"
+    with pytest.raises(RuntimeError, match="rougher axis"):  # m_v above m is refused, naming the fix
+        bpy.ops.urushi.create_material(m_v=2 * M_U)
+    assert materials.material_provenance(_created())["m_v"] is None  # each call starts isotropic (SKIP_SAVE)
