@@ -83,24 +83,41 @@ def test_refusals(empty_scene, tmp_path) -> None:
         materials.build_material("A", M_U, maps=str(folder), anisotropic=True)
 
 
-@pytest.mark.parametrize("angle", [30.0, -60.0])
-def test_cycles_render_of_the_anisotropy_map_is_elongated_along_its_angle(empty_scene, tmp_path, angle) -> None:
-    """The flat capture (112², 16 samples, point light) of a Cook–Torrance material from a uniform anisotropy map,
-    fitted with fit_flat(..., anisotropic=True): the map's m_u, m_v within 1 % and its angle within 1° (−60°
-    goes through the Rotation's wrap to 300/360)."""
+def _render_fit(tmp_path: Path, angle: float, builder: str):
+    """Flat capture (112², 16 samples, point light) of a uniform anisotropy map, fitted anisotropically."""
     cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=DPP, distance_m=D, samples=16)
     uv_unit = material_maps.uv_unit_length_m(cap.plane, bpy.context.scene)
-    mat = materials.build_material("A", M_U, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle)),
+    mat = materials.build_material("A", M_U, builder=builder, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle)),
                                    maps_uv_unit_m=uv_unit, anisotropic=True)
     cap.plane.data.materials.append(mat)
     img = render.render_to_array(bpy.context.scene)[..., :3].astype(np.float64)
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)
     res = fit.fit_flat(rgba, DPP, distance_m=D, anisotropic=True).anisotropic
-    print(f"anisotropic maps, Cycles {bpy.app.version_string}: m_u = {res.m_u:.6g}, m_v = {res.m_v:.6g}, "
+    print(f"anisotropic maps, {builder}, Cycles {bpy.app.version_string}: m_u = {res.m_u:.6g}, m_v = {res.m_v:.6g}, "
           f"angle = {res.angle_deg:.4f}° (truth {M_U}, {M_V}, {angle}°)")
+    return res
+
+
+def _angle_error(a: float, b: float) -> float:
+    return abs((a - b + 90.0) % 180.0 - 90.0)
+
+
+@pytest.mark.parametrize("angle", [30.0, -60.0])
+def test_cycles_render_of_the_anisotropy_map_is_elongated_along_its_angle(empty_scene, tmp_path, angle) -> None:
+    """Cook–Torrance: the map's m_u, m_v within 1 % and its angle within 1° (−60° goes through the Rotation's
+    wrap to 300/360)."""
+    res = _render_fit(tmp_path, angle, "cook-torrance")
     assert res.m_u == pytest.approx(M_U, rel=0.01) and res.m_v == pytest.approx(M_V, rel=0.01)
-    assert abs((res.angle_deg - angle + 90.0) % 180.0 - 90.0) < 1.0
+    assert _angle_error(res.angle_deg, angle) < 1.0
     assert res.supported
+
+
+def test_principled_render_of_the_anisotropy_map_is_elongated_along_its_angle(empty_scene, tmp_path) -> None:
+    """Principled (GGX matched per axis): a Beckmann fit of a GGX lobe is not exact in m, but the ellipse lies
+    along the map's angle within 1° and keeps its axis ratio m_u/m_v = 2 within 2 % (measured 1.998)."""
+    res = _render_fit(tmp_path, 30.0, "principled")
+    assert _angle_error(res.angle_deg, 30.0) < 1.0
+    assert res.m_u / res.m_v == pytest.approx(M_U / M_V, rel=0.02)
 
 
 def test_operator_checkbox_builds_the_anisotropic_material(registered, tmp_path) -> None:
