@@ -130,9 +130,11 @@ def _math(nt: bpy.types.ShaderNodeTree, op: str, a: Any, b: Any = None, c: Any =
 
 
 def _axis_m(nt: bpy.types.ShaderNodeTree, R_axis: Any, line: tuple[float, float], coat_m: float, y: float):
-    """m_axis = max(√((a·R_axis + b)² + coat²), 1e-5), clamped to 1 (module docstring)."""
+    """m_axis = max(√(max(a·R_axis + b, 0)² + coat²), 1e-5), clamped to 1 (module docstring; as
+    :func:`urushi.core.maps.encode.m_map`: eq. 13 below zero adds nothing to the coat)."""
     m = _math(nt, 'MULTIPLY_ADD', R_axis, line[0], line[1], (-700, y))
     if coat_m:
+        m = _math(nt, 'MAXIMUM', m, 0.0, location=(-625, y))
         m = _math(nt, 'SQRT', _math(nt, 'MULTIPLY_ADD', m, m, coat_m * coat_m, (-550, y)), location=(-400, y))
     return _math(nt, 'MINIMUM', _math(nt, 'MAXIMUM', m, M_FLOOR, location=(-250, y)), 1.0, location=(-100, y))
 

@@ -60,21 +60,6 @@ def test_anisotropy_map_drives_every_glossy_bsdf(empty_scene, tmp_path, builder,
     assert mat.node_tree.nodes[materials.NODE_PRINCIPLED].inputs["Anisotropic"].is_linked
 
 
-def test_calibrated_maps_use_eq13_per_axis_and_the_coat(empty_scene, tmp_path) -> None:
-    """m_axis = c0 + c1·√2·R_axis (core/calibration/anisotropic.py's isotropic line per axis), coat in quadrature."""
-    settings = {"m_from": "calibration", "calibration": {"c0": -0.0029, "c1": 0.104}, "coat_m": 0.002}
-    mat = materials.build_material("C", M_U, maps=str(_folder(tmp_path, 0.0, settings)), anisotropic=True)
-    lines = [n for n in mat.node_tree.nodes if n.type == 'MATH' and n.operation == 'MULTIPLY_ADD'
-             and n.inputs[0].is_linked and n.inputs[0].links[0].from_node.name == material_maps.NODE_ANISOTROPY_AXES]
-    assert len(lines) == 2
-    for node in lines:
-        assert (node.inputs[1].default_value, node.inputs[2].default_value) == pytest.approx(
-            (math.sqrt(2) * 0.104, -0.0029), rel=1e-6)
-    coats = [n for n in mat.node_tree.nodes if n.type == 'MATH' and n.operation == 'MULTIPLY_ADD'
-             and n.inputs[2].default_value == pytest.approx(0.002 ** 2, rel=1e-6)]
-    assert len(coats) == 2
-
-
 def test_refusals(empty_scene, tmp_path) -> None:
     with pytest.raises(UrushiInputError, match="need a maps folder"):
         materials.build_material("A", M_U, anisotropic=True)
@@ -83,18 +68,18 @@ def test_refusals(empty_scene, tmp_path) -> None:
         materials.build_material("A", M_U, maps=str(folder), anisotropic=True)
 
 
-def _render_fit(tmp_path: Path, angle: float, builder: str):
+def _render_fit(tmp_path: Path, angle: float, builder: str, settings: dict | None = None):
     """Flat capture (112², 16 samples, point light) of a uniform anisotropy map, fitted anisotropically."""
     cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=DPP, distance_m=D, samples=16)
     uv_unit = material_maps.uv_unit_length_m(cap.plane, bpy.context.scene)
-    mat = materials.build_material("A", M_U, builder=builder, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle)),
+    mat = materials.build_material("A", M_U, builder=builder, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle, settings)),
                                    maps_uv_unit_m=uv_unit, anisotropic=True)
     cap.plane.data.materials.append(mat)
     img = render.render_to_array(bpy.context.scene)[..., :3].astype(np.float64)
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)
     res = fit.fit_flat(rgba, DPP, distance_m=D, anisotropic=True).anisotropic
     print(f"anisotropic maps, {builder}, Cycles {bpy.app.version_string}: m_u = {res.m_u:.6g}, m_v = {res.m_v:.6g}, "
-          f"angle = {res.angle_deg:.4f}° (truth {M_U}, {M_V}, {angle}°)")
+          f"angle = {res.angle_deg:.4f}° (map: √2·R_u = {M_U}, √2·R_v = {M_V}, {angle}°, {settings or 'geometric'})")
     return res
 
 
@@ -129,3 +114,14 @@ def test_operator_checkbox_builds_the_anisotropic_material(registered, tmp_path)
     nodes = cap.plane.active_material.node_tree.nodes
     assert nodes[materials.NODE_SPECULAR].inputs["Anisotropy"].is_linked
     assert nodes[material_maps.NODE_ANISOTROPY_IMAGE].image.packed_file is not None  # packed with the others
+
+
+def test_calibrated_maps_render_eq13_per_axis_with_the_coat(empty_scene, tmp_path) -> None:
+    """m_axis = √(max(c0 + c1·√2·R_axis, 0)² + coat²) per pixel, as core.maps.encode.m_map for the m map: with
+    c0 = −0.05, c1 = 2.5 the u axis gets 0.025 ⊕ 0.01 and the v axis's line is below zero (−0.0125), leaving the
+    coat alone; the render's fit finds both within 1 %."""
+    settings = {"m_from": "calibration", "calibration": {"c0": -0.05, "c1": 2.5}, "coat_m": 0.01}
+    res = _render_fit(tmp_path, 20.0, "cook-torrance", settings)
+    assert res.m_u == pytest.approx(math.hypot(-0.05 + 2.5 * M_U, 0.01), rel=0.01)
+    assert res.m_v == pytest.approx(0.01, rel=0.01)
+    assert _angle_error(res.angle_deg, 20.0) < 1.0
