@@ -18,8 +18,8 @@ their own exact input from one map.
 Anisotropic (``anisotropic=True``): anisotropy.exr (R_u, R_v, angle of u from +x in degrees) replaces
 the m map. Per pixel m_axis is eq. 13 on each axis as :mod:`urushi.core.calibration.anisotropic`
 applies the isotropic line, m_axis = c0 + c1·√2·R_axis (an isotropic pixel, R_u = R_v = R/√2, gets
-m_u = m_v = m(R) exactly); for ``--m-from geometric`` m_axis = √2·R_axis, Beckmann's small-slope
-limit of :func:`~urushi.core.maps.encode.m_geometric` (relative error ≈ R², 0.1 % at R = 0.03).
+m_u = m_v = m(R) exactly); for ``--m-from geometric`` :func:`~urushi.core.maps.encode.m_geometric` at √2·R_axis, as a
+series (:func:`_axis_geometric`; relative error 1.5e-5 at R_axis = 0.1, 0.08 % at 0.2).
 The coating adds in quadrature and m is floored at 1e-5, as the m map. Then α_axis = k·m_axis and
 the BSDF's Roughness = (α_u α_v)^¼ with Anisotropy √(α_v/α_u) − 1 (Glossy) or (1 − α_v/α_u)/0.9
 (Principled) and Rotation = angle/360 (:mod:`urushi.core.optics.anisotropic`), on a tangent along
@@ -50,11 +50,6 @@ NODE_NORMAL_MAP = "Urushi Normal Map"
 NODE_ANISOTROPY_IMAGE = "Urushi Anisotropy Image"
 NODE_ANISOTROPY_AXES = "Urushi Anisotropy R_u R_v Angle"
 _SQRT2 = 2.0 ** 0.5
-#: maps.json's ``m_from`` → (a, b) of m_axis = a·R_axis + b from its calibration (module docstring).
-AXIS_M_FROM_R = {
-    "calibration": lambda cal: (_SQRT2 * float(cal["c1"]), float(cal["c0"])),
-    "geometric": lambda cal: (_SQRT2, 0.0),
-}
 #: BSDF node → its (Anisotropy, Rotation) inputs: the Glossy BSDF's or the Principled BSDF's.
 _ANISO_INPUTS = {False: ("Anisotropy", "Rotation"), True: ("Anisotropic", "Anisotropic Rotation")}
 #: BSDF node name (addon.materials) → whether its Roughness is GGX-matched (Principled) or Beckmann.
@@ -129,10 +124,27 @@ def _math(nt: bpy.types.ShaderNodeTree, op: str, a: Any, b: Any = None, c: Any =
     return node.outputs[0]
 
 
-def _axis_m(nt: bpy.types.ShaderNodeTree, R_axis: Any, line: tuple[float, float], coat_m: float, y: float):
-    """m_axis = max(√(max(a·R_axis + b, 0)² + coat²), 1e-5), clamped to 1 (module docstring; as
+def _axis_line(nt: bpy.types.ShaderNodeTree, R_axis: Any, cal: dict[str, Any], y: float):
+    """eq. 13 on one axis: m_axis = c0 + c1·√2·R_axis."""
+    return _math(nt, 'MULTIPLY_ADD', R_axis, _SQRT2 * float(cal["c1"]), float(cal["c0"]), (-850, y))
+
+
+def _axis_geometric(nt: bpy.types.ShaderNodeTree, R_axis: Any, cal: dict[str, Any], y: float):
+    """The geometric m of one axis, m² = x(1 + 2x + 2x²) with x = 2R_axis²: E[sin²θ] = m² − 2m⁴ + 6m⁶ − … of
+    :func:`urushi.core.maps.encode.beckmann_sin2` inverted to third order (relative error 1.5e-5 at R_axis = 0.1)."""
+    x = _math(nt, 'MULTIPLY', _math(nt, 'MULTIPLY', R_axis, R_axis, location=(-1000, y)), 2.0, location=(-925, y))
+    poly = _math(nt, 'MULTIPLY_ADD', _math(nt, 'MULTIPLY_ADD', x, 2.0, 2.0, (-850, y)), x, 1.0, (-775, y))
+    return _math(nt, 'SQRT', _math(nt, 'MULTIPLY', poly, x, location=(-700, y + 40)), location=(-700, y))
+
+
+#: maps.json's ``m_from`` → the nodes of m_axis from R_axis and the calibration (module docstring).
+AXIS_M_FROM_R = {"calibration": _axis_line, "geometric": _axis_geometric}
+
+
+def _axis_m(nt: bpy.types.ShaderNodeTree, R_axis: Any, method: str, cal: dict[str, Any], coat_m: float, y: float):
+    """m_axis = max(√(max(m(R_axis), 0)² + coat²), 1e-5), clamped to 1 (module docstring; as
     :func:`urushi.core.maps.encode.m_map`: eq. 13 below zero adds nothing to the coat)."""
-    m = _math(nt, 'MULTIPLY_ADD', R_axis, line[0], line[1], (-700, y))
+    m = AXIS_M_FROM_R[method](nt, R_axis, cal, y)
     if coat_m:
         m = _math(nt, 'MAXIMUM', m, 0.0, location=(-625, y))
         m = _math(nt, 'SQRT', _math(nt, 'MULTIPLY_ADD', m, m, coat_m * coat_m, (-550, y)), location=(-400, y))
@@ -146,14 +158,14 @@ def _anisotropic_inputs(nt: bpy.types.ShaderNodeTree, folder: Path, mapping: Any
     if method not in AXIS_M_FROM_R:
         raise UrushiInputError(f"{folder / files.JSON_NAME}: m_from {method!r} has no per-axis form; use one of "
                                f"{', '.join(AXIS_M_FROM_R)} (urushi maps --m-from)")
-    line = AXIS_M_FROM_R[method](settings.get("calibration") or {})
+    cal = settings.get("calibration") or {}
     img = _image(nt, folder / files.FILES["anisotropy"][0], NODE_ANISOTROPY_IMAGE, (-1250, -950))
     img.interpolation = 'Closest'  # no averaging of angles across the ±90° wrap (module docstring)
     nt.links.new(mapping.outputs["Vector"], img.inputs["Vector"])
     axes = _node(nt, "ShaderNodeSeparateXYZ", NODE_ANISOTROPY_AXES, (-950, -950))
     nt.links.new(img.outputs["Color"], axes.inputs["Vector"])
     coat = float(settings.get("coat_m") or 0.0)
-    m_u, m_v = (_axis_m(nt, axes.outputs[i], line, coat, -950 - 150 * i) for i in (0, 1))
+    m_u, m_v = (_axis_m(nt, axes.outputs[i], method, cal, coat, -950 - 150 * i) for i in (0, 1))
     rotation = _math(nt, 'FRACT', _math(nt, 'DIVIDE', axes.outputs[2], 360.0, location=(-700, -1250)),
                      location=(-550, -1250))
     return m_u, m_v, rotation

@@ -15,6 +15,7 @@ import bpy  # noqa: E402  (required: tests/bpy fail loudly without it)
 from urushi.addon import material_maps, materials, render, scenes  # noqa: E402
 from urushi.core import fit  # noqa: E402
 from urushi.core.maps import MapSet, files  # noqa: E402
+from urushi.core.maps.encode import m_geometric  # noqa: E402
 from urushi.core.util.errors import UrushiInputError  # noqa: E402
 
 M_U, M_V = 0.03, 0.015
@@ -22,10 +23,11 @@ DPP, D, W = 0.1, 1.16, 112
 SIZE = 0.5e-3
 
 
-def _folder(tmp: Path, angle_deg: float, settings: dict | None = None, n: int = 8) -> Path:
-    """A maps folder of one (R_u, R_v, angle) everywhere: R_axis = m_axis/√2, so geometric m_axis = M_U, M_V."""
-    aniso = np.broadcast_to([M_U / math.sqrt(2), M_V / math.sqrt(2), angle_deg], (n, n, 3)).copy()
-    R = math.hypot(M_U, M_V) / math.sqrt(2)
+def _folder(tmp: Path, angle_deg: float, settings: dict | None = None, n: int = 8,
+            s: tuple[float, float] = (M_U, M_V)) -> Path:
+    """A maps folder of one (R_u, R_v, angle) everywhere, R_axis = s_axis/√2 (geometric m_axis ≈ s_axis)."""
+    aniso = np.broadcast_to([s[0] / math.sqrt(2), s[1] / math.sqrt(2), angle_deg], (n, n, 3)).copy()
+    R = math.hypot(*s) / math.sqrt(2)
     const = np.full((n, n), R)
     normals = np.broadcast_to([0.0, 0.0, 1.0], (n, n, 3)).copy()
     ms = MapSet(pitch_m=(SIZE / n, SIZE / n), shape=(n, n), size_m=(SIZE, SIZE), tileable="periodic",
@@ -68,18 +70,19 @@ def test_refusals(empty_scene, tmp_path) -> None:
         materials.build_material("A", M_U, maps=str(folder), anisotropic=True)
 
 
-def _render_fit(tmp_path: Path, angle: float, builder: str, settings: dict | None = None):
+def _render_fit(tmp_path: Path, angle: float, builder: str, settings: dict | None = None,
+                s: tuple[float, float] = (M_U, M_V), dpp: float = DPP):
     """Flat capture (112², 16 samples, point light) of a uniform anisotropy map, fitted anisotropically."""
-    cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=DPP, distance_m=D, samples=16)
+    cap = scenes.build_flat_capture(bpy.context.scene, width=W, height=W, deg_per_px=dpp, distance_m=D, samples=16)
     uv_unit = material_maps.uv_unit_length_m(cap.plane, bpy.context.scene)
-    mat = materials.build_material("A", M_U, builder=builder, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle, settings)),
+    mat = materials.build_material("A", M_U, builder=builder, base_color=(0, 0, 0), maps=str(_folder(tmp_path, angle, settings, s=s)),
                                    maps_uv_unit_m=uv_unit, anisotropic=True)
     cap.plane.data.materials.append(mat)
     img = render.render_to_array(bpy.context.scene)[..., :3].astype(np.float64)
     rgba = np.concatenate([img, np.ones(img.shape[:2] + (1,))], axis=-1).astype(np.float32)
-    res = fit.fit_flat(rgba, DPP, distance_m=D, anisotropic=True).anisotropic
+    res = fit.fit_flat(rgba, dpp, distance_m=D, anisotropic=True).anisotropic
     print(f"anisotropic maps, {builder}, Cycles {bpy.app.version_string}: m_u = {res.m_u:.6g}, m_v = {res.m_v:.6g}, "
-          f"angle = {res.angle_deg:.4f}° (map: √2·R_u = {M_U}, √2·R_v = {M_V}, {angle}°, {settings or 'geometric'})")
+          f"angle = {res.angle_deg:.4f}° (map: √2·R_u = {s[0]}, √2·R_v = {s[1]}, {angle}°, {settings or 'geometric'})")
     return res
 
 
@@ -89,17 +92,18 @@ def _angle_error(a: float, b: float) -> float:
 
 @pytest.mark.parametrize("angle", [30.0, -60.0])
 def test_cycles_render_of_the_anisotropy_map_is_elongated_along_its_angle(empty_scene, tmp_path, angle) -> None:
-    """Cook–Torrance: the map's m_u, m_v within 1 % and its angle within 1° (−60° goes through the Rotation's
-    wrap to 300/360)."""
+    """Cook–Torrance: the map's m_u, m_v (geometric, m_geometric(√2·R_axis)) within 1 % and its angle within 1°
+    (−60° goes through the Rotation's wrap to 300/360)."""
     res = _render_fit(tmp_path, angle, "cook-torrance")
-    assert res.m_u == pytest.approx(M_U, rel=0.01) and res.m_v == pytest.approx(M_V, rel=0.01)
+    truth = m_geometric(np.array([M_U, M_V]))
+    assert res.m_u == pytest.approx(truth[0], rel=0.01) and res.m_v == pytest.approx(truth[1], rel=0.01)
     assert _angle_error(res.angle_deg, angle) < 1.0
     assert res.supported
 
 
 def test_principled_render_of_the_anisotropy_map_is_elongated_along_its_angle(empty_scene, tmp_path) -> None:
     """Principled (GGX matched per axis): a Beckmann fit of a GGX lobe is not exact in m, but the ellipse lies
-    along the map's angle within 1° and keeps its axis ratio m_u/m_v = 2 within 2 % (measured 1.998)."""
+    along the map's angle within 1° and keeps its axis ratio m_u/m_v = 2 within 2 % (measured 2.000)."""
     res = _render_fit(tmp_path, 30.0, "principled")
     assert _angle_error(res.angle_deg, 30.0) < 1.0
     assert res.m_u / res.m_v == pytest.approx(M_U / M_V, rel=0.02)
@@ -125,3 +129,14 @@ def test_calibrated_maps_render_eq13_per_axis_with_the_coat(empty_scene, tmp_pat
     assert res.m_u == pytest.approx(math.hypot(-0.05 + 2.5 * M_U, 0.01), rel=0.01)
     assert res.m_v == pytest.approx(0.01, rel=0.01)
     assert _angle_error(res.angle_deg, 20.0) < 1.0
+
+
+def test_geometric_maps_render_the_geometric_m_of_each_axis(empty_scene, tmp_path) -> None:
+    """--m-from geometric: m_axis = m_geometric(√2·R_axis) (core.maps.encode), whose third-order series the nodes
+    evaluate; at √2·R = 0.1, 0.05 it is 1.0 %, 0.25 % above the small-slope √2·R_axis, which the fit resolves
+    (measured −0.25 %, −0.08 %; asserted 0.5 %, which √2·R_axis alone would miss on u)."""
+    res = _render_fit(tmp_path, 15.0, "cook-torrance", s=(0.1, 0.05), dpp=0.3)
+    truth = m_geometric(np.array([0.1, 0.05]))
+    print(f"geometric truth {truth}: fit/truth − 1 = {res.m_u / truth[0] - 1:+.5f}, {res.m_v / truth[1] - 1:+.5f}")
+    assert res.m_u == pytest.approx(truth[0], rel=0.005) and res.m_v == pytest.approx(truth[1], rel=0.005)
+    assert _angle_error(res.angle_deg, 15.0) < 1.0
