@@ -38,9 +38,10 @@ from ..core.demo.pipeline import DemoRun
 from ..core.demo.samples import SAKE_CUP_R_TRUE
 from ..core.synthetic import shapes
 from ..core.synthetic import spectra as synthetic_spectra
-from . import curved, materials, node_compat, render, scenes
+from . import curved, demo_anisotropic, materials, node_compat, render, scenes
 
-PAPER_CUP_PX = 512
+#: The towel holder's true m: the paper's fit to its front (Fig. 19a, §6.2).
+TOWEL_HOLDER_M_TRUE = 0.030
 
 
 def _material_for(s) -> bpy.types.Material:
@@ -56,11 +57,40 @@ def _new_scene(name: str) -> bpy.types.Scene:
     return bpy.data.scenes.new(name)
 
 
-def _cup_capture(run: DemoRun) -> capture_mod.Capture:
-    """The paper's sake-cup capture (§6.1) with its field of view at ``cup_px`` pixels."""
-    px = run.cfg.cup_px
-    return capture_mod.preset("sake-cup", width=px, height=px,
-                              deg_per_px=capture_mod.PAPER_DEG_PER_PX * PAPER_CUP_PX / px)
+def _cup_capture(run: DemoRun, preset: str = "sake-cup") -> capture_mod.Capture:
+    """The paper's ``preset`` capture (§6) with the paper's camera (0.0246°/px), ``cup_px``² px about the
+    object's centre: the highlight spans the pixels it spans in the paper (at the paper's field of
+    view on 128² px it is one pixel wide, and m is ±5 %; tests/bpy/test_demo.py)."""
+    return capture_mod.preset(preset, width=run.cfg.cup_px, height=run.cfg.cup_px)
+
+
+def _direct_vs_interreflection(name: str, scene: bpy.types.Scene, cap: capture_mod.Capture, obj: bpy.types.Object,
+                               shot: hdr.HDRImage, mesh: "mesh_io.Mesh", m_true: float) -> list[dict]:
+    """fit-curved with direct light only (analytic) and interreflection-aware on one photo: the demo's rows."""
+    rows = []
+    for method, label in (("analytic", "direct light only (analytic)"), ("interreflection", "interreflection-aware")):
+        f = curved.fit_curved(scene, cap, obj, shot.rgb, shot.valid, method=method, mesh=mesh, verify=False)
+        rows.append({"object": name, "method": label, "m true": m_true, "m": f.m, "±": f.m_stderr,
+                     "error": f.m / m_true - 1, "interreflection share": f.indirect_share,
+                     "renders": " + ".join(f"{e.kind} {e.samples} spp {e.seconds:.2f} s" for e in f.render_log),
+                     "seconds": f.seconds})
+    return rows
+
+
+def _towel_holder_rows(run: DemoRun) -> tuple[list[dict], bpy.types.Scene]:
+    """The towel holder (concave grooved front) in the paper's towel-holder capture: photo with every
+    light path at the paper's m, then both fits. Returns (rows, its capture scene)."""
+    mesh = shapes.towel_holder()
+    cap = _cup_capture(run, "towel-holder")
+    scene = _new_scene("Urushi Demo Towel Holder Capture")
+    true_mat = curved.specular_material(TOWEL_HOLDER_M_TRUE, spectra.URUSHI_IOR)
+    built = scenes.build_capture_scene(scene, cap, mesh=mesh, material=true_mat, samples=run.cfg.cup_samples)
+    render.apply_plan(scene, sp.all_effects_plan(cap, run.cfg.cup_samples))
+    photo = render.render_passes(scene, ("combined",))["combined"][..., :3].astype(np.float32)
+    shot = hdr.HDRImage(rgb=photo, valid=np.ones(photo.shape[:2], bool), variance=np.full_like(photo, np.nan),
+                        meta={"synthetic": True})
+    return _direct_vs_interreflection("towel holder (front)", scene, cap, built.object, shot, mesh,
+                                      TOWEL_HOLDER_M_TRUE), scene
 
 
 # The presentation render (not a measurement): a tray and strip softboxes whose reflections
@@ -241,12 +271,12 @@ def _cup_photo(run: DemoRun, data_dir: Path) -> _Cup:
 
 
 def _cup_fit(run: DemoRun, cup: _Cup, plots_dir: Path):
-    """Fit m to the cup's photo (fit-curved, analytic) and give the cup its fitted material."""
-    run.clock.tick(0.35, "sake cup: fit-curved (analytic: 1 geometry render, numpy model, 1 verification render)")
+    """Fit m to the cup's photo (fit-curved, default method) and give the cup its fitted material."""
+    run.clock.tick(0.35, "sake cup: fit-curved (default method: the plan picks analytic or interreflection-aware)")
     shot = hdr.read(cup.files["photo"])
-    fit = curved.fit_curved(cup.scene, cup.cap, cup.built.object, shot.rgb, shot.valid, method="analytic",
+    fit = curved.fit_curved(cup.scene, cup.cap, cup.built.object, shot.rgb, shot.valid,
                             mesh=cup.mesh, calibration=run.calibration,
-                            progress=run.clock.scaled(0.35, 0.6, "fit-curved"))
+                            progress=run.clock.scaled(0.35, 0.5, "fit-curved"))
     cup_mat = materials.build_material("Urushi sake cup (fit-curved)", fit.m, base_color=cup.red,
                                        provenance={"R": fit.R, "calibration": "urushi demo (synthetic)",
                                                    "sample": "sake cup", "source_files": [str(cup.files["photo"]),
@@ -256,7 +286,7 @@ def _cup_fit(run: DemoRun, cup: _Cup, plots_dir: Path):
     cup.built.object.data.materials.clear()
     cup.built.object.data.materials.append(cup_mat)
     core_curved.plot_profiles(fit, plots_dir / "sake_cup_profile.png",
-                              title=f"Sake cup: fit-curved (analytic), m = {fit.m:.4g} (true {cup.m_true:.4g})")
+                              title=f"Sake cup: fit-curved ({fit.method}), m = {fit.m:.4g} (true {cup.m_true:.4g})")
     plots.save_rgb(cup.photo, plots_dir / "sake_cup_photo.png")
     return fit, cup_mat
 
@@ -307,8 +337,7 @@ def _cup_report(run: DemoRun, cup: _Cup, fit) -> dict:
                             f"from the synthetic spectrum under D65: linear RGB "
                             f"({red[0]:.3f}, {red[1]:.3f}, {red[2]:.3f}). The photo is a Cycles render at the true m "
                             f"with every light path (12 bounces, {run.cfg.cup_samples} spp, {cup.photo_seconds:.1f} s); "
-                            f"fit-curved's analytic model has direct light only, so interreflection inside the "
-                            f"cup is a model error the fit must live with."),
+                            f"fit-curved's default method ran {fit.method} ({fit.method_reason})."),
             "m_true": cup.m_true, "R_true": SAKE_CUP_R_TRUE, "m_fit": fit.m, "m_stderr": fit.m_stderr,
             "R_from_recovered": fit.R, "R_from_paper": float(regression.PAPER.predict_R(fit.m).R),
             "renders": fit.renders, "fit_seconds": fit.seconds, "verify_rmse_rel": fit.verify_rmse_rel,
@@ -379,12 +408,19 @@ def blender_step(run: DemoRun) -> None:
 
     cup = _cup_photo(run, out / "data")
     fit, cup_mat = _cup_fit(run, cup, plots_dir)
+    clock.tick(0.5, "sake cup and towel holder: direct light only vs interreflection-aware")
+    shot = hdr.read(cup.files["photo"])
+    concave = _direct_vs_interreflection("sake cup", cup.scene, cup.cap, cup.built.object, shot, cup.mesh, cup.m_true)
+    towel_rows, towel_scene = _towel_holder_rows(run)
+    concave += towel_rows
     look, montage, n_renders = _render_montage(run, cup, mats, fit, cup_mat, plots_dir)
     clock.tick(0.95, "orange-peel lacquer from its texture maps")
     textured_scene, textured = _textured(run, plots_dir)
+    brushed_scene = _new_scene("Urushi Demo Brushed Lacquer")
+    brushed = demo_anisotropic.brushed_lacquer(run, brushed_scene, plots_dir)
 
     clock.tick(0.97, "saving demo.blend")
-    _save_blend(out / "demo.blend", (flat, cup.scene, look, textured_scene))
+    _save_blend(out / "demo.blend", (flat, cup.scene, towel_scene, look, textured_scene, brushed_scene))
     run.warnings.extend(f"sake cup fit: {w}" for w in fit.warnings)
     run.blender = {
         "summary": (f"{len(mats)} materials, sake cup m = {fit.m:.4g} (true {cup.m_true:.4g}), "
@@ -392,6 +428,7 @@ def blender_step(run: DemoRun) -> None:
         "blender": bpy.app.version_string,
         "materials": material_rows,
         "cup": _cup_report(run, cup, fit),
+        "concave": concave,
         "renders": [{"png": str(montage.relative_to(out)),
                      "caption": (f"The cup on a tray of the same material, rendered (Cycles, {run.cfg.render_px}² px, "
                                  f"{run.cfg.render_samples} spp, denoised, {LOOK_VIEW_TRANSFORM} view transform, one "
@@ -399,7 +436,9 @@ def blender_step(run: DemoRun) -> None:
                                  "its own fitted red lacquer: the edges of the softbox and strip reflections in the "
                                  "tray blur as m grows")}],
         "textured": textured,
-        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, look.name, textured_scene.name],
+        "anisotropic": brushed,
+        "blend": "demo.blend", "scenes": [flat.name, cup.scene.name, towel_scene.name, look.name, textured_scene.name,
+                                          brushed_scene.name],
         "seconds": time.perf_counter() - started,
     }
     clock.tick(1.0, run.blender["summary"])

@@ -54,6 +54,22 @@ def survey(path: Path) -> tuple[int, int, bool]:
     return n_v, n_f, plain
 
 
+def check_importable(path: str | os.PathLike, units: str = "mm") -> None:
+    """Refuse what :func:`import_mesh` would refuse, before anything in Blender's data changes.
+
+    A command that replaces the open file (``urushi scene`` starts an empty one) must fail before
+    that step, so that a failed command changes nothing. The survey (counts, memory) is cheap; the
+    core reader runs only for a file Blender would not read as declared, or one without faces.
+    """
+    path = Path(path)
+    unit_scale(units, str(path))
+    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
+        read_mesh(path, units)
+    _, n_faces, blender_reads = survey(path)
+    if n_faces == 0 or not blender_reads:
+        read_mesh(path, units)
+
+
 def _blender_import(path: Path) -> Optional[bpy.types.Object]:
     """The one mesh object Blender's importer makes of ``path`` in the file's own units and axes, or None."""
     before = set(bpy.data.objects)
@@ -85,17 +101,18 @@ def _as_declared(data: bpy.types.Mesh, path: Path, n_vertices: int, n_faces: int
 
 def _arrays(data: bpy.types.Mesh) -> tuple[np.ndarray, np.ndarray, Optional[np.ndarray]]:
     """Vertices, loop triangles and (when the file had normals) their corners' normals, from a Blender mesh."""
-    v = np.empty(len(data.vertices) * 3, dtype=np.float64)
+    # Buffers of Blender's own types (float32, int32) are copied as they are, not converted value by value.
+    v = np.empty(len(data.vertices) * 3, dtype=np.float32)
     data.vertices.foreach_get("co", v)
     data.calc_loop_triangles()
-    tris = np.empty(len(data.loop_triangles) * 3, dtype=np.int64)
+    tris = np.empty(len(data.loop_triangles) * 3, dtype=np.int32)
     data.loop_triangles.foreach_get("vertices", tris)
     normals = None
     if data.has_custom_normals:
-        normals = np.empty(len(data.loop_triangles) * 9, dtype=np.float64)
+        normals = np.empty(len(data.loop_triangles) * 9, dtype=np.float32)
         data.loop_triangles.foreach_get("split_normals", normals)
-        normals = normals.reshape(-1, 3, 3)
-    return v.reshape(-1, 3), tris.reshape(-1, 3), normals
+        normals = normals.reshape(-1, 3, 3).astype(np.float64)
+    return v.reshape(-1, 3).astype(np.float64), tris.reshape(-1, 3).astype(np.int64), normals
 
 
 def fill_mesh_data(data: bpy.types.Mesh, mesh: Mesh, corner_normals: Optional[np.ndarray] = None) -> None:
