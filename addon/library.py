@@ -36,7 +36,8 @@ def sample_to_record(item: bpy.types.PropertyGroup) -> dict[str, Any]:
                            "notes": item.notes, "created": item.created, "modified": item.modified,
                            "use_in_calibration": bool(item.use_in_calibration),
                            "R_input_sha256": item.R_input_sha256 or None,
-                           "m_input_sha256": item.m_input_sha256 or None}
+                           "m_input_sha256": item.m_input_sha256 or None,
+                           "maps_dir": item.maps_dir, "maps_sha256": item.maps_sha256 or None}
     for key in _OPTIONAL:
         rec[key] = float(getattr(item, key)) if getattr(item, f"has_{key}") else None
     for key in _STDERR:
@@ -70,7 +71,7 @@ def _write_fields(item: bpy.types.PropertyGroup, fields: dict[str, Any]) -> None
             item.spectrum = json.dumps(value["spectrum"]) if value and "spectrum" in value else ""
             if item.has_color:
                 item.color = value["rgb"]
-        elif key in ("R_input_sha256", "m_input_sha256"):
+        elif key in ("R_input_sha256", "m_input_sha256", "maps_sha256"):
             setattr(item, key, value or "")
         else:
             setattr(item, key, value)

@@ -58,6 +58,9 @@ class UrushiSampleItem(bpy.types.PropertyGroup):
     modified: bpy.props.StringProperty(name="Modified", description="UTC, ISO 8601")
     use_in_calibration: bpy.props.BoolProperty(name="Use in Calibration", default=True,
                                                description="Include this sample when calibrating R–m")
+    maps_dir: bpy.props.StringProperty(name="Maps Folder", default="",
+                                       description="Folder of `urushi maps` for this sample (its texture maps)")
+    maps_sha256: bpy.props.StringProperty(name="Maps SHA-256", description="SHA-256 of the folder's maps.json")
 
 
 class UrushiCalibrationProperties(bpy.types.PropertyGroup):

@@ -129,7 +129,7 @@ def run_case(fmt: Format, good: bytes, name: str, case: int, seed: int, timeout_
         if any(after.get(k) != v for k, v in before.items()):
             kind = "modified-input"
         else:
-            allowed = set(before) | (set(fmt.outputs) if code == 0 else set())
+            allowed = set(before) | (set(fmt.outputs) if code == 0 else set(fmt.partial))
             if set(os.listdir(work)) - allowed:
                 kind = "leftover"
     first = next((ln for ln in reversed(stderr.splitlines()) if ln.startswith("urushi: ")), stderr[-200:])

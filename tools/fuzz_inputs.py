@@ -157,6 +157,30 @@ def _capture(d: Path) -> Path:
     return preset("sake-cup").write(d / "capture.json")
 
 
+def _spectrum(d: Path) -> Path:
+    rows = "".join(f"{w},{0.05 + 0.45 * (w - 400) / 300:.4f}\n" for w in range(400, 701, 25))
+    (d / "spectrum.csv").write_text("wavelength_nm,value\n" + rows)
+    return d / "spectrum.csv"
+
+
+def _illuminant(d: Path) -> Path:
+    _spectrum(d)  # the reflectance the illuminant lights (a good file beside the fuzzed one)
+    rows = "".join(f"{w},{80 + 40 * (w - 380) / 400:.3f}\n" for w in range(380, 781, 20))
+    (d / "light.csv").write_text("wavelength_nm,value\n" + rows)
+    return d / "light.csv"
+
+
+def _campaign(d: Path) -> Path:
+    from urushi.core.heightmap import x3p
+
+    s = _surface()
+    x3p.write(d / "A_1.x3p", s.z[:24, :24], s.pitch)
+    (d / "campaign.toml").write_text('[campaign]\nname = "fuzz"\ncalibration = "paper"\n\n'
+                                     '[defaults.roughness]\ndetrend = "plane"\nk = 6\n\n'
+                                     '[[sample]]\nname = "A"\nkind = "lacquer"\nscans = ["A_*.x3p"]\n')
+    return d / "campaign.toml"
+
+
 def _mesh(suffix: str, binary: bool = False) -> Callable[[Path], Path]:
     def make(d: Path) -> Path:
         from urushi.core.capture import mesh_io
@@ -180,6 +204,9 @@ class Format:
     make: Callable[[Path], Path]
     argv: Callable[[Path, Path], list[str]]   #: (input, work folder) -> argv
     outputs: tuple[str, ...] = ()             #: what a successful run may write into the folder
+    #: what a failed run may leave: only a resumable output (a campaign's folder, by design:
+    #: finished steps are kept so that a rerun resumes; docs/campaign.md)
+    partial: tuple[str, ...] = ()
 
 
 def _hm(p: Path, d: Path) -> list[str]:
@@ -218,6 +245,13 @@ FORMATS: dict[str, Format] = {f.name: f for f in (
     Format("obj", _mesh(".obj"), _scene),
     Format("ply-ascii", _mesh(".ply"), _scene),
     Format("ply-binary", _mesh(".ply", binary=True), _scene),
+    Format("spectrum-csv", _spectrum, lambda p, d: ["material", "--m", "0.01", "--spectrum", str(p),
+                                                    "-o", str(d / "out.blend")], ("out.blend",)),
+    Format("illuminant-csv", _illuminant, lambda p, d: ["material", "--m", "0.01", "--spectrum",
+                                                        str(d / "spectrum.csv"), "--illuminant", str(p),
+                                                        "-o", str(d / "out.blend")], ("out.blend",)),
+    Format("campaign-toml", _campaign, lambda p, d: ["batch", str(p), "-o", str(d / "out"), "--jobs", "1"],
+           ("out",), partial=("out",)),
 )}
 
 

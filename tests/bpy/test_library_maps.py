@@ -67,3 +67,21 @@ def test_publish_refuses_maps_that_changed_since_the_sample(empty_scene, tmp_pat
     with pytest.raises(UrushiInputError, match="changed since the sample recorded its maps_sha256"):
         assets.publish(core_library.Library(samples=(sample,)), tmp_path / "a.blend", previews=False)
     assert not (tmp_path / "a.blend").exists()
+
+
+def test_scene_library_keeps_the_maps_for_publish(registered, tmp_path) -> None:
+    """Publish as Assets from the panel goes through the scene's library: its samples keep their maps."""
+    from urushi.addon import library
+
+    folder = _maps(tmp_path / "maps")
+    scene = bpy.context.scene
+    sample = core_library.make_sample("textured tray", kind="lacquer", m=0.01, **material_maps.library_fields(folder))
+    library.merge_into_scene(scene, core_library.Library(samples=(sample,)))
+    back = library.library_from_scene(scene).get("textured tray")
+    assert (back.maps_dir, back.maps_sha256) == (sample.maps_dir, sample.maps_sha256)
+    out = tmp_path / "Measured.blend"
+    result = assets.publish(library.library_from_scene(scene), out, previews=False)
+    with bpy.data.libraries.load(str(out), assets_only=True) as (src, dst):
+        dst.materials = [n for n in src.materials if n == result.assets[0]]
+    image = dst.materials[0].node_tree.nodes[material_maps.NODE_M_IMAGE].image
+    assert image.packed_file is not None
