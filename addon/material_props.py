@@ -21,6 +21,12 @@ class UrushiMaterialProperties(bpy.types.PropertyGroup):
                                default=0.0193, min=1e-5, max=1.0, precision=5, step=0.01)
     R: bpy.props.FloatProperty(name="R", description="Laser roughness (std-dev of normals, dimensionless)",
                                default=0.256, min=0.0, max=10.0, precision=4)
+    m_v: bpy.props.FloatProperty(name="m_v", default=0.0, min=0.0, max=1.0, precision=5, step=0.01,
+                                 description="Beckmann roughness across the tangent (m is along it); 0 makes an "
+                                             "isotropic material")
+    anisotropy_angle: bpy.props.FloatProperty(name="Anisotropy Angle", default=0.0, subtype='ANGLE',
+                                              description="Angle of the rougher axis from the UV map's u direction "
+                                                          "(the scan's +x)")
     sample: bpy.props.StringProperty(name="Sample", description="Library sample name: of the Library file, else of the scene's "
                                                  "library, else of the paper's presets",
                                      default="sake cup")

@@ -19,6 +19,7 @@ FIELD_OF_FLAG = {"pitch-um": "pitch_x_um", "crop": "use_crop", "region": "use_re
                  "distance-mm": "distance", "light-radius-mm": "light_radius",
                  "camera-distance-mm": "camera_distance", "camera-tilt-deg": "camera_tilt",
                  "light-distance-mm": "light_distance", "light-tilt-deg": "light_tilt",
+                 "anisotropy-angle-deg": "anisotropy_angle",
                  # file fields are named for what the file holds
                  "white": "white_frames", "library": "library_path", "calibration": "calibration_path",
                  "mesh": "mesh_path", "hdr": "hdr_path"}

@@ -100,6 +100,9 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
         col = prop_column(layout)
         if props.source == 'M':
             col.prop(props, "m")
+            col.prop(props, "m_v")  # anisotropic when > 0 (docs/materials.md)
+            if props.m_v > 0.0:
+                col.prop(props, "anisotropy_angle")
         elif props.source == 'R':
             col.prop(props, "R")
             path_field(col, props, "material", "calibration_path")
@@ -121,7 +124,9 @@ class URUSHI_PT_material(SidebarSection, bpy.types.Panel):
         else:
             col.prop(props, "base_color")
             value_rows(col, (("", triple(props.base_color, 3, "(linear RGB)")),), factor=LABEL_FACTOR)
-        layout.operator("urushi.create_material", icon='MATERIAL')
+        op = layout.operator("urushi.create_material", icon='MATERIAL')
+        if props.source == 'M':  # the operator's own m_v starts at 0 on every call (SKIP_SAVE)
+            op.m_v, op.anisotropy_angle = props.m_v, props.anisotropy_angle
         layout.operator("urushi.material_from_maps", icon='TEXTURE')
         obj = context.active_object
         if obj is not None and obj.active_material is not None:

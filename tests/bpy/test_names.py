@@ -62,6 +62,8 @@ TABLE = (
     (fit_props.UrushiFitFlatProperties, "channel", fit_flat, "--channel"),
     (material_props.UrushiMaterialProperties, "m", material, "--m"),
     (material_props.UrushiMaterialProperties, "R", material, "--R"),
+    (material_props.UrushiMaterialProperties, "m_v", material, "--m-v"),
+    (material_props.UrushiMaterialProperties, "anisotropy_angle", material, "--anisotropy-angle-deg"),
     (material_props.UrushiMaterialProperties, "sample", material, "--sample"),
     (material_props.UrushiMaterialProperties, "library_path", material, "--library"),
     (material_props.UrushiMaterialProperties, "calibration_path", material, "--calibration"),
