@@ -70,6 +70,11 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if args.m_v is not None and args.m is None:
         raise UrushiInputError("--m-v needs --m (m_u): get both from fit-flat --anisotropic or from "
                                "predict --R-axes R_U R_V")
+    if args.spectrum:  # damaged colour inputs are named even where Blender is missing
+        from ..core.optics import spectra
+
+        spectra.read_spectrum_csv(args.spectrum)
+        spectra.illuminant(args.illuminant)
     try:
         import bpy
     except ImportError as exc:

@@ -174,8 +174,11 @@ def read_spectrum_csv(path: str | Path, *, kind: str = "reflectance") -> Spectru
         reflectance of a non-fluorescent surface never exceeds 1); values above 100 are an
         error. ``"illuminant"``: relative power, any positive scale.
     """
+    from ..util.jsonfile import read_text
+
     path = Path(path)
-    spectrum = parse_spectrum_csv(path.read_text(encoding="utf-8-sig"), name=path.name)
+    text = read_text(path, "give a CSV of wavelength_nm,value rows").removeprefix("\ufeff")  # a BOM is allowed
+    spectrum = parse_spectrum_csv(text, name=path.name)
     if kind == "reflectance":
         peak = float(spectrum.values.max())
         if peak > 100.0:

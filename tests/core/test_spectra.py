@@ -119,3 +119,15 @@ def test_default_urushi_ior():
 
     assert spectra.URUSHI_IOR == 1.5
     assert float(f0_from_ior(spectra.URUSHI_IOR)) == pytest.approx(0.04)
+
+
+def test_a_csv_that_is_not_text_is_one_input_error(tmp_path):
+    # Found by the fuzzer (spectrum-csv): a non-UTF-8 byte was a UnicodeDecodeError traceback.
+    bad = tmp_path / "s.csv"
+    bad.write_bytes(b"wavelength_nm,value\n400,0.1\n\xff500,0.2\n")
+    for read in (spectra.read_spectrum_csv, spectra.illuminant):
+        with pytest.raises(UrushiInputError, match=r"s\.csv: not a text file \(not UTF-8 at byte 28\)"):
+            read(bad)
+    bom = tmp_path / "bom.csv"
+    bom.write_bytes("\ufeffwavelength_nm,value\n400,0.1\n500,0.2\n600,0.3\n".encode("utf-8"))
+    assert spectra.read_spectrum_csv(bom).values.tolist() == [0.1, 0.2, 0.3]
