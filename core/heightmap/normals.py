@@ -26,7 +26,7 @@ from ..util.progress import ProgressCallback
 from . import pca as _pca
 from .pca import neighbour_offsets, pca_normals, stencil_is_planar
 
-__all__ = ["NORMAL_METHODS", "ESTIMATORS", "central_slopes", "estimate", "gradient_normals", "neighbour_offsets",
+__all__ = ["NORMAL_METHODS", "ESTIMATORS", "band_slopes", "central_slopes", "estimate", "gradient_normals", "neighbour_offsets",
            "noise_gain", "pca_normals", "plane3x3_normals", "slopes_to_normals", "stencil", "stencil_is_planar"]
 
 
@@ -47,8 +47,8 @@ def noise_gain(offsets: np.ndarray, pitch: tuple[float, float]) -> float:
     return float(np.trace(np.linalg.inv(xy.T @ xy)))
 
 
-def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
-    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``.
+def slopes_to_normals(zx: np.ndarray, zy: np.ndarray, out: Optional[np.ndarray] = None) -> np.ndarray:
+    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``, into ``out`` if given.
 
     Examples
     --------
@@ -56,17 +56,43 @@ def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
     [[-0.0, -0.7071, 0.7071]]
     """
     zx, zy = np.atleast_1d(np.asarray(zx, dtype=np.float64)), np.atleast_1d(np.asarray(zy, dtype=np.float64))
-    out = np.empty(zx.shape + (3,))
+    out = np.empty(zx.shape + (3,)) if out is None else out
     for r0 in range(0, zx.shape[0], _pca.BAND_ROWS):  # in bands of rows: the temporaries stay in cache
-        bx, by = zx[r0:r0 + _pca.BAND_ROWS], zy[r0:r0 + _pca.BAND_ROWS]
-        inv = 1.0 / np.sqrt(1.0 + bx * bx + by * by)
-        out[r0:r0 + _pca.BAND_ROWS] = np.stack([-bx * inv, -by * inv, inv], axis=-1)
+        bx, by, o = zx[r0:r0 + _pca.BAND_ROWS], zy[r0:r0 + _pca.BAND_ROWS], out[r0:r0 + _pca.BAND_ROWS]
+        inv = o[..., 2]  # written in place, component by component: no stacked temporary
+        np.multiply(bx, bx, out=inv)
+        inv += 1.0  # the order of 1 + z_x² + z_y²
+        inv += by * by
+        np.sqrt(inv, out=inv)
+        np.divide(1.0, inv, out=inv)
+        for c, slope in ((0, bx), (1, by)):
+            np.multiply(slope, inv, out=o[..., c])
+            np.negative(o[..., c], out=o[..., c])
     return out
 
 
 def central_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """z_x and z_y by central differences, one-sided next to an invalid point, NaN if neither."""
     return _diff(z, mask, pitch[0], axis=1), _diff(z, mask, pitch[1], axis=0)
+
+
+def band_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], r0: int,
+                r1: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`central_slopes` of rows ``r0:r1`` only, from those rows and one row either side.
+
+    Equal to ``central_slopes(z, mask, pitch)`` cut to ``r0:r1`` (each difference reads only its
+    neighbours; the one-sided differences at the cut-off halo rows are discarded).
+
+    Examples
+    --------
+    >>> z = np.arange(30.0).reshape(6, 5) ** 2
+    >>> m = np.ones(z.shape, bool)
+    >>> all(np.array_equal(a, b[2:4]) for a, b in zip(band_slopes(z, m, (1.0, 1.0), 2, 4),
+    ...                                                   central_slopes(z, m, (1.0, 1.0))))
+    True
+    """
+    lo, hi = max(0, r0 - 1), min(z.shape[0], r1 + 1)
+    return _diff(z[r0:r1], mask[r0:r1], pitch[0], axis=1), _diff(z[lo:hi], mask[lo:hi], pitch[1], axis=0)[r0 - lo:r1 - lo]
 
 
 def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:

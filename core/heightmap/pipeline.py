@@ -287,19 +287,23 @@ def _measure(hm: HeightMap, region: Optional[tuple], opts: dict[str, Any], sdq_d
     det = _detrend.detrend(hm.z, hm.mask, hm.pitch, opts["detrend"], opts["border"])
     inside &= det.mask
     report(progress, 0.1, f"normals ({normals})")
-    zx, zy = _normals.central_slopes(det.deviation, det.mask, hm.pitch)
-    n_map, n_ok = _normals.estimate(det.deviation, det.mask, hm.pitch, normals, k,
-                                    None if progress is None else (lambda f, m: report(progress, 0.1 + 0.8 * f, m)),
-                                    slopes=(zx, zy))
-    sdq = _stats.sdq(det.deviation, inside, hm.pitch, sdq_differences, slopes=(zx, zy))
-    del zx, zy  # peak memory: the slopes are not needed any more
+    _stats.sdq_method(sdq_differences)
+    n_map = n_ok = None
+    if normals != "gradient":  # gradient normals are made band by band in the statistics pass
+        n_map, n_ok = _normals.estimate(det.deviation, det.mask, hm.pitch, normals, k,
+                                        None if progress is None else (lambda f, m: report(progress, 0.1 + 0.8 * f, m)))
+    # One banded pass: (gradient normals,) R, central Sdq, Sq and Sa, no full-size slope maps (issue 17).
+    bands = _stats.band_statistics(det.deviation, det.mask, inside, hm.pitch, n_map, n_ok,
+                                   sdq_central=sdq_differences == "central")
+    n_map, n_ok, sp = bands.normals, bands.valid, bands.spread
+    sdq = bands.sdq_central if sdq_differences == "central" else _stats.sdq(det.deviation, inside, hm.pitch,
+                                                                              sdq_differences)
     used = n_ok & inside
-    sp = _stats.spread(n_map, used, unit=True)
     tie = (_ties.tie_range(det.deviation, det.mask, hm.pitch, k, n_map, used, inside, sp.R)
            if normals == "pca" else None)
     ratio = sp.R_u / sp.R_v if sp.R_v > 0 else math.inf
     ratio_se = _stats.anisotropy_stderr(n_map, used, sp.n0)
-    sq, sa = _stats.height_stats(det.deviation, inside)
+    sq, sa = bands.sq, bands.sa
     tilt, azimuth = _stats.tilt_deg(sp.n0)
     warnings = _unit_warnings(sdq, hm)
     if sq == 0.0:

@@ -15,7 +15,7 @@ from typing import Callable, Optional
 import numpy as np
 
 from ..util.errors import UrushiInputError
-from .normals import central_slopes
+from .normals import band_slopes, central_slopes, slopes_to_normals
 from .pca import BAND_ROWS
 
 
@@ -94,36 +94,143 @@ def spread(normals: np.ndarray, used: Optional[np.ndarray] = None, unit: bool = 
     >>> round(sp.R_u / sp.R_v, 3), sp.angle_deg
     (1.993, 0.0)
     """
-    p, count = None, 0
-    dsum, dd = np.zeros(3), np.zeros((3, 3))
+    moments = SpreadMoments()
     for b in _chunks(normals, used, unit):
-        if p is None:
-            p = b.mean(axis=0)
+        moments.add(b)
+    return moments.result()
+
+
+class SpreadMoments:
+    """Running moments of unit normals for :func:`spread`: add ``(m, 3)`` chunks, then :meth:`result`.
+
+    The moments are taken about a provisional axis p, the mean normal of the first chunk
+    (the cancellation-free accumulation of :func:`spread`), so a banded pass over a map
+    (:func:`band_statistics`) gives the same R as one call over all its normals.
+    """
+
+    def __init__(self) -> None:
+        self.p: Optional[np.ndarray] = None
+        self.count = 0
+        self.dsum, self.dd = np.zeros(3), np.zeros((3, 3))
+
+    def add(self, b: np.ndarray) -> None:
+        """Accumulate the unit normals ``b`` ``(m, 3)``."""
+        if not b.shape[0]:
+            return
+        if self.p is None:
+            self.p = b.mean(axis=0)
         d = np.empty((3, b.shape[0]))  # components as rows: the 3 x 3 product runs 2-3x faster than on (m, 3)
-        np.subtract(b.T, p[:, None], out=d)
-        dsum += d.sum(axis=1)
-        dd += np.einsum("ij,kj->ik", d, d)  # not BLAS: its threads stall on a loaded machine
-        count += b.shape[0]
-    if count == 0:
-        raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
-                               "detrend border")
-    total = p + dsum / count  # the mean normal (eq. 2)
-    length = float(np.linalg.norm(total))
-    if not length > 0:
-        raise UrushiInputError("roughness: the normals cancel (no mean direction); orient them to one hemisphere")
-    n0 = total / length
-    u, v = tangent_basis(n0)
-    q, dbar = n0 - p, dsum / count
-    e = dd / count - np.outer(q, dbar) - np.outer(dbar, q) + np.outer(q, q)  # mean (n - n0)(n - n0)'
-    uv = np.stack([u, v], axis=1)
-    (caa, cab), (_, cbb) = uv.T @ e @ uv
-    J = float(caa + cbb)
-    half = math.hypot(0.5 * (caa - cbb), cab)
-    lam1 = 0.5 * J + half
-    lam2 = max(J - lam1, 0.0)  # so that λ1 + λ2 = J exactly: R² = R_u² + R_v²
-    angle = 0.5 * math.degrees(math.atan2(2.0 * cab, caa - cbb)) % 180.0
-    return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=count,
-                  R_u=math.sqrt(lam1), R_v=math.sqrt(lam2), angle_deg=angle)
+        np.subtract(b.T, self.p[:, None], out=d)
+        self.dsum += d.sum(axis=1)
+        self.dd += np.einsum("ij,kj->ik", d, d)  # not BLAS: its threads stall on a loaded machine
+        self.count += b.shape[0]
+
+    def result(self) -> Spread:
+        """R, n0 and the anisotropy of everything added (:func:`spread`)."""
+        p, count, dsum = self.p, self.count, self.dsum
+        if count == 0:
+            raise UrushiInputError("roughness: no valid normal to average; check the mask, --crop, --region and the "
+                                   "detrend border")
+        total = p + dsum / count  # the mean normal (eq. 2)
+        length = float(np.linalg.norm(total))
+        if not length > 0:
+            raise UrushiInputError("roughness: the normals cancel (no mean direction); orient them to one hemisphere")
+        n0 = total / length
+        u, v = tangent_basis(n0)
+        q, dbar = n0 - p, dsum / count
+        e = self.dd / count - np.outer(q, dbar) - np.outer(dbar, q) + np.outer(q, q)  # mean (n - n0)(n - n0)'
+        uv = np.stack([u, v], axis=1)
+        (caa, cab), (_, cbb) = uv.T @ e @ uv
+        J = float(caa + cbb)
+        half = math.hypot(0.5 * (caa - cbb), cab)
+        lam1 = 0.5 * J + half
+        lam2 = max(J - lam1, 0.0)  # so that λ1 + λ2 = J exactly: R² = R_u² + R_v²
+        angle = 0.5 * math.degrees(math.atan2(2.0 * cab, caa - cbb)) % 180.0
+        return Spread(R=math.sqrt(J), J=J, n0=(float(n0[0]), float(n0[1]), float(n0[2])), n=count,
+                      R_u=math.sqrt(lam1), R_v=math.sqrt(lam2), angle_deg=angle)
+
+
+@dataclass(frozen=True)
+class BandStatistics:
+    """What :func:`band_statistics` returns: the normals it used and the statistics of the region."""
+
+    normals: np.ndarray     #: ``(ny, nx, 3)`` unit normals, NaN where none
+    valid: np.ndarray       #: ``(ny, nx)`` points with a normal
+    spread: Spread          #: of the normals that are valid and inside
+    sdq_central: float      #: central-difference Sdq over inside (NaN when not asked for)
+    sq: float               #: RMS height about the mean over inside, metres
+    sa: float               #: mean absolute height about that mean, metres
+
+
+def band_statistics(z: np.ndarray, mask: np.ndarray, inside: np.ndarray, pitch: tuple[float, float],
+                    normals: Optional[np.ndarray] = None, valid: Optional[np.ndarray] = None,
+                    sdq_central: bool = True) -> BandStatistics:
+    """Gradient normals, R, central Sdq, Sq and Sa in one pass over bands of ``BAND_ROWS`` rows (issue 17).
+
+    The same numbers as :func:`spread` (eq. 7) and :func:`sdq` (``central``), and Sq, Sa about the
+    mean over ``inside`` (to rounding: only the order of the sums differs), without full-size slope
+    maps, reading each row of heights and normals once while it is in the cache.
+
+    Parameters
+    ----------
+    z, mask
+        Detrended heights (metres) and their valid points.
+    inside
+        The points that count (valid and in the analysis region).
+    pitch
+        ``(dx, dy)`` in metres.
+    normals, valid
+        Normals of another estimator and the points that have one; None: central-difference
+        (``gradient``) normals are computed band by band and returned.
+    sdq_central
+        Accumulate the central-difference Sdq (the slopes are computed for it).
+
+    Examples
+    --------
+    >>> z = 1e-7 * np.sin(np.arange(50)[None, :] / 3.0) * np.ones((70, 1))
+    >>> ok = np.ones(z.shape, bool)
+    >>> b = band_statistics(z, ok, ok, (1e-6, 1e-6))
+    >>> bool(np.isclose(b.spread.R, spread(b.normals, ok, unit=True).R, rtol=1e-12))
+    True
+    """
+    ny = z.shape[0]
+    gradient = normals is None
+    if gradient:
+        normals, valid = np.empty(z.shape + (3,)), np.empty(z.shape, dtype=bool)
+    n_inside = int(np.count_nonzero(inside))
+    mean = np.sum(z, where=inside) / max(n_inside, 1)  # masked reduction: no gathered copy
+    moments, g2_sum, g2_n, abs_sum, sq_sum = SpreadMoments(), 0.0, 0, 0.0, 0.0
+    for r0 in range(0, ny, BAND_ROWS):
+        rows, ins = slice(r0, min(ny, r0 + BAND_ROWS)), inside[r0:r0 + BAND_ROWS]
+        # A band whose points are all valid and inside (most bands of most scans) needs no masks:
+        # its slopes are all finite (one-sided only at the map's border).
+        full = bool(ins.all()) and bool(mask[rows].all())
+        if gradient or sdq_central:
+            zx, zy = band_slopes(z, mask, pitch, r0, min(ny, r0 + BAND_ROWS))
+            g2 = zx * zx
+            g2 += zy * zy  # NaN where either slope is missing
+        if gradient:
+            band = slopes_to_normals(zx, zy, out=normals[rows])
+            if full:
+                valid[rows] = True
+            else:
+                ok = np.isfinite(g2)
+                ok &= mask[rows]
+                valid[rows] = ok
+                band[~ok] = np.nan
+        if sdq_central:
+            ok_g = None if full else np.isfinite(g2) & ins
+            g2_n += g2.size if full else int(np.count_nonzero(ok_g))
+            g2_sum += float(np.sum(g2, where=True if full else ok_g))
+        moments.add(_used(normals[rows], ins if full else valid[rows] & ins))
+        d = z[rows] - mean
+        abs_sum += float(np.sum(np.abs(d), where=True if full else ins))
+        d *= d
+        sq_sum += float(np.sum(d, where=True if full else ins))
+    sp = moments.result()
+    sdq_value = float(np.sqrt(g2_sum / g2_n)) if sdq_central and g2_n else float("nan")
+    return BandStatistics(normals=normals, valid=valid, spread=sp, sdq_central=sdq_value,
+                          sq=float(np.sqrt(sq_sum / n_inside)), sa=float(abs_sum / n_inside))
 
 
 #: Blocks per axis of the jackknife behind the anisotropy's standard error.
@@ -184,15 +291,6 @@ def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
     """Angle of ``n0`` from +z and its azimuth from +x towards +y, degrees (from components)."""
     x, y, z = n0
     return math.degrees(math.atan2(math.hypot(x, y), z)), math.degrees(math.atan2(y, x)) % 360.0
-
-
-def height_stats(deviation: np.ndarray, mask: np.ndarray) -> tuple[float, float]:
-    """(Sq, Sa): RMS and mean absolute deviation from the mean over valid points, metres."""
-    n = int(np.count_nonzero(mask))
-    d = deviation - np.sum(deviation, where=mask) / n  # masked reductions: no gathered copy
-    sa = float(np.sum(np.abs(d), where=mask) / n)
-    d *= d
-    return float(np.sqrt(np.sum(d, where=mask) / n)), sa
 
 
 def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
@@ -259,9 +357,14 @@ def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences
     >>> sdq(z, np.ones((4, 4), bool), (1e-6, 1e-6), "forward")  # 12 unit steps over 16 points
     0.8660254037844386
     """
+    return sdq_method(differences)(z, mask, pitch, slopes)
+
+
+def sdq_method(differences: str) -> Callable[..., float]:
+    """The Sdq function named ``differences`` (:data:`SDQ_METHODS`); bad names are refused."""
     if differences not in SDQ_METHODS:
         raise UrushiInputError(f"--sdq-differences {differences!r} unknown; use {' or '.join(SDQ_METHODS)}")
-    return SDQ_METHODS[differences][0](z, mask, pitch, slopes)
+    return SDQ_METHODS[differences][0]
 
 
 def _quadratic_residual_filters() -> np.ndarray:
@@ -305,15 +408,16 @@ def noise_sigma_from_residuals(z: np.ndarray, mask: np.ndarray,
         return float("nan"), 0
     step = max(1, math.ceil((ny - 2) * nx / sample_points))
     rows = np.arange(1, ny - 1, step)
-    zf = np.where(mask, z, 0.0)
     full = np.ones((rows.size, nx - 2), dtype=bool)
     rss = np.zeros(full.shape)
     filters = _quadratic_residual_filters()
     resid = np.zeros((3,) + full.shape)
     for a in range(3):
+        ma = mask[rows + a - 1]  # only the sampled rows are gathered and zero-filled, not the whole map
+        za = np.where(ma, z[rows + a - 1], 0.0)
         for b in range(3):
-            full &= mask[rows + a - 1, b:b + nx - 2]
-            patch = zf[rows + a - 1, b:b + nx - 2]
+            full &= ma[:, b:b + nx - 2]
+            patch = za[:, b:b + nx - 2]
             for f in range(3):
                 resid[f] += filters[f, a, b] * patch
     for f in range(3):

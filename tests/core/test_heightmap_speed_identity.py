@@ -93,7 +93,9 @@ def _same(got, want) -> bool:
 @pytest.mark.parametrize("case", list(cases()), ids=key)
 def test_results_unchanged(case):
     got, want = result(case), json.loads(RECORD.read_text())[key(case)]
-    bad = {k: (got[k], w) for k, w in want.items() if not _same(got[k], w)}
+    bad = {k: (got[k], w) for k, w in want.items() if k != "n0" and not _same(got[k], w)}
+    # n0 is a unit vector: its components to 1e-12 of its length (a near-zero component has no relative digits)
+    assert max(abs(g - w) for g, w in zip(got["n0"], want["n0"])) <= TOL
     assert not bad, bad
 
 
