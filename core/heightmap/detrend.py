@@ -102,12 +102,13 @@ def parse(spec: str) -> tuple[str, Any]:
                            "moving-average:W (points) or gaussian:LC (um)")
 
 
-def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
+def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> "_Separable":
     """Least-squares polynomial of total degree ``degree`` over the valid points (z is 0 elsewhere).
 
     The Legendre basis is separable, B_ij(r, c) = P_i(u_c)·P_j(v_r), so the normal equations
     come from a few matrix products with the mask instead of a design matrix of every point:
     AᵀA[(i,j),(i',j')] = Σ_r P_j P_j'(v_r) · (M · P_i P_i'(u))_r and Aᵀz = P(v)ᵀ · Z · P(u).
+    The base surface P(v) · G · P(u)ᵀ is returned as its two factors.
     """
     ny, nx = z.shape
     u = np.linspace(-1.0, 1.0, nx) if nx > 1 else np.zeros(1)
@@ -131,7 +132,19 @@ def _polynomial(z: np.ndarray, mask: np.ndarray, degree: int) -> np.ndarray:
     grid = np.zeros((d1, d1))
     for (i, j), cf in zip(terms, coef):
         grid[j, i] = cf
-    return lv @ grid @ lu.T
+    return _Separable(lv @ grid, lu.T)
+
+
+class _Separable:
+    """A base surface ``rows @ cols`` (a polynomial), subtracted band by band: no full-size base map."""
+
+    def __init__(self, rows: np.ndarray, cols: np.ndarray) -> None:
+        self.rows, self.cols = rows, cols
+
+    def subtract_from(self, z: np.ndarray) -> None:
+        """``z -= rows @ cols`` in place, 64 rows at a time (the band stays in the cache)."""
+        for r0 in range(0, z.shape[0], 64):
+            z[r0:r0 + 64] -= self.rows[r0:r0 + 64] @ self.cols
 
 
 def _normalized(filt, z: np.ndarray, mask: np.ndarray) -> np.ndarray:
@@ -176,7 +189,7 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
                                 "edge_handling": "none needed"}
     new_mask = mask
     if kind == "none":
-        base = np.zeros_like(zc)
+        base = None  # nothing to remove
     elif kind in ("plane", "poly"):
         degree = 1 if kind == "plane" else arg
         base = _polynomial(zc, mask, degree)
@@ -211,7 +224,10 @@ def detrend(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], spec: s
                     "use a smaller window/cutoff, a larger crop, or border keep")
             new_mask = _drop_border(mask, hx, hy)
     deviation = zc
-    deviation -= base  # in place: zc is this function's own array
+    if isinstance(base, _Separable):
+        base.subtract_from(deviation)
+    elif base is not None:
+        deviation -= base  # in place: zc is this function's own array
     if not (full and new_mask is mask):
         deviation[~new_mask] = np.nan
     return Detrended(deviation=deviation, mask=new_mask,

@@ -47,8 +47,11 @@ def noise_gain(offsets: np.ndarray, pitch: tuple[float, float]) -> float:
     return float(np.trace(np.linalg.inv(xy.T @ xy)))
 
 
-def slopes_to_normals(zx: np.ndarray, zy: np.ndarray, out: Optional[np.ndarray] = None) -> np.ndarray:
+def slopes_to_normals(zx: np.ndarray, zy: np.ndarray, out: Optional[np.ndarray] = None,
+                      g2: Optional[np.ndarray] = None) -> np.ndarray:
     """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``, into ``out`` if given.
+
+    ``g2``: z_x² + z_y² if already computed (the Sdq pass has it).
 
     Examples
     --------
@@ -58,16 +61,20 @@ def slopes_to_normals(zx: np.ndarray, zy: np.ndarray, out: Optional[np.ndarray] 
     zx, zy = np.atleast_1d(np.asarray(zx, dtype=np.float64)), np.atleast_1d(np.asarray(zy, dtype=np.float64))
     out = np.empty(zx.shape + (3,)) if out is None else out
     for r0 in range(0, zx.shape[0], _pca.BAND_ROWS):  # in bands of rows: the temporaries stay in cache
-        bx, by, o = zx[r0:r0 + _pca.BAND_ROWS], zy[r0:r0 + _pca.BAND_ROWS], out[r0:r0 + _pca.BAND_ROWS]
-        inv = o[..., 2]  # written in place, component by component: no stacked temporary
-        np.multiply(bx, bx, out=inv)
-        inv += 1.0  # the order of 1 + z_x² + z_y²
-        inv += by * by
+        band = slice(r0, r0 + _pca.BAND_ROWS)
+        bx, by, o = zx[band], zy[band], out[band]
+        if g2 is None:
+            inv = bx * bx
+            inv += by * by
+            inv += 1.0
+        else:
+            inv = 1.0 + g2[band]
         np.sqrt(inv, out=inv)
         np.divide(1.0, inv, out=inv)
-        for c, slope in ((0, bx), (1, by)):
-            np.multiply(slope, inv, out=o[..., c])
-            np.negative(o[..., c], out=o[..., c])
+        o[..., 2] = inv  # component by component into ``out``: no stacked temporary
+        np.negative(inv, out=inv)
+        np.multiply(bx, inv, out=o[..., 0])
+        np.multiply(by, inv, out=o[..., 1])
     return out
 
 

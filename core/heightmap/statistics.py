@@ -210,7 +210,7 @@ def band_statistics(z: np.ndarray, mask: np.ndarray, inside: np.ndarray, pitch: 
             g2 = zx * zx
             g2 += zy * zy  # NaN where either slope is missing
         if gradient:
-            band = slopes_to_normals(zx, zy, out=normals[rows])
+            band = slopes_to_normals(zx, zy, out=normals[rows], g2=g2)
             if full:
                 valid[rows] = True
             else:
@@ -221,12 +221,13 @@ def band_statistics(z: np.ndarray, mask: np.ndarray, inside: np.ndarray, pitch: 
         if sdq_central:
             ok_g = None if full else np.isfinite(g2) & ins
             g2_n += g2.size if full else int(np.count_nonzero(ok_g))
-            g2_sum += float(np.sum(g2, where=True if full else ok_g))
+            g2_sum += float(g2.sum() if full else np.sum(g2, where=ok_g))  # where= is 5x slower: only if needed
         moments.add(_used(normals[rows], ins if full else valid[rows] & ins))
         d = z[rows] - mean
-        abs_sum += float(np.sum(np.abs(d), where=True if full else ins))
-        d *= d
-        sq_sum += float(np.sum(d, where=True if full else ins))
+        if not full:
+            d[~ins] = 0.0  # NaN outside the valid points; zeros add nothing to either sum
+        sq_sum += float(np.einsum("ij,ij->", d, d))
+        abs_sum += float(np.abs(d, out=d).sum())
     sp = moments.result()
     sdq_value = float(np.sqrt(g2_sum / g2_n)) if sdq_central and g2_n else float("nan")
     return BandStatistics(normals=normals, valid=valid, spread=sp, sdq_central=sdq_value,
