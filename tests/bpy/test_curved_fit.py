@@ -42,6 +42,10 @@ def test_both_methods_recover_m_within_3_percent(empty_scene, shape) -> None:
         assert res.m == pytest.approx(M_TRUE, rel=0.03), (method, res.m)
         assert res.plan["glossy_bounces"] == 0
     a, r = results["analytic"], results["render"]
+    # issue 21: on a convex object the default (auto) is today's analytic fit: same m, same renders.
+    auto = fit.fit_curved(empty_scene, CAP, built.object, photo[..., :3], mesh=mesh)
+    assert auto.method == "analytic" and auto.m == a.m and auto.m_stderr == a.m_stderr
+    assert [(e.kind, e.samples) for e in auto.render_log] == [(e.kind, e.samples) for e in a.render_log]
     # issue 17: the render method starts from the analytic m: 1 geometry + 4 specular renders.
     print("\n", [(e.kind, e.m) for e in r.render_log])
     assert a.renders == 2 and [e.kind for e in a.render_log] == ["geometry", "verification"]
@@ -126,11 +130,15 @@ def test_grooves_switch_bounces_on_and_change_the_answer(empty_scene) -> None:
     assert auto.renders <= 4 and "all paths" in [e.kind for e in auto.render_log]
     # One 4x4 geometry render: the rendered correction absorbs the coarse quadrature (no s = 24 re-render).
     assert [e.kind for e in auto.render_log][0] == "geometry" and auto.supersample == 4
-    assert all(e.samples == planned.samples for e in auto.render_log if e.kind == "all paths")
+    # Its renders' samples: the plan's or more, from the scatter of the geometry's sub-samples inside a
+    # pixel (the grooves are texture below a pixel, which the plan's gradient rule does not see).
+    spp = {e.samples for e in auto.render_log if e.kind == "all paths"}
+    assert len(spp) == 1 and spp.pop() >= planned.samples
     # ~19 % of the light here has bounced twice (an all-paths minus a direct-only render says the same).
     assert 0.1 < auto.indirect_share < 0.3
-    # Measured −0.45 % (render method −0.4 %, analytic direct only −2.0 %): the rendered correction
-    # absorbs the indirect light and the analytic model's error on facets far below a pixel.
+    # Measured +0.05 % at the samples it chose (−0.45 % at the given 64 spp; render method −0.4 %, analytic
+    # direct only −2.0 %): the rendered correction absorbs the indirect light and the analytic model's
+    # error on facets far below a pixel.
     assert err_i < 0.01
 
 
@@ -147,6 +155,26 @@ def test_bowl_auto_runs_analytic_when_its_interreflections_miss_the_fit_region(e
     assert res.method == "analytic" and "outside the fitted region" in res.method_reason
     assert res.m == pytest.approx(M_TRUE, rel=0.01) and res.renders == 2
     assert res.plan["concave_fraction"] > 0
+
+
+def test_towel_holder_front_recovers_m_with_the_default_method(empty_scene) -> None:
+    """issue 21: the towel holder (grooved concave front, convex back) in the paper's towel-holder capture
+    (camera 300 mm, light 1160 mm, 0.0246°/px; 96² px about the centre), photo with every light path at
+    the paper's m = 0.030: the default method is within 1 %, its renders and reason reported."""
+    cap = capture.preset("towel-holder", width=96, height=96)
+    mesh = shapes.towel_holder()
+    built = scenes.build_capture_scene(empty_scene, cap, mesh=mesh)
+    render.apply_plan(empty_scene, sp.all_effects_plan(cap, 64))
+    empty_scene.cycles.seed = 7
+    with fit._MaterialSwap(built.object, fit.specular_material(0.03, 1.5)):
+        photo = render.render_passes(empty_scene)["combined"][..., :3]
+    res = fit.fit_curved(empty_scene, cap, built.object, photo, mesh=mesh)
+    assert res.m == pytest.approx(0.03, rel=0.01), res.m
+    assert res.method_reason.startswith("auto") and res.renders == len(res.render_log) <= 4
+    # σ(m) counts the rendered correction's noise (measured 1.0 %, the error −0.05 %): conservative, not tiny.
+    assert res.method in ("analytic", "interreflection") and res.m_stderr < 0.02 * res.m
+    back = shapes.towel_holder(side="back")
+    assert sp.make_plan(cap, back).glossy_bounces == 0      # the convex back: direct light only
 
 
 def test_cli_fits_several_photos_in_one_call(empty_scene, tmp_path, capfd) -> None:
