@@ -38,7 +38,7 @@ from .model import UNITS, HeightMap, RoughnessResult, make_heightmap, unit_facto
 #: 300x below the smoothest sample of the paper (Sdq ~ 0.03), so a pitch given in um that was in mm
 #: (slopes 1000x too small) is named.
 PLAUSIBLE_SDQ = (1e-4, 1.0)
-#: Peak memory of ``roughness`` per grid point (normals in bands of rows, one-pass statistics): 66-92 B
+#: Peak memory of ``roughness`` per grid point (normals in bands of rows, one banded statistics pass): 39-93 B
 #: measured with tracemalloc for pca and gradient from 501^2 to 2001^2 (docs/benchmarks.md), rounded up.
 BYTES_PER_POINT = 100
 #: Named recipes: detrend, border rule and the default region size (W, H) in points, centred.
