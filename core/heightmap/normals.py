@@ -135,13 +135,12 @@ def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
     return out
 
 
-def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
-                     slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> tuple[np.ndarray, np.ndarray]:
+def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """Normals from central differences (see module docstring); returns ``(normals, valid)``.
 
-    ``slopes``: the result of :func:`central_slopes` if already computed.
+    ``roughness()`` makes the same normals band by band (:func:`.statistics.band_statistics`).
     """
-    zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
+    zx, zy = central_slopes(z, mask, pitch)
     valid = mask & np.isfinite(zx) & np.isfinite(zy)
     normals = slopes_to_normals(zx, zy)
     if not valid.all():
@@ -196,7 +195,7 @@ def plane3x3_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]
 class NormalMethod:
     """One normal estimator: how to run it, its interior stencil, whether k applies."""
 
-    run: Callable[..., tuple[np.ndarray, np.ndarray]]  #: (z, mask, pitch, k, progress, slopes) -> (normals, valid)
+    run: Callable[..., tuple[np.ndarray, np.ndarray]]  #: (z, mask, pitch, k, progress) -> (normals, valid)
     stencil: Callable[[tuple[float, float], int], np.ndarray]  #: (pitch, k) -> offsets (m, 2)
     uses_k: bool
     about: str
@@ -204,12 +203,12 @@ class NormalMethod:
 
 #: The estimators by name (the CLI's ``--normals`` and the panel's enum list these).
 NORMAL_METHODS: dict[str, NormalMethod] = {
-    "pca": NormalMethod(lambda z, m, p, k, prog, s: pca_normals(z, m, p, k, prog), neighbour_offsets, True,
+    "pca": NormalMethod(lambda z, m, p, k, prog: pca_normals(z, m, p, k, prog), neighbour_offsets, True,
                         "plane through the k nearest points, as MATLAB pcnormals"),
-    "gradient": NormalMethod(lambda z, m, p, k, prog, s: gradient_normals(z, m, p, s),
+    "gradient": NormalMethod(lambda z, m, p, k, prog: gradient_normals(z, m, p),
                              lambda p, k: np.array([[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]]), False,
                              "central differences"),
-    "plane3x3": NormalMethod(lambda z, m, p, k, prog, s: plane3x3_normals(z, m, p, prog), _square_stencil, False,
+    "plane3x3": NormalMethod(lambda z, m, p, k, prog: plane3x3_normals(z, m, p, prog), _square_stencil, False,
                              "least-squares plane over 3 x 3 points"),
 }
 ESTIMATORS: tuple[str, ...] = tuple(NORMAL_METHODS)
@@ -228,7 +227,6 @@ def stencil(estimator: str, pitch: tuple[float, float], k: int) -> np.ndarray:
 
 
 def estimate(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], estimator: str = "pca", k: int = 6,
-             progress: Optional[ProgressCallback] = None,
-             slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> tuple[np.ndarray, np.ndarray]:
+             progress: Optional[ProgressCallback] = None) -> tuple[np.ndarray, np.ndarray]:
     """Run the estimator named ``estimator``; returns ``(normals (ny, nx, 3), valid (ny, nx))``."""
-    return _method(estimator).run(z, mask, pitch, k, progress, slopes)
+    return _method(estimator).run(z, mask, pitch, k, progress)

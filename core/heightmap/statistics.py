@@ -294,9 +294,8 @@ def tilt_deg(n0: tuple[float, float, float]) -> tuple[float, float]:
     return math.degrees(math.atan2(math.hypot(x, y), z)), math.degrees(math.atan2(y, x)) % 360.0
 
 
-def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
-                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
-    zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
+def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> float:
+    zx, zy = central_slopes(z, mask, pitch)
     total, n = 0.0, 0
     for r0 in range(0, zx.shape[0], BAND_ROWS):  # in bands of rows: the temporaries stay in the cache
         band = slice(r0, r0 + BAND_ROWS)
@@ -309,8 +308,7 @@ def _sdq_central(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
     return float(np.sqrt(total / n)) if n else float("nan")
 
 
-def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
-                 slopes: Optional[tuple[np.ndarray, np.ndarray]]) -> float:
+def _sdq_forward(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> float:
     n = int(np.count_nonzero(mask))
     if n == 0:
         return float("nan")
@@ -332,8 +330,7 @@ SDQ_METHODS: dict[str, tuple[Callable[..., float], str]] = {
 }
 
 
-def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences: str = "central",
-        slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> float:
+def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences: str = "central") -> float:
     """ISO 25178-2 RMS gradient Sdq of heights ``z`` over the points of ``mask`` (dimensionless).
 
     ISO 25178-2 leaves the difference scheme to the implementation; on noisy real scans the
@@ -349,8 +346,6 @@ def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences
         ``central`` (default): √⟨z_x² + z_y²⟩ with central differences (one-sided next to an
         invalid point). ``forward``: √((Σ Δx² + Σ Δy²)/N) with forward differences between
         pairs of points inside ``mask`` and N the number of points, as surfalize computes it.
-    slopes
-        Precomputed central slopes ``(z_x, z_y)`` (central only).
 
     Examples
     --------
@@ -358,7 +353,7 @@ def sdq(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], differences
     >>> sdq(z, np.ones((4, 4), bool), (1e-6, 1e-6), "forward")  # 12 unit steps over 16 points
     0.8660254037844386
     """
-    return sdq_method(differences)(z, mask, pitch, slopes)
+    return sdq_method(differences)(z, mask, pitch)
 
 
 def sdq_method(differences: str) -> Callable[..., float]:
