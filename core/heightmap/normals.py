@@ -26,7 +26,7 @@ from ..util.progress import ProgressCallback
 from . import pca as _pca
 from .pca import neighbour_offsets, pca_normals, stencil_is_planar
 
-__all__ = ["NORMAL_METHODS", "ESTIMATORS", "central_slopes", "estimate", "gradient_normals", "neighbour_offsets",
+__all__ = ["NORMAL_METHODS", "ESTIMATORS", "band_slopes", "central_slopes", "estimate", "gradient_normals", "neighbour_offsets",
            "noise_gain", "pca_normals", "plane3x3_normals", "slopes_to_normals", "stencil", "stencil_is_planar"]
 
 
@@ -47,8 +47,11 @@ def noise_gain(offsets: np.ndarray, pitch: tuple[float, float]) -> float:
     return float(np.trace(np.linalg.inv(xy.T @ xy)))
 
 
-def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
-    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``.
+def slopes_to_normals(zx: np.ndarray, zy: np.ndarray, out: Optional[np.ndarray] = None,
+                      g2: Optional[np.ndarray] = None) -> np.ndarray:
+    """Unit normals (−z_x, −z_y, 1)/√(1 + z_x² + z_y²), shape ``(..., 3)``, into ``out`` if given.
+
+    ``g2``: z_x² + z_y² if already computed (the Sdq pass has it).
 
     Examples
     --------
@@ -56,17 +59,47 @@ def slopes_to_normals(zx: np.ndarray, zy: np.ndarray) -> np.ndarray:
     [[-0.0, -0.7071, 0.7071]]
     """
     zx, zy = np.atleast_1d(np.asarray(zx, dtype=np.float64)), np.atleast_1d(np.asarray(zy, dtype=np.float64))
-    out = np.empty(zx.shape + (3,))
+    out = np.empty(zx.shape + (3,)) if out is None else out
     for r0 in range(0, zx.shape[0], _pca.BAND_ROWS):  # in bands of rows: the temporaries stay in cache
-        bx, by = zx[r0:r0 + _pca.BAND_ROWS], zy[r0:r0 + _pca.BAND_ROWS]
-        inv = 1.0 / np.sqrt(1.0 + bx * bx + by * by)
-        out[r0:r0 + _pca.BAND_ROWS] = np.stack([-bx * inv, -by * inv, inv], axis=-1)
+        band = slice(r0, r0 + _pca.BAND_ROWS)
+        bx, by, o = zx[band], zy[band], out[band]
+        if g2 is None:
+            inv = bx * bx
+            inv += by * by
+            inv += 1.0
+        else:
+            inv = 1.0 + g2[band]
+        np.sqrt(inv, out=inv)
+        np.divide(1.0, inv, out=inv)
+        o[..., 2] = inv  # component by component into ``out``: no stacked temporary
+        np.negative(inv, out=inv)
+        np.multiply(bx, inv, out=o[..., 0])
+        np.multiply(by, inv, out=o[..., 1])
     return out
 
 
 def central_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """z_x and z_y by central differences, one-sided next to an invalid point, NaN if neither."""
     return _diff(z, mask, pitch[0], axis=1), _diff(z, mask, pitch[1], axis=0)
+
+
+def band_slopes(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], r0: int,
+                r1: int) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`central_slopes` of rows ``r0:r1`` only, from those rows and one row either side.
+
+    Equal to ``central_slopes(z, mask, pitch)`` cut to ``r0:r1`` (each difference reads only its
+    neighbours; the one-sided differences at the cut-off halo rows are discarded).
+
+    Examples
+    --------
+    >>> z = np.arange(30.0).reshape(6, 5) ** 2
+    >>> m = np.ones(z.shape, bool)
+    >>> all(np.array_equal(a, b[2:4]) for a, b in zip(band_slopes(z, m, (1.0, 1.0), 2, 4),
+    ...                                                   central_slopes(z, m, (1.0, 1.0))))
+    True
+    """
+    lo, hi = max(0, r0 - 1), min(z.shape[0], r1 + 1)
+    return _diff(z[r0:r1], mask[r0:r1], pitch[0], axis=1), _diff(z[lo:hi], mask[lo:hi], pitch[1], axis=0)[r0 - lo:r1 - lo]
 
 
 def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
@@ -102,13 +135,12 @@ def _diff(z: np.ndarray, mask: np.ndarray, h: float, axis: int) -> np.ndarray:
     return out
 
 
-def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float],
-                     slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> tuple[np.ndarray, np.ndarray]:
+def gradient_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]) -> tuple[np.ndarray, np.ndarray]:
     """Normals from central differences (see module docstring); returns ``(normals, valid)``.
 
-    ``slopes``: the result of :func:`central_slopes` if already computed.
+    ``roughness()`` makes the same normals band by band (:func:`.statistics.band_statistics`).
     """
-    zx, zy = central_slopes(z, mask, pitch) if slopes is None else slopes
+    zx, zy = central_slopes(z, mask, pitch)
     valid = mask & np.isfinite(zx) & np.isfinite(zy)
     normals = slopes_to_normals(zx, zy)
     if not valid.all():
@@ -163,7 +195,7 @@ def plane3x3_normals(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float]
 class NormalMethod:
     """One normal estimator: how to run it, its interior stencil, whether k applies."""
 
-    run: Callable[..., tuple[np.ndarray, np.ndarray]]  #: (z, mask, pitch, k, progress, slopes) -> (normals, valid)
+    run: Callable[..., tuple[np.ndarray, np.ndarray]]  #: (z, mask, pitch, k, progress) -> (normals, valid)
     stencil: Callable[[tuple[float, float], int], np.ndarray]  #: (pitch, k) -> offsets (m, 2)
     uses_k: bool
     about: str
@@ -171,12 +203,12 @@ class NormalMethod:
 
 #: The estimators by name (the CLI's ``--normals`` and the panel's enum list these).
 NORMAL_METHODS: dict[str, NormalMethod] = {
-    "pca": NormalMethod(lambda z, m, p, k, prog, s: pca_normals(z, m, p, k, prog), neighbour_offsets, True,
+    "pca": NormalMethod(lambda z, m, p, k, prog: pca_normals(z, m, p, k, prog), neighbour_offsets, True,
                         "plane through the k nearest points, as MATLAB pcnormals"),
-    "gradient": NormalMethod(lambda z, m, p, k, prog, s: gradient_normals(z, m, p, s),
+    "gradient": NormalMethod(lambda z, m, p, k, prog: gradient_normals(z, m, p),
                              lambda p, k: np.array([[0, 0], [1, 0], [0, 1], [-1, 0], [0, -1]]), False,
                              "central differences"),
-    "plane3x3": NormalMethod(lambda z, m, p, k, prog, s: plane3x3_normals(z, m, p, prog), _square_stencil, False,
+    "plane3x3": NormalMethod(lambda z, m, p, k, prog: plane3x3_normals(z, m, p, prog), _square_stencil, False,
                              "least-squares plane over 3 x 3 points"),
 }
 ESTIMATORS: tuple[str, ...] = tuple(NORMAL_METHODS)
@@ -195,7 +227,6 @@ def stencil(estimator: str, pitch: tuple[float, float], k: int) -> np.ndarray:
 
 
 def estimate(z: np.ndarray, mask: np.ndarray, pitch: tuple[float, float], estimator: str = "pca", k: int = 6,
-             progress: Optional[ProgressCallback] = None,
-             slopes: Optional[tuple[np.ndarray, np.ndarray]] = None) -> tuple[np.ndarray, np.ndarray]:
+             progress: Optional[ProgressCallback] = None) -> tuple[np.ndarray, np.ndarray]:
     """Run the estimator named ``estimator``; returns ``(normals (ny, nx, 3), valid (ny, nx))``."""
-    return _method(estimator).run(z, mask, pitch, k, progress, slopes)
+    return _method(estimator).run(z, mask, pitch, k, progress)
