@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid  # numpy 1.26 (Blender 4.2's) has no np.trapezoid
 
 from urushi.core.heightmap import make_heightmap
 from urushi.core.maps import encode, files, make_maps, separation, tiling
@@ -103,7 +104,7 @@ def test_geometric_m_inverts_the_beckmann_spread() -> None:
     for mi in (0.01, 0.2, 0.6):
         t = np.linspace(0.0, 60.0 * mi * mi, 400001)
         f = np.exp(-t / mi ** 2) / mi ** 2 * t / (1.0 + t)
-        assert float(encode.beckmann_sin2(np.array(mi))) == pytest.approx(np.trapezoid(f, t), rel=1e-6)
+        assert float(encode.beckmann_sin2(np.array(mi))) == pytest.approx(trapezoid(f, t), rel=1e-6)
 
 
 def test_m_and_roughness_maps_follow_the_calibration_and_builder() -> None:
