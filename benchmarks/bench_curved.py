@@ -63,8 +63,6 @@ def _plot(rows, path) -> None:
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from urushi.core.util.atomic import atomic_path
-
     cases = sorted({(r["shape"], r["m"]) for r in rows})
     fig, axes = plt.subplots(1, len(cases), figsize=(3.4 * len(cases), 3.4), sharey=True)
     for ax, (shape, m) in zip(axes, cases):
@@ -80,14 +78,7 @@ def _plot(rows, path) -> None:
         ax.loglog([r["time"] + r["verify"] for r in ana if r["verify"]],
                   [max(r["err"], 1e-5) for r in ana if r["verify"]], "^", label="analytic + verification")
         ax.set_title(f"{shape}, m = {m}", fontsize=9)
-        ax.set_xlabel("time [s]")
-        ax.grid(True, which="both", lw=0.3)
-    axes[0].set_ylabel("|m / m_true − 1|")
-    axes[0].legend(fontsize=7)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, dpi=110)
-    plt.close(fig)
+    _finish_time_plot(fig, axes, "|m / m_true − 1|", path)
 
 
 def _results_table(rows: list[dict], reps: int) -> list[str]:
@@ -288,7 +279,6 @@ def _plot_concave(rows: list, path: Path) -> None:
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-    from urushi.core.util.atomic import atomic_path
 
     names = list(dict.fromkeys(r["object"] for r in rows))
     marks = {"analytic": "s", "interreflection": "o", "render": "D"}
@@ -302,9 +292,19 @@ def _plot_concave(rows: list, path: Path) -> None:
         ax.axhline(0.01, color="0.6", lw=0.8, ls="--")
         ax.xaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
         ax.set_title(name, fontsize=9)
+    _finish_time_plot(fig, axes, "|m / m_true − 1|  (dashed: 1 %)", path)
+
+
+def _finish_time_plot(fig, axes, ylabel: str, path) -> None:
+    """Label the error-vs-time panels and write the figure atomically."""
+    import matplotlib.pyplot as plt
+
+    from urushi.core.util.atomic import atomic_path
+
+    for ax in axes:
         ax.set_xlabel("time [s]")
         ax.grid(True, which="both", lw=0.3)
-    axes[0].set_ylabel("|m / m_true − 1|  (dashed: 1 %)")
+    axes[0].set_ylabel(ylabel)
     axes[0].legend(fontsize=7)
     fig.tight_layout()
     with atomic_path(path) as tmp:
@@ -319,3 +319,4 @@ if __name__ == "__main__":
         out = Path(sys.argv[sys.argv.index("--concave") + 1]) if len(sys.argv) > sys.argv.index("--concave") + 1 \
             else Path("docs/benchmarks")
         print(concave_section(out, 2))
+

@@ -216,20 +216,8 @@ class _Projected:
 def _covariance(problem: Problem, lobe: AnisotropicLobe, p: np.ndarray, amplitude: float, rss: float) -> np.ndarray:
     """Covariance of (m_u, m_v, a) from the full Jacobian (with the linear columns), times the reduced χ²."""
     s, ds = lobe.average(p[0], p[1], p[2], derivative=True)
-    cols = [amplitude * ds[:, k] for k in range(3)]
-    if not problem.paper:
-        cols.append(s)
-    if problem.offset:
-        cols.append(np.ones_like(s))
-    jac = np.stack(cols, axis=1)
-    dof = problem.data.size - jac.shape[1]
-    scale = problem.w.mean()
-    chi2 = rss * scale / dof if dof > 0 else math.nan
-    jtj = (jac * (problem.w_norm * scale)[:, None]).T @ jac
-    try:
-        return np.linalg.inv(jtj)[:3, :3] * chi2
-    except np.linalg.LinAlgError:
-        return np.full((3, 3), np.nan)
+    cov, _ = problem.covariance_of([amplitude * ds[:, k] for k in range(3)], s, rss)
+    return cov[:3, :3]
 
 
 def _canonical(m_u: float, m_v: float, angle: float) -> Tuple[float, float, float]:

@@ -68,7 +68,12 @@ class Problem:
         """Covariance of (p, [A], [c]) and the reduced χ² (in the caller's weight units)."""
         _, ds = self.shape(p, derivative=True)
         s, _ = self.shape(p)
-        cols = [a * ds]
+        return self.covariance_of([a * ds], s, e)
+
+    def covariance_of(self, nonlinear: list, s: np.ndarray, e: float) -> Tuple[np.ndarray, float]:
+        """Covariance of (nonlinear parameters, [A], [c]) from the Jacobian columns ``nonlinear`` (∂model/∂θ
+        at the optimum, amplitude included) and the lobe ``s``, with the reduced χ² of the energy ``e``."""
+        cols = list(nonlinear)
         if not self.paper:
             cols.append(s)
         if self.offset:
