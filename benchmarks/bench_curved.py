@@ -279,7 +279,6 @@ def _plot_concave(rows: list, path: Path) -> None:
     import matplotlib.pyplot as plt
     import matplotlib.ticker
 
-
     names = list(dict.fromkeys(r["object"] for r in rows))
     marks = {"analytic": "s", "interreflection": "o", "render": "D"}
     fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.3), sharey=True)
