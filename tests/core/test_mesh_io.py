@@ -42,20 +42,6 @@ def test_obj_polygons_negative_indices_and_slashes(tmp_path) -> None:
     assert np.allclose(mesh.face_normals()[:2], [0, 0, 1])
 
 
-@pytest.mark.parametrize("text, words", [
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "face indices"),
-    ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"),
-    ("f 1 2 3\n", "no vertices"),
-    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "at least 3"),
-])
-def test_obj_errors_are_clear(tmp_path, text, words) -> None:
-    path = tmp_path / "bad.obj"
-    path.write_text(text)
-    with pytest.raises(UrushiInputError, match=words):
-        mesh_io.read_obj(path)
-
-
 def test_ply_errors_and_unknown_formats(tmp_path) -> None:
     big = tmp_path / "big.ply"
     big.write_bytes(b"ply\nformat binary_big_endian 1.0\nelement vertex 0\nend_header\n")

@@ -98,6 +98,11 @@ def test_a_mesh_over_the_memory_limit_is_refused_before_reading(tmp_path, monkey
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf -1 -2 -4\n", r"bad\.obj:4: vertex index -4 .* 3 vertices"),
     ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1//x 2 3\n", r"bad\.obj:4: cannot read"),
     ("v 0 0 0\nvn 0 0 one\n", r"bad\.obj:2: cannot read"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\n", "no faces"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 7\n", "face indices"),
+    ("v 0 0 nan\nv 1 0 0\nv 0 1 0\nf 1 2 3\n", "NaN"),
+    ("f 1 2 3\n", "no vertices"),
+    ("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2\n", "at least 3"),
 ])
 def test_obj_defects_name_the_line(tmp_path, text, words) -> None:
     path = tmp_path / "bad.obj"
