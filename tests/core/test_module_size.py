@@ -28,7 +28,6 @@ DISPLAYS = (ast.Dict, ast.List, ast.Tuple, ast.Set)
 
 #: "path" (a module) or "path:function" → why it may be over the limit for now.
 ALLOWED: dict[str, str] = {
-    "core/capture/simulation_plan.py:make_plan": "issue 16: core/capture is the meshes work's this session",
 }
 
 
