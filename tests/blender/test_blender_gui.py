@@ -117,7 +117,7 @@ def test_a_height_map_dropped_on_the_viewport_is_measured(session: dict, samples
 
 def test_menu_search_finds_and_runs_an_operator(session: dict) -> None:
     """Menu search (F3's wm.search_menu), "Load Paper Presets" typed, Enter (xdotool): the emptied
-    library holds the paper's samples (gui_session.menu_search; the F3 key itself is not sent)."""
+    library holds the paper's samples (gui_session.menu_search; the F3 key itself: test_blender_gui_events.py)."""
     search = session["result"].get("search")
     assert search is not None, session["log"][-4000:]
     assert "sake cup" in search["library"] and len(search["library"]) == 8, search
