@@ -1,13 +1,13 @@
 """Startup script of the event-simulation GUI session (tests/blender/test_blender_gui_events.py): the
 F3 key and an Asset Browser drag sent through Blender's own event queue.
 
-    blender --enable-event-simulate -p 0 0 W H START.blend --python tests/blender/gui_events.py -- OUT_DIR
+    blender --enable-event-simulate -p 0 0 W H START.blend --python tests/blender/gui_events.py -- OUT_DIR SAMPLES.json
 
 Under Xvfb, xdotool's F3 never reaches Blender and an xdotool drag never starts Blender's drag
 (gui_session.py runs the operators those gestures start instead). With ``--enable-event-simulate``
 ``Window.event_simulate`` puts events into the window's queue, so they take the path a user's do:
 the key map opens menu search, the popup takes the letters, the file list starts the drag and the
-viewport's drop box runs the drop. Blender then ignores real input. The checks run from a timer
+viewport's drop box runs the drop (an asset's, or a FileHandler's for a file). Blender then ignores real input. The checks run from a timer
 and yield between events, so the event loop handles each one; the result goes to
 ``OUT_DIR/events.json``. Exceptions are printed with their traceback.
 """
@@ -23,7 +23,9 @@ from pathlib import Path
 
 import bpy
 
-OUT = Path(sys.argv[sys.argv.index("--") + 1])
+ARGS = sys.argv[sys.argv.index("--") + 1:]
+OUT = Path(ARGS[0])
+SAMPLES = json.loads(Path(ARGS[1]).read_text(encoding="utf-8"))
 LOG: dict = {"errors": []}
 #: Longest wait for a simulated gesture's effect (the event loop runs slowly under load).
 EFFECT_TIMEOUT_S = 60.0
@@ -128,6 +130,23 @@ def _cube_pixel(view: bpy.types.Area) -> tuple[int, int]:
     return region.x + int(x), region.y + int(y)
 
 
+#: The area split off the viewport by asset_drag (file_drag shows a File Browser there).
+BROWSER: list[bpy.types.Area] = []
+
+
+def drag(source: tuple[int, int], target: tuple[int, int], name: str):
+    """LEFTMOUSE pressed at ``source``, a few moves past the drag threshold, on to ``target``, released."""
+    yield from move_to(*source)
+    yield 0.5
+    yield from event("LEFTMOUSE", "PRESS")
+    lift = (source[0] + 20, source[1] + 20)
+    yield from move_to(*lift, steps=4, start=source)
+    yield from move_to(*target, steps=12, start=lift)
+    yield 0.5
+    screenshot(name)
+    yield from event("LEFTMOUSE", "RELEASE")
+
+
 def asset_drag():
     """Publish as Assets, an Asset Browser on "Urushi Measured" filtered to the sake cup, then a
     LEFTMOUSE press on its tile, moves onto the Cube and the release: the Cube gets the asset."""
@@ -139,11 +158,12 @@ def asset_drag():
     with bpy.context.temp_override(window=window(), area=area_of("VIEW_3D")):
         LOG["publish"] = sorted(bpy.ops.urushi.library_publish(filepath=str(out)))
     view = area_of("VIEW_3D")
-    before = {a.as_pointer() for a in window().screen.areas}
+    areas_before = {a.as_pointer() for a in window().screen.areas}
     with bpy.context.temp_override(window=window(), area=view, region=main_region(view)):
         bpy.ops.screen.area_split(direction="HORIZONTAL", factor=0.4)
-    browser = next(a for a in window().screen.areas if a.as_pointer() not in before)
+    browser = next(a for a in window().screen.areas if a.as_pointer() not in areas_before)
     browser.ui_type = "ASSETS"
+    BROWSER.append(browser)
     yield from wait_for(lambda: browser.spaces.active.params is not None, "asset browser parameters")
     params = browser.spaces.active.params
     params.asset_library_reference = "Urushi Measured"
@@ -157,19 +177,44 @@ def asset_drag():
     cube = bpy.context.scene.objects["Cube"]
     slots = lambda: [s.material.name if s.material else None for s in cube.material_slots]  # noqa: E731
     before = slots()
-    yield from move_to(*tile)
-    yield 0.5
-    yield from event("LEFTMOUSE", "PRESS")
-    yield from move_to(tile[0] + 20, tile[1] + 20, steps=4, start=tile)
-    yield from move_to(*target, steps=12, start=(tile[0] + 20, tile[1] + 20))
-    yield 0.5
-    screenshot("asset_drag")
-    yield from event("LEFTMOUSE", "RELEASE")
+    yield from drag(tile, target, "asset_drag")
     yield from wait_for(lambda: any(n and n.startswith(DROP_ASSET) for n in slots()), "asset dropped on the Cube")
     material = next(s.material for s in cube.material_slots if s.material and s.material.name.startswith(DROP_ASSET))
     LOG["drag"] = {"before": before, "slots": slots(), "material": material.name, "R": material["urushi"]["R"],
                    "m": material["urushi"]["m"]}
     say(f"asset drag: {LOG['drag']}")
+
+
+def file_drag():
+    """A File Browser on the samples' folder filtered to the .x3p scan; its row dragged onto the
+    viewport: the height-map FileHandler starts Measure Roughness with the file (a modal job)."""
+    path = Path(SAMPLES["x3p"])
+    if not BROWSER:
+        raise RuntimeError("no browser area: the asset drag did not get that far")
+    browser = BROWSER[0]
+    browser.ui_type = "FILES"
+    yield from wait_for(lambda: browser.spaces.active.params is not None, "file browser parameters")
+    params = browser.spaces.active.params
+    params.directory = str(path.parent).encode()
+    params.filter_search = path.name
+    params.display_type = "THUMBNAIL"
+    bpy.context.scene.urushi.roughness.sample_name = "dragged scan"
+    yield 3.0
+    region, view = main_region(browser), area_of("VIEW_3D")
+    yield from drag((region.x + 60, region.y + region.height - 60), _cube_pixel(view), "file_drag")
+    measure = bpy.types.URUSHI_OT_measure_roughness
+    props = bpy.context.scene.urushi.roughness
+    yield from wait_for(lambda: props.filepath == str(path), "the dragged file in Measure Roughness")
+
+    def ended() -> bool:   # greyed while its job runs
+        with bpy.context.temp_override(window=window(), area=view, region=main_region(view)):
+            return bpy.ops.urushi.measure_roughness.poll()
+
+    yield from wait_for(ended, "Measure Roughness of the dragged file ended")
+    item = next((i for i in bpy.context.scene.urushi.library if i.name == props.sample_name), None)
+    LOG["file_drag"] = {"filepath": props.filepath, "R": props.R, "end": measure.last_end,
+                        "library_R": item.R if item is not None else None}
+    say(f"file drag: {LOG['file_drag']}")
 
 
 def session():
@@ -178,7 +223,7 @@ def session():
     cube = bpy.context.scene.objects["Cube"]
     cube.select_set(True)
     bpy.context.view_layer.objects.active = cube
-    for name, check in (("search", menu_search), ("drag", asset_drag)):
+    for name, check in (("search", menu_search), ("drag", asset_drag), ("file_drag", file_drag)):
         try:
             yield from check()
         except Exception:   # log it and go on with the next check

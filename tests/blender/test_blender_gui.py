@@ -108,7 +108,7 @@ def test_asset_browser_shows_the_published_library_and_a_drop_assigns_the_asset(
 def test_a_height_map_dropped_on_the_viewport_is_measured(session: dict, samples: dict) -> None:
     """wm.drop_import_file (Blender's handler of a file dropped from the desktop) with a .x3p over the
     viewport starts Measure Roughness with that file; its pitch and units come from the file
-    (gui_session.drop_height_map; the XDND drag itself is not simulated)."""
+    (gui_session.drop_height_map; a drag inside Blender: test_blender_gui_events.py; XDND is not simulated)."""
     drop = session["result"].get("drop")
     assert drop is not None, session["log"][-4000:]
     assert drop["filepath"] == str(samples["x3p"]) and drop["end"] == "finished", drop
