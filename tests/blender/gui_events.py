@@ -1,15 +1,17 @@
 """Startup script of the event-simulation GUI session (tests/blender/test_blender_gui_events.py): the
-F3 key and an Asset Browser drag sent through Blender's own event queue.
+F3 key, an Asset Browser drag and a File Browser drag sent through Blender's own event queue.
 
-    blender --enable-event-simulate -p 0 0 W H START.blend --python tests/blender/gui_events.py -- OUT_DIR SAMPLES.json
+    blender --enable-event-simulate -p 0 0 W H START.blend \
+        --python tests/blender/gui_events.py -- OUT_DIR SAMPLES.json
 
 Under Xvfb, xdotool's F3 never reaches Blender and an xdotool drag never starts Blender's drag
 (gui_session.py runs the operators those gestures start instead). With ``--enable-event-simulate``
 ``Window.event_simulate`` puts events into the window's queue, so they take the path a user's do:
 the key map opens menu search, the popup takes the letters, the file list starts the drag and the
-viewport's drop box runs the drop (an asset's, or a FileHandler's for a file). Blender then ignores real input. The checks run from a timer
-and yield between events, so the event loop handles each one; the result goes to
-``OUT_DIR/events.json``. Exceptions are printed with their traceback.
+viewport's drop box runs the drop (an asset's, or a FileHandler's for a file). Blender then
+ignores real input. The checks run from a timer and yield between events, so the event loop
+handles each one; the result goes to ``OUT_DIR/events.json``. Exceptions are printed with their
+traceback.
 """
 
 from __future__ import annotations
@@ -33,6 +35,9 @@ EFFECT_TIMEOUT_S = 60.0
 EVENT_GAP_S = 0.05
 TYPED = "Load Paper Presets"
 DROP_ASSET = "Urushi sake cup"
+#: Where the one tile left by a browser's search lies: this far (px) in from the top left corner
+#: of the browser's main region (tiles are ~96 px at the factory UI scale).
+TILE_INSET_PX = 60
 T0 = time.monotonic()
 
 
@@ -134,6 +139,10 @@ def _cube_pixel(view: bpy.types.Area) -> tuple[int, int]:
 BROWSER: list[bpy.types.Area] = []
 
 
+def first_tile(region: bpy.types.Region) -> tuple[int, int]:
+    return region.x + TILE_INSET_PX, region.y + region.height - TILE_INSET_PX
+
+
 def drag(source: tuple[int, int], target: tuple[int, int], name: str):
     """LEFTMOUSE pressed at ``source``, a few moves past the drag threshold, on to ``target``, released."""
     yield from move_to(*source)
@@ -148,7 +157,7 @@ def drag(source: tuple[int, int], target: tuple[int, int], name: str):
 
 
 def asset_drag():
-    """Publish as Assets, an Asset Browser on "Urushi Measured" filtered to the sake cup, then a
+    """Publish as Assets, an Asset Browser on the published library filtered to the sake cup, then a
     LEFTMOUSE press on its tile, moves onto the Cube and the release: the Cube gets the asset."""
     if not library():
         with bpy.context.temp_override(window=window(), area=area_of("VIEW_3D")):
@@ -166,12 +175,16 @@ def asset_drag():
     BROWSER.append(browser)
     yield from wait_for(lambda: browser.spaces.active.params is not None, "asset browser parameters")
     params = browser.spaces.active.params
-    params.asset_library_reference = "Urushi Measured"
+    # Publish registered the folder; in a user folder that already has an "Urushi Measured" (the main
+    # GUI session's, saved with the preferences) it is "Urushi Measured.001".
+    LOG["library"] = next(lib.name for lib in bpy.context.preferences.filepaths.asset_libraries
+                          if Path(bpy.path.abspath(lib.path)).resolve() == out.parent.resolve())
+    params.asset_library_reference = LOG["library"]
     params.filter_search = "sake"
     yield 6.0   # listed and indexed in a worker thread
     view = area_of("VIEW_3D")
     region = main_region(browser)
-    tile = (region.x + 60, region.y + region.height - 60)
+    tile = first_tile(region)
     target = _cube_pixel(view)
     say(f"drag from {tile} (browser region {region.x},{region.y} {region.width}x{region.height}) to {target}")
     cube = bpy.context.scene.objects["Cube"]
@@ -201,7 +214,7 @@ def file_drag():
     bpy.context.scene.urushi.roughness.sample_name = "dragged scan"
     yield 3.0
     region, view = main_region(browser), area_of("VIEW_3D")
-    yield from drag((region.x + 60, region.y + region.height - 60), _cube_pixel(view), "file_drag")
+    yield from drag(first_tile(region), _cube_pixel(view), "file_drag")
     measure = bpy.types.URUSHI_OT_measure_roughness
     props = bpy.context.scene.urushi.roughness
     yield from wait_for(lambda: props.filepath == str(path), "the dragged file in Measure Roughness")

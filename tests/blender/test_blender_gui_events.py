@@ -61,6 +61,7 @@ def test_an_asset_dragged_from_the_asset_browser_onto_the_cube_applies_it(events
     the Cube gets the asset with its provenance (gui_events.asset_drag)."""
     drag = events["result"].get("drag")
     assert drag is not None, events["log"][-4000:]
+    assert events["result"]["library"].startswith("Urushi Measured"), events["result"]
     assert drag["material"] in drag["slots"] and drag["material"] not in drag["before"], drag
     # The sake cup preset has R only (0.256): its m is the paper's eq. 13 at that R (float32 in Blender).
     assert drag["R"] == pytest.approx(0.256) and drag["m"] == pytest.approx(PAPER.predict_m(0.256).m, rel=1e-5), drag
