@@ -55,7 +55,7 @@ MANIFEST = ROOT / "blender_manifest.toml"
 #: Largest zip allowed per platform, MiB (docs/packaging.md, "Size"); measured sizes plus ~10 %
 #: for Urushi's own growth. Nearly all of it is wheels: scipy ~30 MiB and matplotlib + pillow
 #: ~18 MiB per Python. The source zip (no wheels) is code, docs and the licence only.
-SIZE_BUDGET_MIB = {"linux-x64": 185.0, "macos-arm64": 100.0, "windows-x64": 120.0, "source": 4.0}
+SIZE_BUDGET_MIB = {"linux-x64": 204.0, "macos-arm64": 107.0, "windows-x64": 127.0, "source": 4.0}
 
 
 def blender_ext_path() -> Path:
