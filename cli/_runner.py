@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import importlib
 import json
 import logging
 import os
@@ -14,7 +15,7 @@ import traceback
 import warnings
 from pathlib import Path
 from types import ModuleType
-from typing import Any, Iterator, TextIO
+from typing import Any, Iterator, NamedTuple, Sequence, TextIO
 
 from ..core.util import paths
 from ..core.util.errors import UrushiDependencyError, UrushiInputError, UrushiWarning
@@ -55,21 +56,46 @@ def _shared(default: Any) -> _Parser:
     return parser
 
 
-def build_parser(prog: str, commands: list[ModuleType]) -> argparse.ArgumentParser:
-    """The top-level parser with one sub-parser per command module.
+class LazyCommand(NamedTuple):
+    """A command known by its name and help; its module (``module``, dotted) is imported only to run it."""
 
-    The shared flags may stand before the command (``urushi --json predict``) or after it: the
-    sub-parsers default them to SUPPRESS so that they do not overwrite the top level's value.
+    NAME: str
+    HELP: str
+    module: str
+
+    def load(self) -> ModuleType:
+        """The command's module (``NAME``, ``HELP``, ``add_arguments``, ``run``)."""
+        return importlib.import_module(self.module)
+
+
+def _chosen(argv: Sequence[str], commands: Sequence[Any]) -> ModuleType | None:
+    """The module of the command in ``argv`` (its first word that is not a flag: the top level's
+    flags take no values), imported now; None for no or an unknown command (argparse says which)."""
+    word = next((a for a in argv if not a.startswith("-")), None)
+    for command in commands:
+        if command.NAME == word:
+            return command.load() if isinstance(command, LazyCommand) else command
+    return None
+
+
+def build_parser(prog: str, commands: Sequence[Any], chosen: ModuleType | None = None) -> argparse.ArgumentParser:
+    """The top-level parser with one sub-parser per command (a module or a :class:`LazyCommand`).
+
+    Only ``chosen`` (the command being run) gets its options; the others are a name and a help
+    line, enough for ``urushi --help`` and for argparse to name the choices. The shared flags may
+    stand before the command (``urushi --json predict``) or after it: the sub-parsers default them
+    to SUPPRESS so that they do not overwrite the top level's value.
     """
     parser = _Parser(prog=prog, description="Measured gloss: roughness from laser scans and HDR photos.",
                      parents=[_shared(False)])
     parser.add_argument("--version", action="version", version=f"{prog} {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
-    for module in commands:
-        p = sub.add_parser(module.NAME, help=module.HELP, description=module.HELP,
+    for command in commands:
+        p = sub.add_parser(command.NAME, help=command.HELP, description=command.HELP,
                            parents=[_shared(argparse.SUPPRESS)])
-        module.add_arguments(p)
-        p.set_defaults(_module=module)
+        if chosen is not None and command.NAME == chosen.NAME:
+            chosen.add_arguments(p)
+            p.set_defaults(_module=chosen)
     return parser
 
 
@@ -235,10 +261,13 @@ def _error_message(exc: BaseException) -> str:
     return message
 
 
-def run_command(argv: list[str], prog: str, commands: list[ModuleType]) -> int:
-    """Parse ``argv``, run the command, print the result; return the exit status."""
+def run_command(argv: list[str], prog: str, commands: Sequence[Any]) -> int:
+    """Parse ``argv``, run the command, print the result; return the exit status.
+
+    ``commands``: modules or :class:`LazyCommand` s, in the order of ``--help``.
+    """
     want_json = "--json" in argv
-    parser = build_parser(prog, commands)
+    parser = build_parser(prog, commands, _chosen(argv, commands))
     with _stdout_reserved() as (out, held), _signals_unwind():
         try:
             if not argv or argv in (["-h"], ["--help"]):
