@@ -27,16 +27,17 @@ _PARSE_BYTES_PER_FACE = 80
 MAX_LINE_BYTES = 1 << 20
 
 
-def _classes() -> np.ndarray:
+def _classes() -> bytes:
     table = np.full(256, _OTHER, dtype=np.uint8)
     for cls, chars in ((_DIGIT, b"0123456789"), (_SPACE, b" \t\r\x0b\x0c"), (_NEWLINE, b"\n"), (_SIGN, b"+-"),
                        (_DOT, b"."), (_EXP, b"eE"), (_SLASH, b"/")):
         table[np.frombuffer(chars, dtype=np.uint8)] = cls
-    return table
+    return table.tobytes()
 
 
 _DIGIT, _SPACE, _NEWLINE, _SIGN, _DOT, _EXP, _SLASH, _OTHER = range(8)
-#: Byte → class; the checks look only at the bytes of class ≥ _SIGN (a few per record) and at token starts.
+#: Byte → class, for ``bytes.translate`` (a C loop: 8x faster than indexing a NumPy table with the bytes);
+#: the checks look only at the bytes of class ≥ _SIGN (a few per record) and at token starts.
 _CLASS = _classes()
 
 
@@ -47,10 +48,12 @@ def _block(block: bytes) -> tuple[int, int, bool]:
     any reader reads them alike — digits, a sign at a number's start or after its exponent, one point and
     one exponent (of one digit when positive: single precision) per number, no point after the exponent;
     indices without a 0. Vectorized over the newlines, the token starts and the few bytes that are not
-    digits or spaces.
+    digits or spaces: the token of such a byte is a binary search among the token starts, and its line
+    the token's (running counts over every byte cost 2/3 of the scan).
     """
-    b = np.frombuffer(block + b"\n\n\n", dtype=np.uint8)
-    cls = _CLASS[b]
+    guarded = block + b"\n\n\n"
+    b = np.frombuffer(guarded, dtype=np.uint8)
+    cls = np.frombuffer(guarded.translate(_CLASS), dtype=np.uint8)
     newline = cls == _NEWLINE
     nl = np.flatnonzero(newline)[:-3]  # the guards keep nl + 2 and every pos + 2 inside the array
     head, after = b[nl + 1], b[nl + 2]
@@ -58,39 +61,40 @@ def _block(block: bytes) -> tuple[int, int, bool]:
     number_line = (head == ord("v")) & (spaced | (after == ord("n")))
     face_line = (head == ord("f")) & spaced
     kind = np.where(number_line, 1, np.where(face_line, 2, 0)).astype(np.int8)
-    # The line and the token of a byte: running counts of newlines and of token starts (b[0] is a newline).
-    line_of = np.cumsum(newline, dtype=np.int32) - 1
     gap = (cls == _SPACE) | newline
     start = np.zeros_like(gap)
     np.greater(gap[:-1], gap[1:], out=start[1:])  # a gap, then a byte that is none
-    token_of = np.cumsum(start, dtype=np.int32)
-    starts = np.flatnonzero(start)
-    start_line = line_of[starts]
-    tokens = np.bincount(start_line, minlength=nl.size)[:nl.size]
+    starts = np.flatnonzero(start)  # none before b[0] (a newline) nor in the guards
+    tokens = np.diff(np.searchsorted(starts, nl, side="right"), append=starts.size)  # per line
+    start_line = np.repeat(np.arange(nl.size), tokens)
     triangles = int(np.sum(np.maximum(tokens[face_line] - 3, 0)))  # a face of k corners: k - 2 triangles
     counts = int(np.count_nonzero(number_line & (after != ord("n")))), triangles
     if np.any(tokens[kind > 0] < 4):
         return (*counts, False)
     pos = np.flatnonzero(cls >= _SIGN)
-    line = line_of[pos]
+    # The token of a byte (how many token starts stand at or before it) gives its line too.
+    token = np.searchsorted(starts, pos, side="right")
+    line = start_line[token - 1]
     k, c, offset = kind[line], cls[pos], pos - nl[line]
     keyword = (offset == 1) | ((offset == 2) & (k == 1) & (after[line] == ord("n")))
     prev, nxt, nxt2 = cls[pos - 1], cls[pos + 1], cls[pos + 2]
-    token = token_of[pos]
     number, face = (k == 1) & ~keyword, (k == 2) & ~keyword
     bad = number & ((c == _OTHER) | (c == _SLASH))
     bad |= number & (c == _SIGN) & ~((prev == _SPACE) | (prev == _EXP))
     bad |= number & (c == _EXP) & ~(((prev == _DIGIT) | (prev == _DOT)) & ((nxt == _DIGIT) | (nxt == _SIGN)))
-    plus = b[pos + 1] == ord("+")
-    bad |= number & (c == _EXP) & (b[pos + 1] != ord("-")) & (np.where(plus, nxt2, nxt) == _DIGIT) & (
-        cls[np.minimum(pos + 2 + plus, b.size - 1)] == _DIGIT)  # a positive exponent of two digits
-    dot_token, exp_token = token[number & (c == _DOT)], token[number & (c == _EXP)]
+    at_exp = np.flatnonzero(number & (c == _EXP))  # a positive exponent of two digits
+    e = pos[at_exp]
+    plus = b[e + 1] == ord("+")
+    bad[at_exp] |= (b[e + 1] != ord("-")) & (np.where(plus, nxt2[at_exp], nxt[at_exp]) == _DIGIT) & (
+        cls[np.minimum(e + 2 + plus, b.size - 1)] == _DIGIT)
+    at_dot = number & (c == _DOT)
+    dots, dot_token, exp_token = pos[at_dot], token[at_dot], token[at_exp]
     if any(t.size > 1 and np.any(t[1:] == t[:-1]) for t in (dot_token, exp_token)):
         return (*counts, False)  # two points, or two exponents, in one number
     if exp_token.size and dot_token.size:  # a point after its number's exponent
         at = np.minimum(np.searchsorted(exp_token, dot_token), exp_token.size - 1)
         same = exp_token[at] == dot_token
-        if np.any(pos[number & (c == _DOT)][same] > pos[number & (c == _EXP)][at[same]]):
+        if np.any(dots[same] > e[at[same]]):
             return (*counts, False)
     bad |= face & ~((c == _SLASH) | (c == _SIGN))
     bad |= face & (c == _SIGN) & ~((prev == _SPACE) | (prev == _SLASH))
