@@ -61,14 +61,12 @@ def follow_normals(vertices: np.ndarray, faces: np.ndarray, corner_normals: np.n
 def _shared_edges(faces: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, bool]:
     """Pairs of faces sharing a manifold edge, whether they traverse it the same way, and
     whether every edge is shared by exactly two faces (a closed surface)."""
-    n = faces.shape[0]
     a = faces.reshape(-1)
     b = faces[:, [1, 2, 0]].reshape(-1)
-    face = np.repeat(np.arange(n), 3)
     key = np.minimum(a, b) * (int(faces.max()) + 1) + np.maximum(a, b)     # one int64 per undirected edge
     forward = a < b
     order = np.argsort(key, kind="stable")
-    key, face, forward = key[order], face[order], forward[order]
+    key, face, forward = key[order], order // 3, forward[order]  # edge i is an edge of face i // 3
     same_next = key[1:] == key[:-1]
     starts = np.flatnonzero(np.concatenate([[True], ~same_next]))
     counts = np.diff(np.concatenate([starts, [key.size]]))
