@@ -8,7 +8,9 @@ repeats:
 * **scene**: ``python -m urushi scene --preset sake-cup --mesh cup.obj -o out.blend`` (Blender's import,
   the checks that it read the file as the core reader would, the winding, the simulation plan with its
   ray queries, the scene, the .blend), its wall time and peak RSS;
-* **stages** inside one process after ``import bpy``: the importer alone, ``addon.meshes.import_mesh``,
+* **start-up**: ``python -m urushi version`` (the command line's own start: parser, imports);
+* **stages** inside one process after ``import bpy``: the importer alone, ``addon.meshes.import_mesh``
+  (and, again, its byte scan and winding alone),
   the plan through ``mathutils.bvhtree`` and through the NumPy BVH, 1024 rays on each BVH and 16 rays
   by brute force (the pre-issue-17 method, 1024 extrapolated).
 
@@ -44,7 +46,7 @@ import json, sys, time
 import numpy as np
 import bpy
 from urushi.addon import meshes, render, scenes
-from urushi.core.capture import raycast, simulation_plan as sp
+from urushi.core.capture import mesh_obj, mesh_orient, raycast, simulation_plan as sp
 from urushi.core.capture.description import preset
 
 path, out = sys.argv[1], {}
@@ -55,6 +57,9 @@ with render.quiet_output():
     clock("obj_import", lambda: bpy.ops.wm.obj_import(filepath=path, forward_axis='Y', up_axis='Z'))
 scene = scenes.fresh_capture_file()
 obj, mesh = clock("import_mesh", lambda: meshes.import_mesh(path))
+mesh_obj._scan.cache_clear()  # the scan as a first survey pays it
+clock("byte_scan_in_import_mesh", lambda: mesh_obj.scan(path))
+clock("winding_in_import_mesh", lambda: mesh_orient.orient(mesh.vertices, mesh.faces))
 cap = preset("sake-cup")
 clock("plan_blender_bvh", lambda: sp.make_plan(cap, mesh, caster=meshes.caster_for(obj, mesh)))
 clock("plan_numpy_bvh", lambda: sp.make_plan(cap, mesh))
@@ -106,7 +111,7 @@ def run(plot_dir: Path, repeats: int) -> str:
         cup = shapes.sake_cup(n_profile=N_PROFILE, n_around=N_AROUND)
         mesh_io.write_obj(cup, obj)
         size_mb = obj.stat().st_size / 1e6
-        floor_import, floor_bpy, scene_wall, scene_rss, floor_rss = [], [], [], [], []
+        floor_import, floor_bpy, scene_wall, scene_rss, floor_rss, start = [], [], [], [], [], []
         for k in range(repeats):  # interleaved: the machine's load falls on both alike
             _, rss, err = _child([sys.executable, "-c", _FLOOR, str(obj)], env)
             floor_rss.append(rss)
@@ -117,6 +122,7 @@ def run(plot_dir: Path, repeats: int) -> str:
                                      str(obj), "-o", str(Path(tmp) / f"out{k}.blend")], env)
             scene_wall.append(wall)
             scene_rss.append(rss)
+            start.append(_child([sys.executable, "-m", "urushi", "version"], env)[0])
         _, _, err = _child([sys.executable, "-c", _STAGES, str(obj)], env)
         stages = json.loads(_bench_line(err))
     med = statistics.median
@@ -136,6 +142,7 @@ process, medians of {repeats} interleaved rounds:
 | floor: `import bpy` + `bpy.ops.wm.obj_import` | {floor:.2f} (bpy {med(floor_bpy):.2f} + import {med(floor_import):.2f}) |
 | `urushi scene --preset sake-cup --mesh cup.obj -o out.blend` | {med(scene_wall):.2f} |
 | ratio scene / floor | **{ratio:.2f}×** (target ≤ 3×); after `import bpy`: {after_bpy:.2f} s = {after_bpy / med(floor_import):.2f}× the importer |
+| start-up: `python -m urushi version` | {med(start):.2f} |
 
 Peak RSS: scene {max(scene_rss):.2f} GiB, floor {max(floor_rss):.2f} GiB (the memory limit, 2 GiB by default, is
 checked before the import: 160 B/vertex + 480 B/face estimated).
@@ -151,8 +158,10 @@ Blender's BVH for {100 * stages['agree_numpy_blender']:.1f} % of them and as bru
 {100 * stages['agree_numpy_brute']:.0f} % of the 16.
 
 Where the time beyond Blender's import goes: inside `import mesh`, the byte scan that decides whether Blender reads
-the file as the core reader would (`core/capture/mesh_obj.scan`, about 0.7× the importer in a cProfile of the
-command), the consistent winding of a file without normals (`mesh_orient`, about 0.5×), reading Blender's arrays
-back; the plan (candidate faces on a 65k-face subset, Blender's BVH from the object, 1024 rays); outside them the
-command's own start (building the parser imports every command's module: about 0.8 s) and the 1 M-face .blend.
+the file as the core reader would (`core/capture/mesh_obj.scan`; `scene` surveys the file twice, and the second
+survey finds the scan remembered by the file's SHA-256) and the consistent winding of a file without normals
+(`mesh_orient`), both in the stage rows above, then reading Blender's arrays back; the plan (candidate faces on a
+65k-face subset, Blender's BVH from the object, 1024 rays); outside them `import bpy`, the command's start (only
+the `scene` module is imported, but its options import the capture presets and with them SciPy) and writing the
+1 M-face .blend.
 """
