@@ -41,6 +41,31 @@ def _result(step: Step, states: dict[str, StepState]) -> Optional[dict]:
     return json.loads(step.result.read_text(encoding="utf-8"))
 
 
+def scan_anisotropy(results: list[dict]) -> dict[str, float]:
+    """R_u, R_v, the angle of u and R_u/R_v over a sample's scans (issue 19), as Measure Roughness stores them.
+
+    R_u and R_v are averaged like R; the angle is an axis (θ and θ + 180° are one), so it is the
+    angle of the mean of (cos 2θ, sin 2θ), halved. Scans without the numbers give ``{}``.
+
+    >>> scan_anisotropy([{"R_u": 0.05, "R_v": 0.03, "anisotropy_angle_deg": 89.0},
+    ...                  {"R_u": 0.07, "R_v": 0.03, "anisotropy_angle_deg": -89.0}])["anisotropy_angle_deg"]
+    90.0
+    """
+    keys = ("R_u", "R_v", "anisotropy_angle_deg")
+    got = [r for r in results if all(isinstance(r.get(k), (int, float)) for k in keys)]
+    if not got:
+        return {}
+    R_u = math.fsum(float(r["R_u"]) for r in got) / len(got)
+    R_v = math.fsum(float(r["R_v"]) for r in got) / len(got)
+    c = math.fsum(math.cos(math.radians(2.0 * r["anisotropy_angle_deg"])) for r in got)
+    s = math.fsum(math.sin(math.radians(2.0 * r["anisotropy_angle_deg"])) for r in got)
+    angle = round(math.degrees(math.atan2(s, c)) / 2.0, 12)
+    out = {"R_u": R_u, "R_v": R_v, "anisotropy_angle_deg": angle}
+    if R_v > 0.0:
+        out["anisotropy"] = R_u / R_v
+    return out
+
+
 def sample_values(s: SampleSpec, steps: list[Step], states: dict[str, StepState]) -> dict[str, Any]:
     """R, m and their uncertainties and inputs for one sample, from its steps' results."""
     mine = [st for st in steps if st.sample == s.name]
@@ -53,6 +78,7 @@ def sample_values(s: SampleSpec, steps: list[Step], states: dict[str, StepState]
             mean = out["R"]
             out["R_stderr"] = math.sqrt(math.fsum((x - mean) ** 2 for x in Rs) / (len(Rs) - 1) / len(Rs))
         out["R_input_sha256"] = library.sha256_file(Path(scans[0][0].argv[0]))
+        out["anisotropy"] = scan_anisotropy([r for _, r in scans])
     for kind in ("fit_flat", "fit_curved"):
         for st in mine:
             if st.kind == kind and (r := _result(st, states)) is not None:
@@ -75,7 +101,7 @@ def build_library(spec: CampaignSpec, steps: list[Step], states: dict[str, StepS
         extra = dict(s.fields)
         color = {"rgb": list(extra.pop("color_rgb"))} if "color_rgb" in extra else None
         samples.append(library.make_sample(
-            s.name, source="measured", R_settings=dict(s.options.get("roughness", {})),
+            s.name, source="measured", R_settings={**s.options.get("roughness", {}), **v.get("anisotropy", {})},
             m_settings=dict(s.options.get(v.get("m_kind", "fit_flat"), {})), color=color,
             notes=extra.pop("notes", f"urushi batch {spec.path.name}"), **extra, **fields))
     return library.Library(samples=tuple(samples))

@@ -76,6 +76,11 @@ def test_batch_reproduces_the_demo_exactly_and_a_rerun_does_nothing(demo, tmp_pa
     assert (result["done"], result["failed"], result["reused"]) == (12, 0, 0)
     # Same files, same options, one process per step: the demo's R and m to the last bit.
     assert _values(out / "library.json") == _values(demo.library_file)
+    # Each sample keeps its scan's anisotropic R with R's settings, as Measure Roughness does (issue 19).
+    scans = {r["R"]: r for r in (json.loads(p.read_text()) for p in (out / "samples").rglob("roughness/*.json"))}
+    for sample in json.loads((out / "library.json").read_text())["samples"]:  # one scan each: the scan's R
+        scan = scans[sample["R"]]
+        assert (sample["R_settings"]["R_u"], sample["R_settings"]["R_v"]) == (scan["R_u"], scan["R_v"])
     cal, ours = json.loads(demo.calibration_file.read_text()), json.loads((out / "calibration.json").read_text())
     assert (ours["c0"], ours["c1"]) == (cal["c0"], cal["c1"])
     assert "lacquer C" in (out / "report.html").read_text()
