@@ -54,20 +54,28 @@ def survey(path: Path) -> tuple[int, int, bool]:
     return n_v, n_f, plain
 
 
-def check_importable(path: str | os.PathLike, units: str = "mm") -> None:
+def _checked_survey(path: Path, units: str) -> tuple[int, int, bool]:
+    """:func:`survey` of a file whose units and suffix are checked first (a wrong one: the core reader's error)."""
+    unit_scale(units, str(path))
+    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
+        read_mesh(path, units)  # says what is wrong (missing, unknown format)
+    return survey(path)
+
+
+def check_importable(path: str | os.PathLike, units: str = "mm") -> tuple[int, int, bool]:
     """Refuse what :func:`import_mesh` would refuse, before anything in Blender's data changes.
 
     A command that replaces the open file (``urushi scene`` starts an empty one) must fail before
     that step, so that a failed command changes nothing. The survey (counts, memory) is cheap; the
     core reader runs only for a file Blender would not read as declared, or one without faces.
+    Returns the survey, for :func:`import_mesh`'s ``surveyed`` (so the file is scanned once).
     """
     path = Path(path)
-    unit_scale(units, str(path))
-    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
-        read_mesh(path, units)
-    _, n_faces, blender_reads = survey(path)
+    found = _checked_survey(path, units)
+    _, n_faces, blender_reads = found
     if n_faces == 0 or not blender_reads:
         read_mesh(path, units)
+    return found
 
 
 def _blender_import(path: Path) -> Optional[bpy.types.Object]:
@@ -131,12 +139,14 @@ def fill_mesh_data(data: bpy.types.Mesh, mesh: Mesh, corner_normals: Optional[np
         data.normals_split_custom_set(corner_normals.reshape(-1, 3).tolist())
 
 
-def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] = None) -> tuple[bpy.types.Object, Mesh]:
+def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] = None,
+                surveyed: Optional[tuple[int, int, bool]] = None) -> tuple[bpy.types.Object, Mesh]:
     """Import an OBJ or PLY with Blender's importer: the object (metres, identity transform) and its :class:`Mesh`.
 
     The object is linked to the active collection, as every importer does. Its faces follow the file's
     normals, or are wound consistently (the core readers' rules, :mod:`~urushi.core.capture.mesh_orient`);
     when that changes a face, the object is rebuilt from the triangles with the file's normals.
+    ``surveyed``: what :func:`check_importable` returned for this file, so it is not scanned again.
 
     Raises
     ------
@@ -146,9 +156,7 @@ def import_mesh(path: str | os.PathLike, units: str = "mm", name: Optional[str] 
     """
     path = Path(path)
     scale = unit_scale(units, str(path))
-    if not path.is_file() or path.suffix.lower() not in (".obj", ".ply"):
-        read_mesh(path, units)  # says what is wrong (missing, unknown format)
-    n_vertices, n_faces, blender_reads = survey(path)
+    n_vertices, n_faces, blender_reads = surveyed if surveyed is not None else _checked_survey(path, units)
     obj = _blender_import(path) if blender_reads else None
     if obj is None or not _as_declared(obj.data, path, n_vertices, n_faces):
         if obj is not None:

@@ -57,7 +57,6 @@ with render.quiet_output():
     clock("obj_import", lambda: bpy.ops.wm.obj_import(filepath=path, forward_axis='Y', up_axis='Z'))
 scene = scenes.fresh_capture_file()
 obj, mesh = clock("import_mesh", lambda: meshes.import_mesh(path))
-mesh_obj._scan.cache_clear()  # the scan as a first survey pays it
 clock("byte_scan_in_import_mesh", lambda: mesh_obj.scan(path))
 clock("winding_in_import_mesh", lambda: mesh_orient.orient(mesh.vertices, mesh.faces))
 cap = preset("sake-cup")
@@ -158,8 +157,8 @@ Blender's BVH for {100 * stages['agree_numpy_blender']:.1f} % of them and as bru
 {100 * stages['agree_numpy_brute']:.0f} % of the 16.
 
 Where the time beyond Blender's import goes: inside `import mesh`, the byte scan that decides whether Blender reads
-the file as the core reader would (`core/capture/mesh_obj.scan`; `scene` surveys the file twice, and the second
-survey finds the scan remembered by the file's SHA-256) and the consistent winding of a file without normals
+the file as the core reader would (`core/capture/mesh_obj.scan`; `scene` surveys the file once, before it replaces
+the open file, and hands the survey to the import) and the consistent winding of a file without normals
 (`mesh_orient`), both in the stage rows above, then reading Blender's arrays back; the plan (candidate faces on a
 65k-face subset, Blender's BVH from the object, 1024 rays); outside them `import bpy`, the command's start (only
 the `scene` module is imported, but its options import the capture presets and with them SciPy) and writing the

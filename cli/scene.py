@@ -146,14 +146,14 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..addon import meshes, render, scenes
 
     device = render.choose_device(args.device)  # saved in the .blend's render settings
-    if args.mesh:
-        meshes.check_importable(args.mesh, args.mesh_units)  # before the open file is replaced
+    surveyed = meshes.check_importable(args.mesh, args.mesh_units) if args.mesh else None  # before the file is replaced
     # A new file whose only scene is the capture scene (no factory Cube/Light/Camera in the renders).
     scene = scenes.fresh_capture_file()
     obj = mesh = None
     if args.mesh:
         ctx.progress(0.1, f"importing {args.mesh}")
-        obj, mesh = meshes.import_mesh(args.mesh, args.mesh_units, name=f"{scenes.PREFIX} {Path(args.mesh).stem}")
+        obj, mesh = meshes.import_mesh(args.mesh, args.mesh_units, name=f"{scenes.PREFIX} {Path(args.mesh).stem}",
+                                       surveyed=surveyed)
     ctx.progress(0.3, "simulation plan")
     plan = simulation_plan.make_plan(capture, mesh, concave=False if mesh is None else None,
                                      noise_target=args.noise_target,

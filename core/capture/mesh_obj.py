@@ -9,8 +9,6 @@ before the first vertex — is refused with its line. Polygons are fan-triangula
 
 from __future__ import annotations
 
-import functools
-import hashlib
 import os
 from array import array
 from pathlib import Path
@@ -125,24 +123,7 @@ def scan(path: str | os.PathLike, block: int = 1 << 20) -> tuple[int, int, bool]
     >>> scan(p)
     (4, 2, True)
     """
-    # `urushi scene` surveys its mesh before it replaces the open file, and again as it imports it: the
-    # second time costs a hash of the bytes (~1/20 of a scan). Keyed by content, not by the file's
-    # time stamps, whose granularity (a few ms) cannot tell a file from its quick rewrite.
-    return _scan(Path(path), block, _digest(Path(path)))
-
-
-def _digest(path: Path) -> bytes:
-    """SHA-256 of the file's bytes, read in 1 MiB blocks."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as fh:
-        while chunk := fh.read(1 << 20):
-            digest.update(chunk)
-    return digest.digest()
-
-
-@functools.lru_cache(maxsize=4)
-def _scan(path: Path, block: int, digest: bytes) -> tuple[int, int, bool]:
-    """:func:`scan` of the file whose bytes hash to ``digest`` (the cache's key)."""
+    path = Path(path)
     n_v = n_f = 0
     plain = True
     rest = b"\n"  # each block is read up to its last newline; the remainder starts the next one

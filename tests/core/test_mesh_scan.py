@@ -1,7 +1,7 @@
-"""The OBJ byte scan remembers a file by its bytes (issue 17: `scene` scans its mesh twice).
+"""The OBJ byte scan reads the file as it is now (issue 17).
 
 A rewrite of the same length at the same path, quicker than the file system's time stamps can
-tell, must still be scanned anew.
+tell, must be scanned anew: nothing about a file is remembered between scans.
 """
 
 from __future__ import annotations
