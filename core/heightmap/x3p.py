@@ -38,7 +38,7 @@ from xml.parsers import expat
 import numpy as np
 
 from ..util.atomic import atomic_path
-from ..util.errors import UrushiInputError
+from ..util.errors import file_error as _fail
 from ..util.limits import check_memory
 from .model import HeightMap, make_heightmap
 
@@ -52,9 +52,6 @@ _NS = "http://www.opengps.eu/2008/ISO5436_2"
 #: Bytes per point while reading (raw data, float64 heights, mask, the HeightMap copy).
 _READ_BYTES_PER_POINT = 40
 
-
-def _fail(path: Path, what: str) -> UrushiInputError:
-    return UrushiInputError(f"{path.name}: {what}")
 
 
 def _safe_name(name: str) -> bool:

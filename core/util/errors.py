@@ -7,6 +7,8 @@ Anything else is an internal error (exit status 1, traceback, request to report 
 
 from __future__ import annotations
 
+import os
+
 
 class UrushiError(Exception):
     """Base class of every error Urushi raises on purpose."""
@@ -18,6 +20,15 @@ class UrushiInputError(UrushiError, ValueError):
     Messages are one sentence, name the offending file or option, and end with the
     remedy, e.g. ``"heights.csv: 1 x 1 grid, need at least 3 x 3 points; check the delimiter"``.
     """
+
+
+def file_error(path: str | os.PathLike, what: str) -> UrushiInputError:
+    """The input error for a defect of one file: ``"<file name>: <what>"``.
+
+    >>> str(file_error("/data/scan.x3p", "main.xml is missing"))
+    'scan.x3p: main.xml is missing'
+    """
+    return UrushiInputError(f"{os.path.basename(os.fspath(path))}: {what}")
 
 
 class UrushiDependencyError(UrushiError, ImportError):

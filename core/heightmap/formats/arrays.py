@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ...util.errors import UrushiInputError
+from ...util.errors import file_error as _fail
 from ...util.limits import check_memory
 from ..model import HeightMap, make_heightmap, unit_factor
 from .binary import READ_BYTES_PER_POINT, check_points
@@ -25,9 +25,6 @@ from .request import Request
 
 _NPY_HEADERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
 
-
-def _fail(path: Path, what: str) -> UrushiInputError:
-    return UrushiInputError(f"{path.name}: {what}")
 
 
 def _npy_array(path: Path) -> np.ndarray:

@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from ...util.errors import UrushiInputError
+from ...util.errors import UrushiInputError, file_error
 from ...util.limits import check_memory, max_memory_bytes
 
 #: Peak bytes per grid point while a reader builds a :class:`HeightMap`: the raw values (≤ 8),
@@ -64,7 +64,7 @@ class Blob:
 
     def fail(self, what: str) -> UrushiInputError:
         """An input error naming the file: ``"<name>: <what>"``."""
-        return UrushiInputError(f"{self.path.name}: {what}")
+        return file_error(self.path, what)
 
     def need(self, offset: int, n_bytes: int, what: str) -> None:
         """Refuse when ``n_bytes`` at ``offset`` are not all inside the file."""

@@ -28,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ...util.errors import UrushiInputError
+from ...util.errors import UrushiInputError, file_error as _fail
 from ..model import HeightMap, make_heightmap
 from .binary import check_points
 
@@ -43,9 +43,6 @@ _H5PY_MISSING = ("reading Zygo .datx needs the h5py package, which this installa
                  "`pip install h5py` (the Urushi extension bundles it), or export the map from Mx "
                  "as .x3p or MetroPro .dat")
 
-
-def _fail(path: Path, what: str) -> UrushiInputError:
-    return UrushiInputError(f"{path.name}: {what}")
 
 
 def _text(value: Any) -> str:
