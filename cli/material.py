@@ -59,7 +59,7 @@ def files(args: argparse.Namespace):
 
 def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     from ..core.util.atomic import atomic_path
-    from ..core.util.errors import UrushiDependencyError, UrushiInputError
+    from ..core.util.errors import UrushiInputError
 
     out = Path(args.out)
     if out.suffix.lower() != ".blend":
@@ -70,16 +70,14 @@ def run(args: argparse.Namespace, ctx: Any) -> dict[str, Any]:
     if args.m_v is not None and args.m is None:
         raise UrushiInputError("--m-v needs --m (m_u): get both from fit-flat --anisotropic or from "
                                "predict --R-axes R_U R_V")
-    if args.spectrum:  # damaged colour inputs are named even where Blender is missing
+    from .scene import bpy_available, require_bpy
+
+    if args.spectrum and not bpy_available():  # damaged colour inputs are named even where Blender is missing
         from ..core.optics import spectra
 
         spectra.read_spectrum_csv(args.spectrum)
         spectra.illuminant(args.illuminant)
-    try:
-        import bpy
-    except ImportError as exc:
-        raise UrushiDependencyError("`material` needs Blender: run it as `blender -b -c urushi material ...` "
-                                    "or in a Python with the bpy module") from exc
+    bpy = require_bpy(NAME)
     from ..addon import materials
 
     ctx.progress(0.1, "resolving roughness and colour")
